@@ -1,0 +1,40 @@
+"""The one place that turns exceptions into a one-line message, a hint and an exit code."""
+
+from __future__ import annotations
+
+import sys
+import traceback
+
+from arosctl import errors
+from arosctl.cli.exitcodes import ExitStatus
+
+EXIT_FOR: tuple[tuple[type[BaseException], ExitStatus], ...] = (
+    (errors.BadArgument, ExitStatus.USAGE),
+    (errors.CannotOpen, ExitStatus.CANNOT_OPEN),
+    (errors.NoSync, ExitStatus.NO_SYNC),
+    (errors.LinkLost, ExitStatus.LINK_LOST),
+    (errors.RobotRefused, ExitStatus.ROBOT_REFUSED),
+    (errors.BadFile, ExitStatus.BAD_FILE),
+    (errors.Interrupted, ExitStatus.INTERRUPTED),
+    (errors.ArosError, ExitStatus.ERROR),
+)
+
+
+def exit_status_for(exc: BaseException) -> ExitStatus:
+    for cls, status in EXIT_FOR:
+        if isinstance(exc, cls):
+            return status
+    return ExitStatus.ERROR
+
+
+def report(exc: BaseException, *, debug: bool = False) -> ExitStatus:
+    """Print `exc` for a person (stderr) and return the exit status it maps to."""
+    status = exit_status_for(exc)
+    if debug:
+        traceback.print_exception(exc, file=sys.stderr)
+    message = str(exc) or type(exc).__name__
+    print(f"arosctl: error: {message}", file=sys.stderr)
+    hint = getattr(exc, "hint", None)
+    if hint:
+        print(f"  hint: {hint}", file=sys.stderr)
+    return status

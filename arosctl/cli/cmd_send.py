@@ -1,0 +1,87 @@
+"""`arosctl send`: any command of the table by name or number, or a raw packet."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+import typer
+
+from arosctl.cli.main import app
+from arosctl.cli.options import JsonOpt
+from arosctl.cli.output import emit_json, emit_line
+from arosctl.errors import BadArgument
+
+
+def build_packet(command: str | None, args: list[str], *, raw_hex: str | None, fix_checksum: bool,
+                 aria_string: bool) -> bytes:
+    """The exact bytes `send` would write, validated; raises BadArgument and builds nothing."""
+    from arosctl.protocol.commands import StringForm, encode_text
+    from arosctl.protocol.packet import checksum, frame, packets_in, parse_hex
+
+    if raw_hex is not None:
+        if command:
+            raise BadArgument("give either a command or --hex, not both")
+        try:
+            data = parse_hex(raw_hex)
+        except ValueError as exc:
+            raise BadArgument(f"bad --hex: {exc}") from None
+        if len(data) < 6 or data[:2] != b"\xfa\xfb" or data[2] != len(data) - 3:
+            raise BadArgument("--hex must be one whole packet: FA FB, count, command, argument, checksum")
+        if fix_checksum:
+            return frame(data[3:-2])
+        if not packets_in(data):
+            ck = checksum(data[3:-2])
+            raise BadArgument(f"--hex: bad checksum {data[-2]:02X} {data[-1]:02X}, expected {ck >> 8:02X} {ck & 0xFF:02X}",
+                              "use --fix-checksum to have it computed")
+        return data
+    if not command:
+        raise BadArgument("no command given", "e.g. arosctl send VEL 200; see arosctl send --list")
+    form = StringForm.ARIA if aria_string else StringForm.COUNTED
+    return encode_text(command, args, form)
+
+
+@app.command(
+    context_settings={"ignore_unknown_options": True, "allow_interspersed_args": False},
+    epilog="Examples: arosctl send --dry-run VEL -200   |   arosctl send VEL2 10 -10   |   "
+    "arosctl send --dry-run --hex 'FA FB 03 00 00 00'",
+)
+def send(
+    command: Annotated[str | None, typer.Argument(metavar="CMD", help="Command name or number.")] = None,
+    args: Annotated[list[str] | None, typer.Argument(metavar="[ARG...]", help="Argument(s).")] = None,
+    dry_run: Annotated[bool, typer.Option("--dry-run", "-n", help="Print the packet; open no port.")] = False,
+    raw_hex: Annotated[str | None, typer.Option("--hex", help="Send this raw packet instead.")] = None,
+    fix_checksum: Annotated[bool, typer.Option("--fix-checksum", help="Compute the --hex packet's checksum.")] = False,
+    aria_string: Annotated[
+        bool, typer.Option("--aria-string", help="String arguments in ARIA's form (with a trailing NUL).")
+    ] = False,
+    list_commands: Annotated[bool, typer.Option("--list", help="List every command and exit.")] = False,
+    json_out: JsonOpt = False,
+) -> None:
+    """Send one command (by name or number) and print what was sent."""
+    from arosctl.protocol.packet import Packet, hex_bytes
+    from arosctl.protocol.command_view import describe_command
+
+    if list_commands:
+        _list(json_out)
+        return
+    packet = build_packet(command, list(args or []), raw_hex=raw_hex, fix_checksum=fix_checksum,
+                          aria_string=aria_string)
+    if not dry_run:
+        raise BadArgument("sending to a robot needs a link", "use --dry-run to only print the packet")
+    view = describe_command(Packet(packet), handshake=(command or "").upper().startswith("SYNC"))
+    if json_out:
+        emit_json({**view.to_json(), "hex": hex_bytes(packet)})
+    else:
+        emit_line(hex_bytes(packet))
+
+
+def _list(json_out: bool) -> None:
+    from arosctl.protocol.command_table import COMMANDS
+
+    for c in COMMANDS:
+        if json_out:
+            emit_json({"number": c.number, "name": c.name, "aliases": list(c.aliases), "arg": c.arg.value,
+                       "range": list(c.range) if c.arg.value in ("int", "uint") else None, "units": c.units,
+                       "meaning": c.meaning, "firmware": c.firmware, "amrisim": c.amrisim.value})
+        else:
+            emit_line(f"{c.number:3d}  {c.name:<26} {c.arg.value:<9} {c.meaning}")

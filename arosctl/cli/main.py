@@ -1,0 +1,81 @@
+"""The `arosctl` application: the Typer app, its subcommands, and the error boundary around them.
+
+Subcommand modules are imported here only to register themselves; each keeps its heavy imports
+(pyserial, prompt-toolkit, the simulator) inside the function that needs them, so that
+`arosctl --help` and one-shot commands start quickly.
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Sequence
+from typing import Annotated
+
+import typer
+
+from arosctl import __version__
+from arosctl.cli.exitcodes import ExitStatus
+
+app = typer.Typer(
+    name="arosctl",
+    help="Talk to Pioneer-family robots (AROS / P2OS / ARCOS) and their simulators.\n\n"
+    "Connect with --port: a serial device, HOST:PORT, a pyserial URL, or sim:// for the built-in "
+    "simulator.",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+    rich_markup_mode=None,
+    context_settings={"help_option_names": ["-h", "--help"]},
+)
+
+
+def _version(value: bool) -> None:
+    if value:
+        print(f"arosctl {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def root(
+    version: Annotated[
+        bool, typer.Option("--version", callback=_version, is_eager=True, help="Print the version and exit.")
+    ] = False,
+) -> None:
+    """Talk to Pioneer-family robots (AROS / P2OS / ARCOS) and their simulators."""
+
+
+from arosctl.cli import cmd_decode, cmd_send  # noqa: E402,F401  (registration)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the tool; return the exit status instead of exiting (for tests and the batch runner)."""
+    from arosctl.cli.boundary import report
+
+    args = list(sys.argv[1:] if argv is None else argv)
+    debug = "--debug" in args
+    command = typer.main.get_command(app)
+    try:
+        result = command.main(args=args, prog_name="arosctl", standalone_mode=False)
+    except typer.TyperException as exc:  # usage errors and the like
+        code = int(getattr(exc, "exit_code", ExitStatus.USAGE))
+        print(f"arosctl: error: {exc.format_message()}", file=sys.stderr)
+        if code == ExitStatus.USAGE:
+            print("  hint: see 'arosctl --help' or 'arosctl COMMAND --help'", file=sys.stderr)
+        return code
+    except typer.Abort:
+        return ExitStatus.INTERRUPTED
+    except BrokenPipeError:
+        return ExitStatus.ERROR
+    except Exception as exc:
+        return report(exc, debug=debug)
+    return int(result) if isinstance(result, int) else ExitStatus.OK
+
+
+def run() -> None:
+    """Console-script entry point."""
+    code = main()
+    try:
+        sys.stdout.flush()
+    except BrokenPipeError:
+        pass
+    sys.exit(code)

@@ -1,0 +1,35 @@
+"""Client command packets read back into name, number and argument (for sniffing and decoding)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+from arosctl.protocol.command_table import lookup_number
+from arosctl.protocol.commands import decode_argument
+from arosctl.protocol.errors import UnknownCommand
+from arosctl.protocol.packet import Packet
+
+
+@dataclass(frozen=True, slots=True)
+class CommandView:
+    name: str
+    number: int
+    arg: Any
+    known: bool
+
+    def to_json(self) -> dict[str, Any]:
+        return {"type": "command", "name": self.name, "number": self.number, "arg": self.arg}
+
+    def line(self) -> str:
+        return f"{self.name} ({self.number})" + ("" if self.arg is None else f" {self.arg}")
+
+
+def describe_command(packet: Packet, *, handshake: bool) -> CommandView:
+    """Name a command packet; 0, 1, 2 are SYNC0/1/2 while `handshake` is true, else PULSE/OPEN/CLOSE."""
+    try:
+        spec = lookup_number(packet.type, handshake=handshake)
+    except UnknownCommand:
+        payload = packet.payload
+        return CommandView(f"CMD{packet.type}", packet.type, payload.hex(" ").upper() if payload else None, False)
+    return CommandView(spec.name, spec.number, decode_argument(spec, packet.payload), True)

@@ -1,0 +1,116 @@
+"""One entry point from a robot packet to its typed, decoded value (PROTOCOL.md §7.1).
+
+`decode_packet` never raises for anything a peer can send: an unknown type, or a known type too
+short for its layout, comes back as a `RawPacket` (with `error` saying what was missing).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+from arosctl.protocol import server_packets as sp
+from arosctl.protocol.config_packet import CONFIG_TYPE, Config, decode_config
+from arosctl.protocol.models import RobotModel, get_model
+from arosctl.protocol.packet import Packet
+from arosctl.protocol.sip import SIP_TYPES, Sip, convert_sip, decode_sip_raw
+from arosctl.protocol.wire import Reader, Truncated
+
+RESET = 0xFF
+RESET_WITH_DATA = 0xFE
+
+PACKET_NAMES: dict[int, str] = {
+    0x00: "SYNC0",
+    0x01: "SYNC1",
+    0x02: "SYNC2",
+    CONFIG_TYPE: "CONFIG",
+    **{t: "SIP" for t in SIP_TYPES},
+    0x60: "SIM_LASER",
+    0x61: "SIM_LASER_EXT",
+    0x62: "SIMSTAT",
+    0x63: "SIMINFO",
+    0x66: "SIM_MAP_CHANGED",
+    0x7B: "ACCEL",
+    0x7C: "TORQUE",
+    0x90: "ENCODER",
+    0x95: "HEADINGINFO",
+    0x96: "LOOPS",
+    0x98: "GYRO",
+    0x9A: "IMU",
+    0xA0: "ARM",
+    0xA1: "ARMINFO",
+    0xB0: "SERAUX",
+    0xB8: "SERAUX2",
+    0xC0: "TCM2",
+    0xC8: "SERAUX3",
+    0xD0: "PLAYLIST",
+    0xD3: "MARCDEBUG",
+    0xD5: "ABSOLUTE_MAXES",
+    0xDA: "WHEELINFO",
+    0xE0: "GRIPPER",
+    0xF0: "IO",
+    0xF8: "JOYSTICK",
+    0xFA: "BATTERYINFO",
+    RESET_WITH_DATA: "RESET",
+    RESET: "RESET",
+}
+
+Decoded = (
+    Sip | Config | sp.SyncEcho | sp.Sync2 | sp.Encoder | sp.IoPacket | sp.Gyro | sp.Joystick | sp.BatteryInfo
+    | sp.Gripper | sp.Tcm2 | sp.SerAux | sp.Arm | sp.ArmInfo | sp.SeekurImu | sp.Loops | sp.SimLaser
+    | sp.SimLaserExtended | sp.SimStat | sp.SimInfo | sp.SimMapChanged | sp.Reset | sp.RawPacket
+)
+
+_SERAUX_PORTS = {0xB0: 1, 0xB8: 2, 0xC8: 3}
+
+_DECODERS: dict[int, Callable[[bytes], Any]] = {
+    0x02: sp.decode_sync2,
+    CONFIG_TYPE: decode_config,
+    0x60: sp.decode_sim_laser,
+    0x61: sp.decode_sim_laser_ext,
+    0x62: sp.decode_simstat,
+    0x63: sp.decode_siminfo,
+    0x66: sp.decode_sim_map_changed,
+    0x90: sp.decode_encoder,
+    0x96: lambda p: sp.Loops(Reader(p).u8()),
+    0x98: sp.decode_gyro,
+    0x9A: sp.decode_imu,
+    0xA0: sp.decode_arm,
+    0xA1: sp.decode_arm_info,
+    0xC0: sp.decode_tcm2,
+    0xE0: sp.decode_gripper,
+    0xF0: sp.decode_io,
+    0xF8: sp.decode_joystick,
+    0xFA: sp.decode_battery_info,
+    RESET_WITH_DATA: lambda p: sp.Reset(p),
+    RESET: lambda p: sp.Reset(p),
+    **{t: (lambda p, port=port: sp.SerAux(port, p)) for t, port in _SERAUX_PORTS.items()},
+}
+
+
+def packet_name(ptype: int) -> str:
+    return PACKET_NAMES.get(ptype, f"0x{ptype:02X}")
+
+
+def decode_payload(ptype: int, payload: bytes, model: RobotModel | None = None) -> Decoded:
+    """Decode a robot packet given its type byte and payload (no header, count or checksum)."""
+    try:
+        if ptype in SIP_TYPES:
+            return convert_sip(decode_sip_raw(ptype, payload), model or get_model("p3dx-sh"))
+        if ptype in (0x00, 0x01) and not payload:
+            return sp.SyncEcho(ptype)
+        decoder = _DECODERS.get(ptype)
+        if decoder is not None:
+            result: Decoded = decoder(payload)
+            return result
+    except Truncated as exc:
+        return sp.RawPacket(ptype, packet_name(ptype), payload, f"truncated {packet_name(ptype)}: {exc}")
+    return sp.RawPacket(ptype, packet_name(ptype), payload)
+
+
+def decode_packet(packet: Packet, model: RobotModel | None = None) -> Decoded:
+    return decode_payload(packet.type, packet.payload, model)
+
+
+def is_reset(decoded: object) -> bool:
+    return isinstance(decoded, sp.Reset)

@@ -1,0 +1,46 @@
+"""The error hierarchy shared by every layer.
+
+Split as in h11: `LocalProtocolError` is *our* side asking for something the protocol cannot
+express (a bad command name, an argument out of range); `RemoteProtocolError` is the peer sending
+something we cannot make sense of. Every error carries a one-line message and an optional hint
+that the command-line tool prints beneath it.
+"""
+
+from __future__ import annotations
+
+
+class ArosError(Exception):
+    """Base of every error arosctl raises on purpose."""
+
+    def __init__(self, message: str, hint: str | None = None) -> None:
+        super().__init__(message)
+        self.message = message
+        self.hint = hint
+
+    def __str__(self) -> str:
+        return self.message
+
+
+class LocalProtocolError(ArosError):
+    """We were asked to build something the protocol does not allow; nothing was built."""
+
+
+class BadArgument(LocalProtocolError):
+    """A command name, argument kind or value is not valid for that command."""
+
+
+class UnknownCommand(BadArgument):
+    """No command of that name or number exists in the command table."""
+
+    def __init__(self, message: str, suggestions: tuple[str, ...] = ()) -> None:
+        hint = f"did you mean: {', '.join(suggestions)}?" if suggestions else "see `arosctl send --list`"
+        super().__init__(message, hint)
+        self.suggestions = suggestions
+
+
+class UnknownModel(BadArgument):
+    """No robot model of that name is in the model table."""
+
+
+class RemoteProtocolError(ArosError):
+    """The peer sent bytes that break the protocol (counted and skipped by the parser)."""

@@ -1,0 +1,132 @@
+"""Robot models: conversion factors, limits and sonar poses (PROTOCOL.md §8).
+
+The values live in `models.json` beside this module (from the vendor's ARIA parameter files);
+the firmware never sends them, so a client must pick the row by the SYNC2/CONFIG subclass.
+
+Angles — DISAGREE in the sources (§7.2.2): the `.p` files write AngleConvFactor 0.00153, ARIA's
+code and p2os use 0.001534, the exact value is 2π/4096 = 0.00153398. `angle_conv` keeps the `.p`
+value (ARIA-compatible readings such as CONTROL relative to the heading use it); headings use the
+exact `heading_rad_per_unit` (2π/4096, or 2π/1024 on PSOS robots), as the protocol reference
+recommends.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, fields, replace
+from importlib import resources
+from typing import Any
+
+from arosctl.protocol.errors import UnknownModel
+
+DEFAULT_MODEL = "p3dx-sh"
+
+
+@dataclass(frozen=True, slots=True)
+class SonarPose:
+    index: int
+    x_mm: float
+    y_mm: float
+    heading_deg: float
+
+
+@dataclass(frozen=True)
+class RobotModel:
+    subclass: str
+    robot_class: str
+    dist_conv: float  # mm per XPOS/YPOS unit
+    angle_conv: float  # rad per THPOS unit, as written in the .p file
+    angle_units_per_rev: int
+    vel_conv: float  # mm/s per wheel velocity unit
+    range_conv: float  # mm per sonar range unit
+    diff_conv: float  # (rad/s) per (mm/s) of (R − L)/2
+    vel2_divisor: float  # mm/s per VEL2 unit
+    gyro_scaler: float
+    max_vel_mm_s: int
+    max_rvel_deg_s: int
+    radius_mm: float
+    width_mm: float
+    length_mm: float
+    has_move_command: bool
+    request_io_packets: bool
+    request_encoder_packets: bool
+    switch_to_baud: int
+    front_bumpers: bool
+    num_front_bumpers: int
+    rear_bumpers: bool
+    num_rear_bumpers: int
+    ir_num: int
+    sonar_num: int
+    sonar_poses: tuple[SonarPose, ...]
+    source: str = ""
+
+    @property
+    def name(self) -> str:
+        return self.subclass
+
+    @property
+    def heading_rad_per_unit(self) -> float:
+        return 2 * math.pi / self.angle_units_per_rev
+
+    @property
+    def heading_deg_per_unit(self) -> float:
+        return 360.0 / self.angle_units_per_rev
+
+    def sonar_pose(self, index: int) -> SonarPose | None:
+        return self.sonar_poses[index] if 0 <= index < len(self.sonar_poses) else None
+
+    def with_overrides(self, **changes: Any) -> RobotModel:
+        """A copy with some parameters changed (e.g. a robot whose factors were recalibrated)."""
+        known = {f.name for f in fields(self)}
+        unknown = set(changes) - known
+        if unknown:
+            raise UnknownModel(f"unknown model parameter(s): {', '.join(sorted(unknown))}")
+        return replace(self, **changes)
+
+
+def _model_from_json(key: str, row: dict[str, Any]) -> RobotModel:
+    poses = tuple(SonarPose(i, float(x), float(y), float(h)) for i, (x, y, h) in enumerate(row["sonar_poses"]))
+    values = {k: v for k, v in row.items() if k != "sonar_poses"}
+    values["subclass"] = key
+    return RobotModel(sonar_poses=poses, **values)
+
+
+def _load_table() -> dict[str, RobotModel]:
+    text = resources.files("arosctl.protocol").joinpath("models.json").read_text(encoding="utf-8")
+    data = json.loads(text)
+    return {key.lower(): _model_from_json(key.lower(), row) for key, row in data["models"].items()}
+
+
+MODELS: dict[str, RobotModel] = _load_table()
+
+
+def model_names() -> list[str]:
+    return sorted(MODELS)
+
+
+def get_model(name: str) -> RobotModel:
+    """The model called `name` (case-insensitive); raises `UnknownModel` with suggestions."""
+    key = name.strip().lower()
+    if key in MODELS:
+        return MODELS[key]
+    import difflib
+
+    close = difflib.get_close_matches(key, MODELS.keys(), n=3, cutoff=0.5)
+    hint = f"did you mean: {', '.join(close)}?" if close else f"known models: {', '.join(model_names())}"
+    raise UnknownModel(f"unknown robot model {name!r}", hint)
+
+
+def model_for_subclass(subclass: str | None, default: str = DEFAULT_MODEL) -> tuple[RobotModel, bool]:
+    """The model a robot's reported subclass selects, and whether it matched a known row.
+
+    Matching is case-insensitive as in ARIA; an unknown or empty subclass falls back to `default`.
+    """
+    if subclass and subclass.strip().lower() in MODELS:
+        return MODELS[subclass.strip().lower()], True
+    return get_model(default), False
+
+
+def register_model(model: RobotModel) -> None:
+    """Add or replace a model at run time (user parameter files)."""
+    MODELS[model.subclass.lower()] = model

@@ -1,0 +1,236 @@
+"""Packet framing, checksum and the fault-tolerant streaming parser (PROTOCOL.md §2–3).
+
+One packet, the same in both directions::
+
+    offset  0    1    2        3              4 … N        N+1     N+2
+          +----+----+--------+--------------+------------+-------+-------+
+          | FA | FB | N      | command/type | argument / | ck hi | ck lo |
+          |    |    | (3-255)| byte         | data bytes |       |       |
+          +----+----+--------+--------------+------------+-------+-------+
+                     `-- N counts everything after itself: type + data + 2 checksum bytes
+
+The checksum covers offsets 3 … N: big-endian 16-bit words summed modulo 2¹⁶, a last odd byte
+XORed into the low byte, transmitted high byte first (data integers are little-endian).
+
+Receiving: the parser hunts for ``FA FB``; a false start (``FA`` not followed by ``FB``) re-tests
+the very next byte, so ``FA FA FB …`` is found (ARIA misses it). After a checksum failure hunting
+resumes at the byte after the ``FA`` that began the bad candidate, because a real packet may start
+inside it. ``FA``/``FB`` bytes inside data and checksums are harmless: only the count defines a
+boundary. Every input byte ends up in exactly one event — a `Packet` or a `Junk` run — so byte
+accounting and captures are exact, and nothing a peer sends can raise.
+"""
+
+from __future__ import annotations
+
+import struct
+from collections.abc import Iterator
+from dataclasses import dataclass
+from enum import Enum
+
+HEADER = b"\xfa\xfb"
+HEADER1 = 0xFA
+HEADER2 = 0xFB
+MIN_COUNT = 3
+MAX_RECEIVE_COUNT = 255
+# §2.1 DISAGREE: manuals 249, ARIA/AMRISim ~200, p2os 198. We never send more than 200.
+MAX_SEND_COUNT = 200
+
+
+def checksum(body: bytes | bytearray | memoryview) -> int:
+    """Checksum of `body` (offset 3 up to, not including, the checksum bytes)."""
+    n = len(body)
+    even = n & ~1
+    total = sum(struct.unpack_from(f">{even // 2}H", body)) & 0xFFFF if even else 0
+    if n & 1:
+        total ^= body[n - 1]
+    return total
+
+
+def frame(body: bytes) -> bytes:
+    """Wrap a packet body (command/type byte + data) in header, count and checksum."""
+    count = len(body) + 2
+    if not MIN_COUNT <= count <= MAX_RECEIVE_COUNT:
+        raise ValueError(f"packet body of {len(body)} bytes cannot be framed")
+    ck = checksum(body)
+    return HEADER + bytes((count,)) + body + bytes((ck >> 8, ck & 0xFF))
+
+
+@dataclass(frozen=True, slots=True)
+class Packet:
+    """A complete, checksum-valid packet as it was on the wire."""
+
+    wire: bytes
+
+    @property
+    def type(self) -> int:
+        """Command number (client→robot) or packet type (robot→client)."""
+        return self.wire[3]
+
+    @property
+    def payload(self) -> bytes:
+        """The bytes after the command/type byte, without the checksum."""
+        return self.wire[4:-2]
+
+    @property
+    def body(self) -> bytes:
+        return self.wire[3:-2]
+
+
+class JunkReason(Enum):
+    NOISE = "noise"  # bytes outside any packet candidate
+    BAD_CHECKSUM = "bad"  # bytes of a candidate whose checksum failed
+    TRUNCATED = "truncated"  # an unfinished packet left when the stream ended
+
+
+@dataclass(frozen=True, slots=True)
+class Junk:
+    """Bytes that were not part of any valid packet."""
+
+    data: bytes
+    reason: JunkReason
+
+
+ParseEvent = Packet | Junk
+
+
+@dataclass(slots=True)
+class ParserStats:
+    packets: int = 0
+    junk_bytes: int = 0
+    checksum_failures: int = 0
+    resyncs: int = 0  # times the parser had to hunt past junk to find the next packet
+
+
+class PacketParser:
+    """Incremental parser: `feed()` arbitrary chunks, iterate the events they complete."""
+
+    def __init__(self) -> None:
+        self._buf = bytearray()
+        self._bad_until = 0  # buffer offset below which discarded bytes belong to a bad candidate
+        self._in_junk = False
+        self.stats = ParserStats()
+
+    def feed(self, data: bytes | bytearray | memoryview) -> list[ParseEvent]:
+        """Add bytes; return the events they complete, in stream order."""
+        self._buf += data
+        return list(self._drain())
+
+    def flush(self) -> list[ParseEvent]:
+        """End of stream: whatever is buffered can no longer become a packet."""
+        events: list[ParseEvent] = []
+        if self._buf:
+            reason = JunkReason.BAD_CHECKSUM if self._bad_until else JunkReason.TRUNCATED
+            events.append(self._junk(0, len(self._buf), reason))
+            self._buf.clear()
+            self._bad_until = 0
+        return events
+
+    def abandon_candidate(self) -> list[ParseEvent]:
+        """Give up on a packet that stopped arriving mid-way (ARIA: 100 ms of silence).
+
+        The candidate's first byte becomes junk and the rest is scanned again, so a real packet
+        that began inside a corrupted one is not held back until enough bytes arrive.
+        """
+        if not self._buf:
+            return []
+        events: list[ParseEvent] = [self._junk(0, 1, JunkReason.TRUNCATED)]
+        del self._buf[:1]
+        self._bad_until = max(0, self._bad_until - 1)
+        self._in_junk = True
+        events.extend(self._drain())
+        return events
+
+    @property
+    def pending(self) -> int:
+        """Bytes held back waiting for the rest of a packet."""
+        return len(self._buf)
+
+    def _drain(self) -> Iterator[ParseEvent]:
+        buf = self._buf
+        pos = 0
+        junk_start = 0
+        while True:
+            start = buf.find(HEADER1, pos)
+            if start < 0:
+                # Everything scanned is junk, except a trailing partial header (none: no FA).
+                pos = len(buf)
+                break
+            if start + 1 >= len(buf):
+                pos = start
+                break
+            if buf[start + 1] != HEADER2:
+                pos = start + 1  # re-test the very next byte
+                continue
+            if start + 2 >= len(buf):
+                pos = start
+                break
+            count = buf[start + 2]
+            if count < MIN_COUNT:
+                pos = start + 1
+                continue
+            end = start + 3 + count
+            if end > len(buf):
+                pos = start
+                break
+            body = buf[start + 3 : end - 2]
+            if checksum(body) != (buf[end - 2] << 8 | buf[end - 1]):
+                self.stats.checksum_failures += 1
+                self._bad_until = max(self._bad_until, end)
+                pos = start + 1
+                continue
+            yield from self._junk_runs(junk_start, start)
+            if junk_start < start or self._in_junk:
+                self.stats.resyncs += 1
+                self._in_junk = False
+            self.stats.packets += 1
+            yield Packet(bytes(buf[start:end]))
+            pos = junk_start = end
+        yield from self._junk_runs(junk_start, pos)
+        if junk_start < pos:
+            self._in_junk = True
+        del buf[:pos]
+        self._bad_until = max(0, self._bad_until - pos)
+
+    def _junk_runs(self, start: int, stop: int) -> Iterator[Junk]:
+        """Split discarded bytes [start, stop) into bad-candidate and plain-noise runs."""
+        if start >= stop:
+            return
+        split = min(max(self._bad_until, start), stop)
+        if split > start:
+            yield self._junk(start, split, JunkReason.BAD_CHECKSUM)
+        if stop > split:
+            yield self._junk(split, stop, JunkReason.NOISE)
+
+    def _junk(self, start: int, stop: int, reason: JunkReason) -> Junk:
+        self.stats.junk_bytes += stop - start
+        return Junk(bytes(self._buf[start:stop]), reason)
+
+
+def parse_all(data: bytes) -> list[ParseEvent]:
+    """Parse a complete byte string (for tests, offline decoding and tools)."""
+    parser = PacketParser()
+    return parser.feed(data) + parser.flush()
+
+
+def packets_in(data: bytes) -> list[Packet]:
+    return [e for e in parse_all(data) if isinstance(e, Packet)]
+
+
+def hex_bytes(data: bytes) -> str:
+    """`FA FB 03 …` — the spelling used in vectors, captures and output."""
+    return data.hex(" ").upper()
+
+
+def parse_hex(text: str) -> bytes:
+    """Bytes from hex text; whitespace, `:`, `-`, `,` and `0x` prefixes are allowed."""
+    cleaned = text.replace("0x", "").replace("0X", "")
+    for sep in (":", "-", ",", "_"):
+        cleaned = cleaned.replace(sep, " ")
+    digits = "".join(cleaned.split())
+    if len(digits) % 2:
+        raise ValueError(f"odd number of hex digits ({len(digits)})")
+    try:
+        return bytes.fromhex(digits)
+    except ValueError:
+        bad = next((c for c in digits if c not in "0123456789abcdefABCDEF"), "?")
+        raise ValueError(f"not a hex digit: {bad!r}") from None

@@ -1,0 +1,414 @@
+"""Decoders for the robot's packets other than the SIP and CONFIG (PROTOCOL.md §7.3–7.8).
+
+Layouts (offsets after the type byte; all integers little-endian):
+
+    0x00/0x01  SYNC0/SYNC1 echo      (no data)
+    0x02       SYNC2 reply           name\\0 class\\0 subclass\\0
+    0x90       ENCODER               s32 left, s32 right
+    0xF0       IO                    u8 n, n×u8 digin; u8 m, m×u8 digout; u8 k, k×u16 analog
+    0x98       GYRO                  u8 n, n×(s16 rate, u8 temperature)
+    0xF8       JOYSTICK              u8 button1, u8 button2, u16 x, u16 y, u16 throttle
+    0xFA       BATTERYINFO           u8 n, u8 bytes/battery, per battery: flags1 flags2 flags3 rel% abs%
+    0xE0       GRIPPER               u8 type, u8 switches, u8 grasp time
+    0xC0       TCM2                  s16 heading/10, pitch/10, roll/10, xmag/100, ymag/100, zmag/100,
+                                     temperature/10, s16 error, u8 calH, u8 calV, s16 calM/100
+    0xB0/B8/C8 SERAUX AUX1/2/3        raw bytes
+    0xA0       ARM                   u8 status, u8 motion, 6×u8 joint positions
+    0xA1       ARMINFO               version\\0, u8 n, n×(speed, home, min, centre, max, ticks/90°)
+    0x9A       SEEKUR IMU            u8 time, u8 n readings, then readings (kept raw)
+    0x96       LOOPS                 u8 loop switches
+    0x60       SIM LASER             s16 x, s16 y, s16 th, u16 total, u16 first, u8 n, n×u16 range
+    0x61       SIM LASER (extended)  u16 total, u16 first, u8 n, n×(u16 range, u8 refl, 2 reserved),
+                                     u8 laser index, u8 flags
+    0x62       SIMSTAT               2×00, u32 flags, 3×u16 intervals, 4×s32 true pose,
+                                     s32 lat·1e7, lon·1e7, alt cm, GPS DOP·100, 3×s32 odometry error·1e7
+    0x63       SIMINFO               name\\0 version\\0 u32 flags, u32 n, n×(name\\0 type\\0 u8 u32)
+    0x66       SIM MAP CHANGED       u8 user, s8 status, file\\0
+    0xFF       controller reset      (no data)    0xFE  reset with diagnostic bytes
+
+Where two sources disagree this follows AMRISim's code (laser count byte, SIMSTAT's fixed
+layout) as the protocol reference recommends.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from arosctl.protocol.wire import Reader, dataclass_to_json
+
+ARIA_VOLTS_PER_COUNT = 0.0048828  # ARIA: (value & 0xFFF) × 5/1024 — UNCERTAIN scaling (§7.6)
+
+
+class _Json:
+    type_name = "raw"
+
+    def to_json(self) -> dict[str, Any]:
+        return {"type": self.type_name, **dataclass_to_json(self)}
+
+
+@dataclass(frozen=True, slots=True)
+class SyncEcho(_Json):
+    step: int = field(metadata={"json": None})
+
+    @property
+    def type_name(self) -> str:  # type: ignore[override]
+        return f"sync{self.step}"
+
+
+@dataclass(frozen=True, slots=True)
+class Sync2(_Json):
+    type_name = "sync2"
+    name: str
+    robot_class: str = field(metadata={"json": "class"})
+    subclass: str
+    subclass_normalized: str
+
+
+def decode_sync2(payload: bytes) -> Sync2:
+    parts = payload.split(b"\x00")
+    strings = [p.decode("latin-1") for p in parts[:3]] + ["", "", ""]
+    name, cls, sub = strings[:3]
+    return Sync2(name, cls, sub, sub.strip().lower())
+
+
+@dataclass(frozen=True, slots=True)
+class Encoder(_Json):
+    type_name = "encoder"
+    left_ticks: int = field(metadata={"json": "left"})
+    right_ticks: int = field(metadata={"json": "right"})
+
+
+def decode_encoder(payload: bytes) -> Encoder:
+    r = Reader(payload)
+    return Encoder(r.s32(), r.s32())
+
+
+@dataclass(frozen=True, slots=True)
+class IoPacket(_Json):
+    type_name = "io"
+    digin: tuple[int, ...]
+    digout: tuple[int, ...]
+    analog: tuple[int, ...]
+
+    @property
+    def analog_volts(self) -> tuple[float, ...]:
+        return tuple(round((v & 0xFFF) * ARIA_VOLTS_PER_COUNT, 4) for v in self.analog)
+
+    def to_json(self) -> dict[str, Any]:
+        return {**_Json.to_json(self), "analog_volts_aria": list(self.analog_volts)}
+
+
+def decode_io(payload: bytes) -> IoPacket:
+    r = Reader(payload)
+    digin = tuple(r.u8() for _ in range(r.u8()))
+    digout = tuple(r.u8() for _ in range(r.u8()))
+    analog = tuple(r.u16() for _ in range(r.u8()))
+    return IoPacket(digin, digout, analog)
+
+
+@dataclass(frozen=True, slots=True)
+class GyroReading:
+    rate: int  # raw ADC, ≈512 at rest
+    temp: int
+
+
+@dataclass(frozen=True, slots=True)
+class Gyro(_Json):
+    type_name = "gyro"
+    count: int
+    readings: tuple[GyroReading, ...]
+
+
+def decode_gyro(payload: bytes) -> Gyro:
+    r = Reader(payload)
+    n = r.u8()
+    return Gyro(n, tuple(GyroReading(r.s16(), r.u8()) for _ in range(n)))
+
+
+@dataclass(frozen=True, slots=True)
+class Joystick(_Json):
+    type_name = "joystick"
+    button1: bool
+    button2: bool
+    x_raw: int
+    y_raw: int
+    throttle_raw: int
+
+    def to_json(self) -> dict[str, Any]:
+        out = _Json.to_json(self)
+        # ARIA's scaling: X is mirrored so that + means left.
+        out.update(x=-(self.x_raw - 512) / 512, y=(self.y_raw - 512) / 512, throttle=self.throttle_raw / 1024)
+        out["x"] = out["x"] + 0.0  # no "-0.0" in JSON
+        return out
+
+
+def decode_joystick(payload: bytes) -> Joystick:
+    r = Reader(payload)
+    return Joystick(r.u8() != 0, r.u8() != 0, r.u16(), r.u16(), r.u16())
+
+
+@dataclass(frozen=True, slots=True)
+class Battery:
+    flags1: int | None = None
+    flags2: int | None = None
+    flags3: int | None = None
+    relative_soc: int | None = None
+    absolute_soc: int | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class BatteryInfo(_Json):
+    type_name = "batteryinfo"
+    num_batteries: int
+    bytes_per_battery: int
+    batteries: tuple[Battery, ...]
+
+
+def decode_battery_info(payload: bytes) -> BatteryInfo:
+    r = Reader(payload)
+    n, per = r.u8(), r.u8()
+    batteries = []
+    names = ("flags1", "flags2", "flags3", "relative_soc", "absolute_soc")
+    for _ in range(n):
+        values = [r.u8() for _ in range(per)]
+        batteries.append(Battery(**dict(zip(names, values[:5], strict=False))))
+    return BatteryInfo(n, per, tuple(batteries))
+
+
+@dataclass(frozen=True, slots=True)
+class Gripper(_Json):
+    type_name = "gripper"
+    gripper_type: int
+    switches: int
+    grasp_time: int
+
+
+def decode_gripper(payload: bytes) -> Gripper:
+    r = Reader(payload)
+    return Gripper(r.u8(), r.u8(), r.u8())
+
+
+@dataclass(frozen=True, slots=True)
+class Tcm2(_Json):
+    type_name = "tcm2"
+    heading_deg: float
+    pitch_deg: float
+    roll_deg: float
+    xmag: float
+    ymag: float
+    zmag: float
+    temperature_c: float
+    error: int
+    cal_h: int
+    cal_v: int
+    cal_m: float
+
+
+def decode_tcm2(payload: bytes) -> Tcm2:
+    r = Reader(payload)
+    tenths = [r.s16() / 10 for _ in range(3)]
+    mags = [r.s16() / 100 for _ in range(3)]
+    return Tcm2(*tenths, *mags, r.s16() / 10, r.s16(), r.u8(), r.u8(), r.s16() / 100)
+
+
+@dataclass(frozen=True, slots=True)
+class SerAux(_Json):
+    type_name = "seraux"
+    port: int
+    data: bytes
+
+
+@dataclass(frozen=True, slots=True)
+class Arm(_Json):
+    type_name = "arm"
+    status: int
+    motion: int
+    joints: tuple[int, ...]
+
+
+def decode_arm(payload: bytes) -> Arm:
+    r = Reader(payload)
+    return Arm(r.u8(), r.u8(), tuple(r.u8() for _ in range(6)))
+
+
+@dataclass(frozen=True, slots=True)
+class ArmJoint:
+    speed: int
+    home: int
+    min: int
+    centre: int
+    max: int
+    ticks_per_90: int
+
+
+@dataclass(frozen=True, slots=True)
+class ArmInfo(_Json):
+    type_name = "arminfo"
+    version: str
+    joints: tuple[ArmJoint, ...]
+
+
+def decode_arm_info(payload: bytes) -> ArmInfo:
+    r = Reader(payload)
+    version = r.cstr()
+    n = r.u8()
+    return ArmInfo(version, tuple(ArmJoint(*(r.u8() for _ in range(6))) for _ in range(n)))
+
+
+@dataclass(frozen=True, slots=True)
+class SeekurImu(_Json):
+    type_name = "imu"
+    time: int
+    num_readings: int
+    data: bytes
+
+
+def decode_imu(payload: bytes) -> SeekurImu:
+    r = Reader(payload)
+    return SeekurImu(r.u8(), r.u8(), r.rest())
+
+
+@dataclass(frozen=True, slots=True)
+class Loops(_Json):
+    type_name = "loops"
+    loops: int
+
+
+@dataclass(frozen=True, slots=True)
+class SimLaser(_Json):
+    type_name = "sim_laser"
+    robot_x: int
+    robot_y: int
+    robot_th: int
+    total_readings: int
+    first_index: int
+    count: int
+    ranges: tuple[int, ...]
+
+
+def decode_sim_laser(payload: bytes) -> SimLaser:
+    r = Reader(payload)
+    head = (r.s16(), r.s16(), r.s16(), r.u16(), r.u16())
+    n = r.u8()
+    return SimLaser(*head, n, tuple(r.u16() for _ in range(n)))
+
+
+@dataclass(frozen=True, slots=True)
+class LaserReading:
+    range: int
+    reflectance: int
+
+
+@dataclass(frozen=True, slots=True)
+class SimLaserExtended(_Json):
+    type_name = "sim_laser_ext"
+    total_readings: int
+    first_index: int
+    count: int
+    readings: tuple[LaserReading, ...]
+    laser_index: int
+    flags: int
+
+
+def decode_sim_laser_ext(payload: bytes) -> SimLaserExtended:
+    r = Reader(payload)
+    total, first, n = r.u16(), r.u16(), r.u8()
+    readings = []
+    for _ in range(n):
+        rng, refl = r.u16(), r.u8()
+        r.u16()
+        readings.append(LaserReading(rng, refl))
+    return SimLaserExtended(total, first, n, tuple(readings), r.u8(), r.u8())
+
+
+@dataclass(frozen=True, slots=True)
+class SimStat(_Json):
+    type_name = "simstat"
+    flags: int
+    sim_interval: int
+    real_interval: int
+    last_interval: int
+    true_x: int
+    true_y: int
+    true_z: int
+    true_th: int
+    lat_e7: int
+    lon_e7: int
+    alt_cm: int
+    gps_dop_x100: int
+    odom_err_x_e7: int
+    odom_err_y_e7: int
+    odom_err_th_e7: int
+
+
+SIMSTAT_LEGACY = b"\x00\x00"
+
+
+def decode_simstat(payload: bytes) -> SimStat:
+    r = Reader(payload)
+    r.u8(), r.u8()  # two legacy empty strings
+    head = (r.u32(), r.u16(), r.u16(), r.u16())
+    return SimStat(*head, *(r.s32() for _ in range(11)))
+
+
+@dataclass(frozen=True, slots=True)
+class SimDevice:
+    name: str
+    type: str
+    number: int
+    status: int
+
+
+@dataclass(frozen=True, slots=True)
+class SimInfo(_Json):
+    type_name = "siminfo"
+    app_name: str
+    app_version: str
+    flags: int
+    devices: tuple[SimDevice, ...]
+
+
+def decode_siminfo(payload: bytes) -> SimInfo:
+    r = Reader(payload)
+    name, version, flags, n = r.cstr(), r.cstr(), r.u32(), r.u32()
+    devices = tuple(SimDevice(r.cstr(), r.cstr(), r.u8(), r.u32()) for _ in range(min(n, 255)))
+    return SimInfo(name, version, flags, devices)
+
+
+@dataclass(frozen=True, slots=True)
+class SimMapChanged(_Json):
+    type_name = "sim_map_changed"
+    user: int
+    status: int
+    filename: str
+
+
+def decode_sim_map_changed(payload: bytes) -> SimMapChanged:
+    r = Reader(payload)
+    return SimMapChanged(r.u8(), r.s8(), r.cstr() if r.remaining else "")
+
+
+@dataclass(frozen=True, slots=True)
+class Reset(_Json):
+    """The controller reset (0xFF) or reset with diagnostics (0xFE): the session is over."""
+
+    type_name = "reset"
+    diagnostics: bytes = b""
+
+
+@dataclass(frozen=True, slots=True)
+class RawPacket(_Json):
+    """A packet with no decoder (or one that could not be read); never an error."""
+
+    packet_type: int = field(metadata={"json": "id"})
+    name: str
+    data: bytes
+    error: str | None = None
+
+    def to_json(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"type": "raw", "id": f"0x{self.packet_type:02X}", "name": self.name,
+                               "data": self.data.hex(" ").upper()}
+        if self.error:
+            out["error"] = self.error
+        return out

@@ -1,0 +1,232 @@
+"""The standard SIP (server information packet, types 0x30–0x34), both ways (PROTOCOL.md §7.2).
+
+Layout after the type byte (offsets from the packet start; N = sonar count, k = 23 + 3N)::
+
+     4 XPOS u16 (low 15 bits)   6 YPOS u16      8 THPOS s16    10 LVEL s16   12 RVEL s16
+    14 BATTERY u8 (0.1 V)      15 STALL/BUMPERS u16            17 CONTROL s16
+    19 FLAGS u16               21 COMPASS u8 (2°)              22 SONAR COUNT u8
+    23 N × (number u8, range u16)
+     k GRIP_STATE  k+1 ANPORT  k+2 ANALOG  k+3 DIGIN  k+4 DIGOUT            (P2OS ends here)
+   k+5 BATTERYX10 u16   k+7 CHARGESTATE u8                                  (AROS)
+   k+8 ROTVEL s16 (0.1°/s)  k+10 FAULTFLAGS u16  k+12 LATVEL s16
+  k+14 TEMPERATURE s8  k+15 STATE OF CHARGE u8  k+16 uC TIME u32  k+20 FLAGS3 u32  (ARCOS, MTX)
+
+Optional tail rule (ARIA): the five bytes after the sonar list are read if any byte remains,
+each later field only while bytes remain. The sonar count is bounded by the packet's byte count
+(AMRISim can claim more pairs than it packs) — the pairs actually present are read.
+
+`SipRaw` holds the integers as on the wire, `Sip` the values converted with a robot model. The
+simulator builds its SIPs with `encode_sip`, from the same layout, so the two cannot drift.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+from arosctl.protocol.models import RobotModel
+from arosctl.protocol.packet import frame
+from arosctl.protocol.wire import Reader, Writer, dataclass_to_json
+
+SIP_TYPES = frozenset(range(0x30, 0x35))
+SIP_STOPPED = 0x32
+SIP_MOVING = 0x33
+POSITION_MASK = 0x7FFF
+
+FLAG_MOTORS = 1 << 0
+FLAG_SONAR_SHIFT = 1
+FLAG_ESTOP = 1 << 5
+FLAG_ESTALL = 1 << 6
+FLAG_FAR_LEDGE = 1 << 7
+FLAG_NEAR_LEDGE = 1 << 8
+FLAG_JOY_BUTTON = 1 << 9
+FLAG_CHARGER_GOOD = 1 << 10
+STALL_LEFT = 1 << 0
+STALL_RIGHT = 1 << 8
+TEMPERATURE_NONE = -127
+CHARGE_STATES = {0: "not charging", 1: "bulk", 2: "overcharge", 3: "float", 4: "balance", 255: "unknown"}
+
+# (field, wire kind) of the tail after the 5-byte block, in order.
+_TAIL = (
+    ("battery_x10", "u16"),
+    ("charge_state", "u8"),
+    ("rotvel_x10", "s16"),
+    ("fault_flags", "u16"),
+    ("latvel", "s16"),
+    ("temperature", "s8"),
+    ("state_of_charge", "u8"),
+    ("uc_time_usec", "u32"),
+    ("flags3", "u32"),
+)
+_BLOCK = ("grip_state", "anport", "analog", "digin", "digout")
+
+
+@dataclass(frozen=True, slots=True)
+class SipRaw:
+    """A standard SIP's fields as integers (key names as in `vectors/sips.json`)."""
+
+    type: int
+    x_raw: int
+    y_raw: int
+    th_raw: int
+    lvel_raw: int
+    rvel_raw: int
+    battery_raw: int
+    stall_bumpers: int
+    control_raw: int
+    flags: int
+    compass_raw: int
+    sonar_count: int
+    sonar_raw: tuple[tuple[int, int], ...]
+    grip_state: int | None = None
+    anport: int | None = None
+    analog: int | None = None
+    digin: int | None = None
+    digout: int | None = None
+    battery_x10: int | None = None
+    charge_state: int | None = None
+    rotvel_x10: int | None = None
+    fault_flags: int | None = None
+    latvel: int | None = None
+    temperature: int | None = None
+    state_of_charge: int | None = None
+    uc_time_usec: int | None = None
+    flags3: int | None = None
+    trailing_unparsed_bytes: int = 0
+
+    def to_json(self) -> dict[str, Any]:
+        out = {k: v for k, v in dataclass_to_json(self).items() if v is not None}
+        out["sonar_raw"] = [list(p) for p in self.sonar_raw]
+        return out
+
+
+def decode_sip_raw(ptype: int, payload: bytes) -> SipRaw:
+    """Read a SIP's payload (bytes after the type byte, without checksum). Raises `Truncated`."""
+    r = Reader(payload)
+    head = [r.u16() & POSITION_MASK, r.u16() & POSITION_MASK, r.s16(), r.s16(), r.s16(), r.u8(), r.u16(),
+            r.s16(), r.u16(), r.u8()]
+    count = r.u8()
+    present = min(count, r.remaining // 3)
+    pairs = tuple((r.u8(), r.u16()) for _ in range(present))
+    optional: dict[str, int] = {}
+    if r.remaining:
+        for name in _BLOCK:
+            if not r.remaining:
+                break
+            optional[name] = r.u8()
+        for name, kind in _TAIL:
+            size = 4 if kind.endswith("32") else 2 if kind.endswith("16") else 1
+            if r.remaining < size:
+                break
+            optional[name] = int(r.read(kind))
+    return SipRaw(ptype, *head, count, pairs, **optional, trailing_unparsed_bytes=r.remaining)
+
+
+def encode_sip(raw: SipRaw) -> bytes:
+    """The complete packet for `raw` (used by the simulator). Optional fields end at the first None."""
+    w = Writer()
+    w.buf.append(raw.type)
+    for kind, value in (("u16", raw.x_raw & 0xFFFF), ("u16", raw.y_raw & 0xFFFF), ("s16", raw.th_raw),
+                        ("s16", raw.lvel_raw), ("s16", raw.rvel_raw), ("u8", raw.battery_raw),
+                        ("u16", raw.stall_bumpers), ("s16", raw.control_raw), ("u16", raw.flags),
+                        ("u8", raw.compass_raw), ("u8", len(raw.sonar_raw))):
+        w.write(kind, value)
+    for number, rng in raw.sonar_raw:
+        w.write("u8", number)
+        w.write("u16", rng)
+    for name, kind in [(n, "u8") for n in _BLOCK] + list(_TAIL):
+        value = getattr(raw, name)
+        if value is None:
+            break
+        w.write(kind, value)
+    return frame(w.bytes())
+
+
+def _fix_angle_deg(deg: float) -> float:
+    """Normalise into [−180, 180)."""
+    return (deg + 180.0) % 360.0 - 180.0
+
+
+@dataclass(frozen=True, slots=True)
+class Sip:
+    """A standard SIP in physical units for one robot model (JSON keys as `vectors/sips.json`)."""
+
+    x_mm: float
+    y_mm: float
+    th_deg: float  # exact 2π/4096 per unit (§7.2.2)
+    lvel_mm_s: float
+    rvel_mm_s: float
+    vel_mm_s: float
+    battery_v: float
+    left_stall: bool
+    right_stall: bool
+    rear_bumper_bits: int
+    front_bumper_bits: int
+    motors_enabled: bool
+    sonar_arrays: int
+    estop: bool
+    charger_power_good: bool
+    control_rel_deg: float  # ARIA's reading: set-point relative to heading, with the model's AngleConv
+    compass_deg: int
+    sonar: tuple[tuple[int, int], ...] = field(metadata={"json": None})  # (index, range_mm)
+    battery_real_v: float
+    rotvel_deg_s: float
+    moving: bool
+    e_stall: bool
+    temperature_c: int | None
+    state_of_charge_pct: int | None
+    model: str
+    raw: SipRaw
+
+    @property
+    def sonar_mm(self) -> dict[int, int]:
+        return dict(self.sonar)
+
+    def to_json(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"type": "sip"}
+        out.update(dataclass_to_json(self))
+        out["sonar_mm"] = {str(i): r for i, r in self.sonar}
+        out["raw"] = self.raw.to_json()
+        return out
+
+
+def convert_sip(raw: SipRaw, model: RobotModel) -> Sip:
+    """Apply `model`'s conversion factors (ARIA's rules, with the exact heading factor)."""
+    lvel = raw.lvel_raw * model.vel_conv
+    rvel = raw.rvel_raw * model.vel_conv
+    if raw.rotvel_x10 is not None:
+        rotvel = raw.rotvel_x10 / 10.0
+    else:
+        rotvel = math.degrees((rvel - lvel) / 2.0 * model.diff_conv)
+    battery_real = raw.battery_x10 / 10.0 if raw.battery_x10 is not None else raw.battery_raw / 10.0
+    temperature = raw.temperature if raw.temperature not in (None, TEMPERATURE_NONE) else None
+    soc = raw.state_of_charge if raw.state_of_charge else None
+    return Sip(
+        x_mm=raw.x_raw * model.dist_conv,
+        y_mm=raw.y_raw * model.dist_conv,
+        th_deg=_fix_angle_deg(raw.th_raw * model.heading_deg_per_unit),
+        lvel_mm_s=lvel,
+        rvel_mm_s=rvel,
+        vel_mm_s=(lvel + rvel) / 2.0,
+        battery_v=raw.battery_raw / 10.0,
+        left_stall=bool(raw.stall_bumpers & STALL_LEFT),
+        right_stall=bool(raw.stall_bumpers & STALL_RIGHT),
+        rear_bumper_bits=(raw.stall_bumpers >> 1) & 0x7F,
+        front_bumper_bits=(raw.stall_bumpers >> 9) & 0x7F,
+        motors_enabled=bool(raw.flags & FLAG_MOTORS),
+        sonar_arrays=(raw.flags >> FLAG_SONAR_SHIFT) & 0xF,
+        estop=bool(raw.flags & FLAG_ESTOP),
+        charger_power_good=bool(raw.flags & FLAG_CHARGER_GOOD),
+        control_rel_deg=_fix_angle_deg(math.degrees(model.angle_conv * (raw.control_raw - raw.th_raw))),
+        compass_deg=2 * raw.compass_raw,
+        sonar=tuple((n, round(r * model.range_conv)) for n, r in raw.sonar_raw),
+        battery_real_v=battery_real,
+        rotvel_deg_s=rotvel,
+        moving=raw.type == SIP_MOVING,
+        e_stall=bool(raw.flags & FLAG_ESTALL),
+        temperature_c=temperature,
+        state_of_charge_pct=soc,
+        model=model.subclass,
+        raw=raw,
+    )

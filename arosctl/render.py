@@ -1,0 +1,74 @@
+"""Plain-text, one-line renderings of decoded packets and commands.
+
+Shared by `decode`, `sniff`, `status`, `sonar-poll` and the shell's packet log, so that a packet
+reads the same everywhere. No colour here: callers add it only on a terminal.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from arosctl.protocol import server_packets as sp
+from arosctl.protocol.config_packet import Config
+from arosctl.protocol.decode import Decoded
+from arosctl.protocol.sip import Sip
+
+
+def _flags(sip: Sip) -> str:
+    parts = ["motors on" if sip.motors_enabled else "motors off"]
+    if sip.estop:
+        parts.append("E-STOP")
+    if sip.left_stall or sip.right_stall:
+        parts.append("STALL " + "".join(s for s, on in (("L", sip.left_stall), ("R", sip.right_stall)) if on))
+    if sip.front_bumper_bits or sip.rear_bumper_bits:
+        parts.append(f"bump f={sip.front_bumper_bits:#x} r={sip.rear_bumper_bits:#x}")
+    if sip.charger_power_good:
+        parts.append("charging")
+    return ", ".join(parts)
+
+
+def sip_line(sip: Sip) -> str:
+    sonar = " ".join(f"{i}:{r}" for i, r in sip.sonar)
+    return (
+        f"SIP x={sip.x_mm:.0f} y={sip.y_mm:.0f} mm th={sip.th_deg:.1f}° "
+        f"vel={sip.vel_mm_s:.0f} mm/s rot={sip.rotvel_deg_s:.1f}°/s "
+        f"battery={sip.battery_real_v:.1f} V [{_flags(sip)}]" + (f" sonar {sonar}" if sonar else "")
+    )
+
+
+def config_line(c: Config) -> str:
+    return (
+        f"CONFIG {c.robot_type}/{c.subtype} name={c.name!r} serial={c.serial!r} firmware={c.firmware_version!r} "
+        f"sipcycle={c.sipcycle_ms} ms watchdog={c.watchdog_ms} ms "
+        f"max vel={c.transvelmax_mm_s} mm/s rotvel={c.rotvelmax_deg_s}°/s"
+    )
+
+
+def _fields(obj: Any) -> str:
+    data = obj.to_json()
+    data.pop("type", None)
+    return " ".join(f"{k}={v}" for k, v in data.items())
+
+
+def packet_line(decoded: Decoded) -> str:
+    """One line for any decoded robot packet."""
+    if isinstance(decoded, Sip):
+        return sip_line(decoded)
+    if isinstance(decoded, Config):
+        return config_line(decoded)
+    if isinstance(decoded, sp.Sync2):
+        return f"SYNC2 name={decoded.name!r} class={decoded.robot_class!r} subclass={decoded.subclass!r}"
+    if isinstance(decoded, sp.SyncEcho):
+        return f"SYNC{decoded.step} echo"
+    if isinstance(decoded, sp.Reset):
+        return "RESET (controller reset)" + (f" diagnostics {decoded.diagnostics.hex(' ')}" if decoded.diagnostics else "")
+    if isinstance(decoded, sp.RawPacket):
+        text = f"{decoded.name} (0x{decoded.packet_type:02X}) {decoded.data.hex(' ').upper()}".rstrip()
+        return text + (f" [{decoded.error}]" if decoded.error else "")
+    return f"{decoded.type_name.upper()} {_fields(decoded)}"
+
+
+def command_line(name: str, number: int, arg: object) -> str:
+    if arg is None:
+        return f"{name} ({number})"
+    return f"{name} ({number}) {arg}"
