@@ -28,11 +28,11 @@ def decode(
     ] = "rx",
 ) -> None:
     """Decode packets given as hex and print each one."""
+    from arosctl.protocol.command_view import describe_command
     from arosctl.protocol.decode import decode_packet
     from arosctl.protocol.models import get_model
     from arosctl.protocol.packet import Junk, JunkReason, Packet, PacketParser, parse_hex
     from arosctl.render import packet_line
-    from arosctl.protocol.command_view import describe_command
 
     words = list(hex_text or [])
     if not words or words == ["-"]:

@@ -58,8 +58,8 @@ def send(
     json_out: JsonOpt = False,
 ) -> None:
     """Send one command (by name or number) and print what was sent."""
-    from arosctl.protocol.packet import Packet, hex_bytes
     from arosctl.protocol.command_view import describe_command
+    from arosctl.protocol.packet import Packet, hex_bytes
 
     if list_commands:
         _list(json_out)

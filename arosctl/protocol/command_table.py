@@ -123,7 +123,7 @@ def _polling_problem(data: bytes) -> str | None:
     return None
 
 
-N, I, U, T, S, B = ArgKind.NONE, ArgKind.INT, ArgKind.UINT, ArgKind.TWO_BYTES, ArgKind.STRING, ArgKind.BYTES
+N, I, U, T, S, B = ArgKind.NONE, ArgKind.INT, ArgKind.UINT, ArgKind.TWO_BYTES, ArgKind.STRING, ArgKind.BYTES  # noqa: E741 (table shorthand)
 Y, P, X, A = Support.YES, Support.PARTIAL, Support.IGNORED, Support.ABORTS
 ONOFF = (0, 1)
 REQUEST = (0, 2)  # 0 stop, 1 one packet, 2 continuous

@@ -143,7 +143,7 @@ def _pair(spec: CommandSpec, args: Sequence[ArgValue]) -> tuple[int, int]:
     values = list(args[0]) if len(args) == 1 and isinstance(args[0], (list, tuple)) else list(args)
     if len(values) != 2 or not all(isinstance(v, int) and not isinstance(v, bool) for v in values):
         raise BadArgument(f"{spec.name} needs two byte values ({spec.hi_name} {spec.lo_name})", spec.usage())
-    hi, lo = int(values[0]), int(values[1])  # type: ignore[call-overload]
+    hi, lo = int(values[0]), int(values[1])  # type: ignore[arg-type]
     for name, value, (low, high) in ((spec.hi_name, hi, spec.hi_range), (spec.lo_name, lo, spec.lo_range)):
         if not low <= value <= high:
             raise BadArgument(f"{spec.name} {name} {value} is out of range: valid is {low}…{high}", spec.usage())
@@ -183,7 +183,7 @@ def _encode_pose(spec: CommandSpec, args: Sequence[ArgValue]) -> bytes:
         raise BadArgument(f"{spec.name} needs three integers: x_mm y_mm th_deg", spec.usage())
     if not isinstance(type_byte, int) or not 0 <= type_byte <= 0xFF:
         raise BadArgument(f"{spec.name}: the type byte must be 0…255")
-    x, y, th = (int(v) for v in values)  # type: ignore[call-overload]
+    x, y, th = (int(v) for v in values)  # type: ignore[arg-type]
     for name, v in (("x_mm", x), ("y_mm", y), ("th_deg", th)):
         if not INT32_MIN <= v <= INT32_MAX:
             raise BadArgument(f"{spec.name} {name} {v} does not fit 32 bits")
@@ -250,3 +250,12 @@ def decode_argument(spec: CommandSpec, payload: bytes) -> ArgValue | list[int] |
             return data.decode("latin-1")
         return list(data)
     return payload.hex(" ").upper()
+
+
+def sim_ctrl_load_map(path: str, *, master: bool = False) -> bytes:
+    """SIM_CTRL 1 (or 2, "master") loading a map: AMRISim's code layout (§4.4 DISAGREE with its
+    README): type byte, int16 op, uint16 length, then the NUL-terminated path."""
+    name = path.encode("latin-1")
+    op = 2 if master else 1
+    payload = bytes((ARGINT,)) + op.to_bytes(2, "little") + len(name).to_bytes(2, "little") + name + b"\x00"
+    return encode_raw("SIM_CTRL", payload)

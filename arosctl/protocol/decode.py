@@ -84,8 +84,15 @@ _DECODERS: dict[int, Callable[[bytes], Any]] = {
     0xFA: sp.decode_battery_info,
     RESET_WITH_DATA: lambda p: sp.Reset(p),
     RESET: lambda p: sp.Reset(p),
-    **{t: (lambda p, port=port: sp.SerAux(port, p)) for t, port in _SERAUX_PORTS.items()},
 }
+
+
+def _seraux_decoder(port: int) -> Callable[[bytes], sp.SerAux]:
+    return lambda payload: sp.SerAux(port, payload)
+
+
+for _type, _port in _SERAUX_PORTS.items():
+    _DECODERS[_type] = _seraux_decoder(_port)
 
 
 def packet_name(ptype: int) -> str:

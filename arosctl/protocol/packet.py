@@ -116,13 +116,19 @@ class PacketParser:
         return list(self._drain())
 
     def flush(self) -> list[ParseEvent]:
-        """End of stream: whatever is buffered can no longer become a packet."""
+        """End of stream: nothing buffered can grow into a packet any more.
+
+        A candidate that claimed more bytes than ever came is abandoned byte by byte, so packets
+        it swallowed are still recovered; what is left is junk.
+        """
         events: list[ParseEvent] = []
-        if self._buf:
-            reason = JunkReason.BAD_CHECKSUM if self._bad_until else JunkReason.TRUNCATED
-            events.append(self._junk(0, len(self._buf), reason))
-            self._buf.clear()
-            self._bad_until = 0
+        while self._buf:
+            for event in self.abandon_candidate():
+                last = events[-1] if events else None
+                if isinstance(event, Junk) and isinstance(last, Junk):
+                    events[-1] = Junk(last.data + event.data, last.reason)
+                else:
+                    events.append(event)
         return events
 
     def abandon_candidate(self) -> list[ParseEvent]:

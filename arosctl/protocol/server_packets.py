@@ -207,9 +207,9 @@ class Tcm2(_Json):
 
 def decode_tcm2(payload: bytes) -> Tcm2:
     r = Reader(payload)
-    tenths = [r.s16() / 10 for _ in range(3)]
-    mags = [r.s16() / 100 for _ in range(3)]
-    return Tcm2(*tenths, *mags, r.s16() / 10, r.s16(), r.u8(), r.u8(), r.s16() / 100)
+    heading, pitch, roll = (r.s16() / 10 for _ in range(3))
+    xmag, ymag, zmag = (r.s16() / 100 for _ in range(3))
+    return Tcm2(heading, pitch, roll, xmag, ymag, zmag, r.s16() / 10, r.s16(), r.u8(), r.u8(), r.s16() / 100)
 
 
 @dataclass(frozen=True, slots=True)

@@ -104,8 +104,8 @@ class SipRaw:
 def decode_sip_raw(ptype: int, payload: bytes) -> SipRaw:
     """Read a SIP's payload (bytes after the type byte, without checksum). Raises `Truncated`."""
     r = Reader(payload)
-    head = [r.u16() & POSITION_MASK, r.u16() & POSITION_MASK, r.s16(), r.s16(), r.s16(), r.u8(), r.u16(),
-            r.s16(), r.u16(), r.u8()]
+    x, y, th, lvel, rvel = r.u16() & POSITION_MASK, r.u16() & POSITION_MASK, r.s16(), r.s16(), r.s16()
+    battery, stall, control, flags, compass = r.u8(), r.u16(), r.s16(), r.u16(), r.u8()
     count = r.u8()
     present = min(count, r.remaining // 3)
     pairs = tuple((r.u8(), r.u16()) for _ in range(present))
@@ -120,7 +120,9 @@ def decode_sip_raw(ptype: int, payload: bytes) -> SipRaw:
             if r.remaining < size:
                 break
             optional[name] = int(r.read(kind))
-    return SipRaw(ptype, *head, count, pairs, **optional, trailing_unparsed_bytes=r.remaining)
+    optional["trailing_unparsed_bytes"] = r.remaining
+    return SipRaw(ptype, x, y, th, lvel, rvel, battery, stall, control, flags, compass, count, pairs,
+                  **optional)
 
 
 def encode_sip(raw: SipRaw) -> bytes:
@@ -195,10 +197,8 @@ def convert_sip(raw: SipRaw, model: RobotModel) -> Sip:
     """Apply `model`'s conversion factors (ARIA's rules, with the exact heading factor)."""
     lvel = raw.lvel_raw * model.vel_conv
     rvel = raw.rvel_raw * model.vel_conv
-    if raw.rotvel_x10 is not None:
-        rotvel = raw.rotvel_x10 / 10.0
-    else:
-        rotvel = math.degrees((rvel - lvel) / 2.0 * model.diff_conv)
+    derived = math.degrees((rvel - lvel) / 2.0 * model.diff_conv)  # ARIA, when the firmware sends none
+    rotvel = raw.rotvel_x10 / 10.0 if raw.rotvel_x10 is not None else derived
     battery_real = raw.battery_x10 / 10.0 if raw.battery_x10 is not None else raw.battery_raw / 10.0
     temperature = raw.temperature if raw.temperature not in (None, TEMPERATURE_NONE) else None
     soc = raw.state_of_charge if raw.state_of_charge else None
