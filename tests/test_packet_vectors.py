@@ -149,3 +149,20 @@ def test_sonar_count_larger_than_pairs_present_is_clamped():
     payload[sonar_count_offset] = 200
     raw = decode_sip_raw(p.type, bytes(payload))
     assert raw.sonar_count == 200 and len(raw.sonar_raw) <= len(payload) // 3
+
+
+def test_simulator_builders_rebuild_the_vectors():
+    from arosctl.protocol import server_packets as sp
+
+    by_name = {v["name"]: one(v["hex"]) for v in SIPS["other_sips"]}
+    enc = decode_packet(by_name["ENCODER packet"])
+    assert sp.encode_encoder(enc.left_ticks, enc.right_ticks) == by_name["ENCODER packet"].wire
+    io = decode_packet(by_name["IO packet"])
+    assert sp.encode_io(io.digin, io.digout, io.analog) == by_name["IO packet"].wire
+    stat_packet = next(p for n, p in by_name.items() if n.startswith("SIMSTAT"))
+    assert sp.encode_simstat(decode_packet(stat_packet)) == stat_packet.wire
+    s2 = next(p for n, p in by_name.items() if n.startswith("SYNC2 reply (AMRISim"))
+    d = decode_packet(s2)
+    assert sp.encode_sync2(d.name, d.robot_class, d.subclass) == s2.wire
+    info = sp.SimInfo("arosctl-sim", "0.1", 0, (sp.SimDevice("sonar", "sonar", 0, 1),))
+    assert decode_packet(Packet(sp.encode_siminfo(info))) == info

@@ -1,8 +1,18 @@
-"""Options declared once and shared by every subcommand (env vars `AROSCTL_*`)."""
+"""Options declared once and shared by every subcommand (env vars `AROSCTL_*`).
+
+`@connection_options` adds the connection options (--port, --baud, --model, --timeout,
+--capture, -v/-q, --debug) to a command's signature and hands the command one `Connection`
+with their values, so no command declares them itself and they mean the same everywhere.
+"""
 
 from __future__ import annotations
 
-from typing import Annotated
+import functools
+import inspect
+import typing
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Annotated, Any
 
 import typer
 
@@ -12,3 +22,70 @@ ModelOpt = Annotated[
     typer.Option("--model", "-m", envvar="AROSCTL_MODEL", help="Robot model for unit conversion (e.g. p3dx-sh)."),
 ]
 DebugOpt = Annotated[bool, typer.Option("--debug", help="Show tracebacks for errors.")]
+
+
+@dataclass
+class Connection:
+    port: str | None
+    baud: str
+    model: str | None
+    timeout: float
+    capture: str | None
+    verbose: int
+    quiet: bool
+    debug: bool
+
+    def say(self, message: str) -> None:
+        """A progress message on stderr (suppressed by -q)."""
+        if not self.quiet:
+            import sys
+
+            print(message, file=sys.stderr, flush=True)
+
+    def settings(self, **overrides: Any) -> Any:
+        from arosctl.runtime.connect import ConnectSettings
+
+        base: dict[str, Any] = dict(port=self.port, baud=self.baud, timeout=self.timeout, model=self.model,
+                                    capture=self.capture)
+        base.update(overrides)
+        return ConnectSettings(**base)
+
+
+_CONNECTION_PARAMS: dict[str, tuple[Any, Any]] = {
+    "port": (Annotated[str | None, typer.Option(
+        "--port", "-p", envvar="AROSCTL_PORT", show_envvar=True,
+        help="Serial device, HOST:PORT, tcp://HOST:PORT, a pyserial URL, or sim://[MODEL]. "
+             "Default: localhost:8101, else the only USB serial port.")], None),
+    "baud": (Annotated[str, typer.Option(
+        "--baud", "-b", envvar="AROSCTL_BAUD", help="Serial baud rate, or 'auto' to find it.")], "9600"),
+    "model": (Annotated[str | None, typer.Option(
+        "--model", "-m", envvar="AROSCTL_MODEL",
+        help="Force a robot model (default: chosen from the robot's subclass).")], None),
+    "timeout": (Annotated[float, typer.Option(
+        "--timeout", envvar="AROSCTL_TIMEOUT", help="Seconds to wait for the robot to answer.")], 5.0),
+    "capture": (Annotated[str | None, typer.Option(
+        "--capture", envvar="AROSCTL_CAPTURE", help="Record every packet both ways to this .aroslog file.")], None),
+    "verbose": (Annotated[int, typer.Option("--verbose", "-v", count=True, help="More messages on stderr.")], 0),
+    "quiet": (Annotated[bool, typer.Option("--quiet", "-q", help="Only errors on stderr.")], False),
+    "debug": (Annotated[bool, typer.Option("--debug", help="Show tracebacks for errors.")], False),
+}
+
+
+def connection_options(fn: Callable[..., Any]) -> Callable[..., Any]:
+    """Give `fn(conn: Connection, …)` the shared connection options."""
+    hints = typing.get_type_hints(fn, include_extras=True)
+    sig = inspect.signature(fn)
+    params = [p.replace(annotation=hints.get(p.name, p.annotation)) for p in sig.parameters.values()
+              if p.name != "conn"]
+    for name, (annotation, default) in _CONNECTION_PARAMS.items():
+        params.append(inspect.Parameter(name, inspect.Parameter.KEYWORD_ONLY, default=default, annotation=annotation))
+
+    @functools.wraps(fn)
+    def wrapper(**kwargs: Any) -> Any:
+        conn = Connection(**{name: kwargs.pop(name) for name in _CONNECTION_PARAMS})
+        return fn(conn=conn, **kwargs)
+
+    wrapper.__signature__ = sig.replace(parameters=params)  # type: ignore[attr-defined]
+    wrapper.__annotations__ = {p.name: p.annotation for p in params}
+    del wrapper.__wrapped__  # typer must see the new signature, not the original
+    return wrapper

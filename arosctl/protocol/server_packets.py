@@ -412,3 +412,55 @@ class RawPacket(_Json):
         if self.error:
             out["error"] = self.error
         return out
+
+
+# ---- builders (the simulator's side, from the same layouts) ---------------------------------------
+
+
+def encode_sync2(name: str, robot_class: str, subclass: str) -> bytes:
+    from arosctl.protocol.packet import frame
+
+    return frame(b"\x02" + b"".join(s.encode("latin-1") + b"\x00" for s in (name, robot_class, subclass)))
+
+
+def encode_encoder(left: int, right: int) -> bytes:
+    import struct
+
+    from arosctl.protocol.packet import frame
+
+    return frame(b"\x90" + struct.pack("<ii", left, right))
+
+
+def encode_io(digin: tuple[int, ...], digout: tuple[int, ...], analog: tuple[int, ...]) -> bytes:
+    import struct
+
+    from arosctl.protocol.packet import frame
+
+    body = bytes((0xF0, len(digin), *digin, len(digout), *digout, len(analog)))
+    return frame(body + b"".join(struct.pack("<H", a) for a in analog))
+
+
+def encode_simstat(stat: SimStat) -> bytes:
+    import struct
+
+    from arosctl.protocol.packet import frame
+
+    head = struct.pack("<IHHH", stat.flags, stat.sim_interval, stat.real_interval, stat.last_interval)
+    tail = struct.pack("<11i", stat.true_x, stat.true_y, stat.true_z, stat.true_th, stat.lat_e7, stat.lon_e7,
+                       stat.alt_cm, stat.gps_dop_x100, stat.odom_err_x_e7, stat.odom_err_y_e7, stat.odom_err_th_e7)
+    return frame(b"\x62" + SIMSTAT_LEGACY + head + tail)
+
+
+def encode_siminfo(info: SimInfo) -> bytes:
+    import struct
+
+    from arosctl.protocol.packet import frame
+
+    body = bytearray(b"\x63")
+    for text in (info.app_name, info.app_version):
+        body += text.encode("latin-1") + b"\x00"
+    body += struct.pack("<II", info.flags, len(info.devices))
+    for d in info.devices:
+        body += d.name.encode("latin-1") + b"\x00" + d.type.encode("latin-1") + b"\x00"
+        body += struct.pack("<BI", d.number, d.status)
+    return frame(bytes(body))

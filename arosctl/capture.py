@@ -1,0 +1,161 @@
+"""`.aroslog` captures: one line per packet (or raw chunk), both directions, with timestamps.
+
+    # arosctl capture v1 — comment and header lines start with '#'
+    (1765584000.136239) tx FAFB03000000
+    (1765584000.212634) rx FAFB03000000
+    (1765584000.300000) rx-junk 13FA
+    (1765584000.400000) rx-bad FAFB0611223344556677
+
+`tx` is sent by the client, `rx` received from the robot; `rx-junk` and `rx-bad` are received
+bytes that were not part of a valid packet (line noise, failed checksums), so a capture shows
+what the wire really carried. The writer flushes every line, so nothing is lost if the process
+dies. The reader also takes raw chunk logs (a line holding part of a packet, or several) and
+`.gz` files; readers must therefore re-join each direction and parse it as a stream, which
+`capture_events` does. Bad lines are reported with their line number and skipped.
+"""
+
+from __future__ import annotations
+
+import gzip
+import io
+import re
+from collections.abc import Callable, Iterable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import IO
+
+from arosctl.errors import BadFile
+from arosctl.protocol.packet import Junk, JunkReason, Packet, PacketParser
+
+DIRECTIONS = ("tx", "rx", "rx-junk", "rx-bad", "tx-junk", "tx-bad")
+HEADER = "# arosctl capture v1: (EPOCH.MICROS) tx|rx|rx-junk|rx-bad HEX  (tx = client to robot)"
+_LINE = re.compile(r"^\((?P<t>[0-9]+(?:\.[0-9]*)?)\)\s+(?P<dir>[a-z-]+)\s+(?P<hex>[0-9A-Fa-f\s]*)$")
+
+
+@dataclass(frozen=True, slots=True)
+class Record:
+    t: float
+    direction: str  # one of DIRECTIONS
+    data: bytes
+    line: int = 0
+
+
+@dataclass(frozen=True, slots=True)
+class LineProblem:
+    line: int
+    text: str
+    reason: str
+
+    def __str__(self) -> str:
+        return f"line {self.line}: {self.reason}"
+
+
+def format_line(t: float, direction: str, data: bytes) -> str:
+    return f"({t:.6f}) {direction} {data.hex().upper()}"
+
+
+def parse_line(text: str, number: int = 0) -> Record | LineProblem | None:
+    """One capture line: a record, a problem, or None for a comment/blank line."""
+    stripped = text.strip()
+    if not stripped or stripped.startswith("#"):
+        return None
+    m = _LINE.match(stripped)
+    if not m:
+        return LineProblem(number, stripped, "not a capture line: expected '(TIME) tx|rx HEX'")
+    if m.group("dir") not in DIRECTIONS:
+        return LineProblem(number, stripped, f"unknown direction {m.group('dir')!r}")
+    digits = "".join(m.group("hex").split())
+    if len(digits) % 2:
+        return LineProblem(number, stripped, "odd number of hex digits (truncated line?)")
+    return Record(float(m.group("t")), m.group("dir"), bytes.fromhex(digits), number)
+
+
+def open_text(path: str | Path) -> IO[str]:
+    """A capture for reading: `-` is stdin, `.gz` is decompressed on the fly."""
+    import sys
+
+    if str(path) == "-":
+        return sys.stdin
+    p = Path(path)
+    try:
+        raw = p.open("rb")
+    except OSError as exc:
+        raise BadFile(f"cannot read {path}: {exc.strerror or exc}") from None
+    head = raw.read(2)
+    raw.seek(0)
+    if head == b"\x1f\x8b":
+        return io.TextIOWrapper(gzip.GzipFile(fileobj=raw), encoding="latin-1", errors="replace")
+    return io.TextIOWrapper(raw, encoding="latin-1", errors="replace")
+
+
+def read_records(lines: Iterable[str], on_problem: Callable[[LineProblem], None] | None = None) -> Iterator[Record]:
+    """Records from capture lines, streaming; problems go to `on_problem` and are skipped."""
+    for number, text in enumerate(lines, 1):
+        try:
+            item = parse_line(text, number)
+        except ValueError as exc:  # pragma: no cover - parse_line validates first
+            item = LineProblem(number, text, str(exc))
+        if item is None:
+            continue
+        if isinstance(item, LineProblem):
+            if on_problem:
+                on_problem(item)
+            continue
+        yield item
+
+
+@dataclass(frozen=True, slots=True)
+class CaptureEvent:
+    t: float
+    direction: str  # "tx" or "rx"
+    item: Packet | Junk
+
+
+def capture_events(records: Iterable[Record]) -> Iterator[CaptureEvent]:
+    """Re-join each direction's chunks and parse them as a stream (packets and junk, in order)."""
+    parsers = {"tx": PacketParser(), "rx": PacketParser()}
+    last_t = {"tx": 0.0, "rx": 0.0}
+    for rec in records:
+        side = rec.direction.split("-")[0]
+        last_t[side] = rec.t
+        for item in parsers[side].feed(rec.data):
+            yield CaptureEvent(rec.t, side, item)
+    for side, parser in parsers.items():
+        for item in parser.flush():
+            yield CaptureEvent(last_t[side], side, item)
+
+
+class CaptureWriter:
+    """Appends packets to a capture file, flushing each line."""
+
+    def __init__(self, path: str | Path, *, header: str | None = None) -> None:
+        self.path = Path(path)
+        try:
+            raw: IO[bytes] = (  # closed in close(); a writer lives as long as its session
+                gzip.GzipFile(self.path, "wb") if self.path.suffix == ".gz" else self.path.open("wb")  # noqa: SIM115
+            )
+        except OSError as exc:
+            raise BadFile(f"cannot write capture {path}: {exc.strerror or exc}") from None
+        self._file = io.TextIOWrapper(raw, encoding="ascii", newline="\n", write_through=True)
+        self._file.write(HEADER + "\n")
+        if header:
+            for line in header.splitlines():
+                self._file.write(f"# {line}\n")
+        self._file.flush()
+
+    def write(self, t: float, direction: str, data: bytes) -> None:
+        if self._file.closed:
+            return
+        self._file.write(format_line(t, direction, data) + "\n")
+        self._file.flush()
+
+    def write_item(self, t: float, side: str, item: Packet | Junk) -> None:
+        if isinstance(item, Packet):
+            self.write(t, side, item.wire)
+        else:
+            suffix = "bad" if item.reason is JunkReason.BAD_CHECKSUM else "junk"
+            self.write(t, f"{side}-{suffix}", item.data)
+
+    def close(self) -> None:
+        if not self._file.closed:
+            self._file.close()

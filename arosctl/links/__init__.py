@@ -1,0 +1,14 @@
+"""Links: open whatever `--port` names and give back a `Link` (bytes in, bytes out).
+
+    /dev/ttyUSB0, COM3         serial device (pyserial), 8N1, no flow control
+    HOST:PORT, tcp://HOST:PORT TCP (a simulator on 8101, a serial-to-Ethernet bridge)
+    socket://, rfc2217://, loop://, spy://…   any pyserial URL
+    sim://[MODEL][?options]    the built-in simulator, in-process (a pyserial URL handler)
+
+Nothing above this package knows which kind of link it has, except for `Link.kind`.
+"""
+
+from arosctl.links.base import Link
+from arosctl.links.resolve import PortSpec, open_link, parse_port
+
+__all__ = ["Link", "PortSpec", "open_link", "parse_port"]

@@ -1,0 +1,142 @@
+"""pyserial URL handler for the in-process simulator.
+
+URL format::
+
+    sim://[MODEL][?map=FILE&start=X,Y,TH&seed=N&speed=FACTOR&name=NAME]
+
+    sim://                 a p3dx-sh in the built-in room
+    sim://p3at-sh?map=office.map&speed=4
+
+The simulated firmware runs inside `read()`/`write()`: time advances with the wall clock (times
+`speed`), a reader blocks until the firmware has bytes or the timeout passes, and a writer wakes
+it so replies are immediate. No thread is started.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+import urllib.parse
+from typing import Any
+
+import serial
+from serial.serialutil import PortNotOpenError, SerialBase, SerialException
+
+from arosctl.errors import ArosError
+
+
+class Serial(SerialBase):  # type: ignore[misc]
+    def open(self) -> None:
+        if self._port is None:
+            raise SerialException("sim:// needs a URL")
+        if self._is_open_flag():
+            raise SerialException("port already open")
+        try:
+            self._firmware, self._speed = _build(str(self._port))
+        except ArosError as exc:
+            raise SerialException(str(exc)) from exc
+        self._t0 = time.monotonic()
+        self._buf = bytearray()
+        self._cond = threading.Condition()
+        self.is_open = True
+
+    def _is_open_flag(self) -> bool:
+        return bool(getattr(self, "is_open", False))
+
+    @property
+    def firmware(self) -> Any:
+        return self._firmware
+
+    def _now(self) -> float:
+        return (time.monotonic() - self._t0) * self._speed
+
+    def _pump(self) -> None:
+        fw = self._firmware
+        fw.advance(self._now())
+        self._buf += fw.data_to_send()
+        fw.log.clear()
+
+    def close(self) -> None:
+        if self.is_open:
+            self._firmware.client_gone()
+        self.is_open = False
+
+    def _reconfigure_port(self) -> None:
+        """A simulated line has no baud rate or framing to set."""
+
+    @property
+    def in_waiting(self) -> int:
+        if not self.is_open:
+            raise PortNotOpenError()
+        with self._cond:
+            self._pump()
+            return len(self._buf)
+
+    def read(self, size: int = 1) -> bytes:
+        if not self.is_open:
+            raise PortNotOpenError()
+        end = None if self._timeout is None else time.monotonic() + self._timeout
+        with self._cond:
+            while True:
+                self._pump()
+                if len(self._buf) >= size or (self._buf and end is not None and time.monotonic() >= end):
+                    break
+                wait = 0.05
+                deadline = self._firmware.next_deadline()
+                if deadline is not None:
+                    wait = min(wait, max(0.0, (deadline - self._now()) / self._speed) + 0.001)
+                if end is not None:
+                    left = end - time.monotonic()
+                    if left <= 0:
+                        break
+                    wait = min(wait, left)
+                self._cond.wait(wait)
+            data = bytes(self._buf[:size])
+            del self._buf[:size]
+            return data
+
+    def write(self, data: bytes) -> int:
+        if not self.is_open:
+            raise PortNotOpenError()
+        with self._cond:
+            self._firmware.receive_data(bytes(data), self._now())
+            self._pump()
+            self._cond.notify_all()
+        return len(data)
+
+    def reset_input_buffer(self) -> None:
+        with self._cond:
+            self._buf.clear()
+
+    def reset_output_buffer(self) -> None:
+        pass
+
+    def flush(self) -> None:
+        pass
+
+
+def _build(url: str) -> tuple[Any, float]:
+    from arosctl.sim.factory import SimSpec, make_robot, parse_start
+
+    parts = urllib.parse.urlsplit(url)
+    if parts.scheme != "sim":
+        raise SerialException(f"expected sim://, got {url!r}")
+    model = (parts.netloc or parts.path.strip("/") or "p3dx-sh").lower()
+    query = dict(urllib.parse.parse_qsl(parts.query))
+    known = {"map", "start", "seed", "speed", "name"}
+    unknown = set(query) - known
+    if unknown:
+        raise SerialException(f"unknown sim:// option(s): {', '.join(sorted(unknown))} (known: {', '.join(sorted(known))})")
+    try:
+        speed = float(query.get("speed", "1"))
+        seed = int(query["seed"]) if "seed" in query else None
+    except ValueError as exc:
+        raise SerialException(f"bad sim:// option: {exc}") from None
+    if speed <= 0:
+        raise SerialException("sim:// speed must be positive")
+    spec = SimSpec(model=model, map_file=query.get("map"), start=parse_start(query.get("start")), seed=seed,
+                   name=query.get("name"))
+    return make_robot(spec, now=0.0), speed
+
+
+__all__ = ["Serial", "serial"]

@@ -1,0 +1,172 @@
+"""From a `--port` string to an open `Link`, with one-line errors and hints for every failure."""
+
+from __future__ import annotations
+
+import errno
+import re
+import socket
+from dataclasses import dataclass
+
+from arosctl.errors import BadArgument, CannotOpen
+from arosctl.links.base import Link
+
+DEFAULT_TCP_PORT = 8101
+AUTO_TCP = ("localhost", DEFAULT_TCP_PORT)
+BAUD_RATES = (9600, 19200, 38400, 57600, 115200)  # PROTOCOL.md §1.1
+_HOST_PORT = re.compile(r"^(?P<host>\[[0-9a-fA-F:]+\]|[A-Za-z0-9_.\-]+):(?P<port>\d{1,5})$")
+
+
+@dataclass(frozen=True)
+class PortSpec:
+    kind: str  # "auto", "tcp", "serial", "url", "sim"
+    target: str  # device path, URL, or host
+    tcp_port: int = 0
+
+    def __str__(self) -> str:
+        if self.kind == "tcp":
+            return f"tcp://{self.target}:{self.tcp_port}"
+        return self.target or self.kind
+
+
+def parse_port(text: str | None) -> PortSpec:
+    """Classify a `--port` value without opening anything."""
+    if text is None or not text.strip() or text.strip().lower() == "auto":
+        return PortSpec("auto", "")
+    t = text.strip()
+    low = t.lower()
+    if low.startswith("sim://") or low == "sim":
+        return PortSpec("sim", "sim://" + t[6:] if low.startswith("sim://") else "sim://")
+    if low.startswith("tcp://"):
+        m = _HOST_PORT.match(t[6:].rstrip("/"))
+        if not m:
+            raise BadArgument(f"bad TCP address {t!r}", "use tcp://HOST:PORT, e.g. tcp://localhost:8101")
+        return _tcp(m)
+    if "://" in t:
+        return PortSpec("url", t)
+    m = _HOST_PORT.match(t)
+    if m and not re.match(r"^(COM\d+|/)", t, re.IGNORECASE):
+        return _tcp(m)
+    return PortSpec("serial", t)
+
+
+def _tcp(m: re.Match[str]) -> PortSpec:
+    port = int(m.group("port"))
+    if not 0 < port < 65536:
+        raise BadArgument(f"TCP port {port} is not 1…65535")
+    return PortSpec("tcp", m.group("host").strip("[]"), port)
+
+
+def parse_baud(text: str | int | None) -> int | None:
+    """A baud rate, or None for `auto`."""
+    if text is None:
+        return 9600
+    if isinstance(text, int):
+        value = text
+    elif text.strip().lower() == "auto":
+        return None
+    else:
+        try:
+            value = int(text)
+        except ValueError:
+            raise BadArgument(f"bad baud rate {text!r}", f"use one of {', '.join(map(str, BAUD_RATES))} or auto") from None
+    if value <= 0:
+        raise BadArgument(f"bad baud rate {value}")
+    return value
+
+
+def open_link(spec: PortSpec, baud: int = 9600, *, connect_timeout: float = 2.0) -> Link:
+    """Open the link `spec` names; raises `CannotOpen` with a hint for each kind of failure."""
+    if spec.kind == "auto":
+        return _open_auto(baud)
+    if spec.kind == "tcp":
+        return _open_tcp(spec.target, spec.tcp_port, connect_timeout)
+    if spec.kind in ("url", "sim"):
+        return _open_url(spec.target, baud)
+    return _open_serial(spec.target, baud)
+
+
+def _open_tcp(host: str, port: int, timeout: float) -> Link:
+    from arosctl.links.tcp import TcpLink
+
+    where = f"{host}:{port}"
+    try:
+        return TcpLink(host, port, connect_timeout=timeout)
+    except ConnectionRefusedError:
+        raise CannotOpen(f"connection refused by {where}",
+                         "is the simulator running? start one with 'arosctl sim', or use --port sim://") from None
+    except socket.gaierror:
+        raise CannotOpen(f"unknown host {host!r}", "check the host name in --port") from None
+    except TimeoutError:
+        raise CannotOpen(f"no answer from {where} within {timeout:g} s", "check the address and the network") from None
+    except OSError as exc:
+        raise CannotOpen(f"cannot connect to {where}: {exc.strerror or exc}") from None
+
+
+def _open_url(url: str, baud: int) -> Link:
+    from arosctl.links.serial_link import SerialLink
+
+    try:
+        return SerialLink.open_url(url, baud)
+    except ValueError as exc:
+        raise CannotOpen(f"cannot open {url}: {exc}",
+                         "pyserial URLs: socket://, rfc2217://, loop://, spy://…; or sim://MODEL") from None
+    except Exception as exc:
+        if isinstance(exc, CannotOpen | BadArgument):
+            raise
+        raise CannotOpen(f"cannot open {url}: {exc}") from None
+
+
+def _open_serial(device: str, baud: int) -> Link:
+    import serial
+
+    from arosctl.links.serial_link import SerialLink
+
+    try:
+        return SerialLink.open_device(device, baud)
+    except serial.SerialException as exc:
+        raise _serial_error(device, exc) from None
+    except OSError as exc:
+        raise _serial_error(device, exc) from None
+
+
+def _serial_error(device: str, exc: Exception) -> CannotOpen:
+    code = getattr(exc, "errno", None)
+    text = str(exc)
+    if code == errno.ENOENT or "No such file" in text:
+        return CannotOpen(f"no such device {device}",
+                          "check the cable and the name; 'arosctl ports' lists the serial ports")
+    if code == errno.EACCES or "Permission denied" in text:
+        return CannotOpen(f"permission denied opening {device}",
+                          "add yourself to the dialout group (sudo usermod -aG dialout $USER), then log in again")
+    if code in (errno.EBUSY, errno.EAGAIN) or "exclusively lock" in text or "busy" in text.lower():
+        return CannotOpen(f"{device} is busy", "another program (a ROS driver, another arosctl?) has it open")
+    if code in (errno.ENOTTY, errno.EINVAL) or "Not a typewriter" in text:
+        return CannotOpen(f"{device} is not a serial port", "give a serial device, HOST:PORT or sim://")
+    return CannotOpen(f"cannot open {device}: {text}")
+
+
+def usb_serial_ports() -> list[tuple[str, str]]:
+    """(device, description) of serial ports that look like USB adapters."""
+    try:
+        from serial.tools import list_ports
+    except ImportError:  # pragma: no cover
+        return []
+    return [(p.device, p.description or "") for p in list_ports.comports() if p.vid is not None]
+
+
+def _open_auto(baud: int) -> Link:
+    """As the vendor's tools do: a simulator on localhost:8101 first, then a lone USB serial port."""
+    from arosctl.links.tcp import TcpLink
+
+    try:
+        return TcpLink(*AUTO_TCP, connect_timeout=0.3)
+    except OSError:
+        pass
+    ports = usb_serial_ports()
+    if len(ports) == 1:
+        return _open_serial(ports[0][0], baud)
+    if not ports:
+        raise CannotOpen("no robot found: nothing on localhost:8101 and no USB serial port",
+                         "give --port (e.g. /dev/ttyUSB0, HOST:PORT) or try the simulator: --port sim://")
+    listing = ", ".join(f"{d} ({desc})" for d, desc in ports)
+    raise CannotOpen(f"several serial ports found: {listing}", "choose one with --port")

@@ -1,0 +1,78 @@
+"""TCP links (`HOST:PORT`, `tcp://HOST:PORT`): simulators on 8101 and serial-to-Ethernet bridges."""
+
+from __future__ import annotations
+
+import select
+import socket
+
+from arosctl.links.base import LinkClosed
+
+
+class TcpLink:
+    kind = "tcp"
+
+    def __init__(self, host: str, port: int, *, connect_timeout: float = 2.0) -> None:
+        self.host, self.port = host, port
+        self.description = f"tcp://{host}:{port}"
+        self._sock = socket.create_connection((host, port), timeout=connect_timeout)
+        self._sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+        self._sock.setblocking(False)
+        self._closed = False
+
+    def fileno(self) -> int:
+        return self._sock.fileno()
+
+    def read(self, max_bytes: int, timeout: float) -> bytes:
+        if self._closed:
+            raise LinkClosed("link closed")
+        ready, _, _ = select.select([self._sock], [], [], max(0.0, timeout))
+        if not ready:
+            return b""
+        try:
+            data = self._sock.recv(max_bytes)
+        except BlockingIOError:
+            return b""
+        except OSError as exc:
+            raise LinkClosed(f"connection to {self.host}:{self.port} failed: {exc.strerror or exc}") from exc
+        if not data:
+            raise LinkClosed(f"{self.host}:{self.port} closed the connection")
+        return data
+
+    def write(self, data: bytes) -> None:
+        view = memoryview(data)
+        while view:
+            try:
+                sent = self._sock.send(view)
+            except BlockingIOError:
+                select.select([], [self._sock], [], 1.0)
+                continue
+            except OSError as exc:
+                raise LinkClosed(f"cannot write to {self.host}:{self.port}: {exc.strerror or exc}") from exc
+            view = view[sent:]
+
+    def discard_input(self) -> None:
+        try:
+            while self._sock.recv(65536):
+                pass
+        except (BlockingIOError, OSError):
+            pass
+
+    def set_baud(self, baud: int) -> None:
+        """A TCP link has no baud rate; nothing to do."""
+
+    def close(self) -> None:
+        """Half-close first so what we sent is delivered, not reset by unread incoming data."""
+        if self._closed:
+            return
+        self._closed = True
+        try:
+            self._sock.shutdown(socket.SHUT_WR)
+            deadline_reads = 20
+            while deadline_reads:
+                ready, _, _ = select.select([self._sock], [], [], 0.05)
+                if not ready or not self._sock.recv(65536):
+                    break
+                deadline_reads -= 1
+        except OSError:
+            pass
+        self._sock.close()

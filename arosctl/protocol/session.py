@@ -1,0 +1,402 @@
+"""The client side of a robot session as a sans-IO state machine (PROTOCOL.md §5).
+
+The caller owns the link and the clock. It feeds received bytes to `receive_data(data, now)`,
+calls `tick(now)` no later than `next_deadline()`, writes whatever `data_to_send()` returns, and
+reads the `SessionEvent`s that both return. Nothing here sleeps, reads or writes.
+
+Phases and what moves between them::
+
+    IDLE ──start──▶ SYNCING ──SYNC2 reply──▶ OPENING ──CONFIG (or 1 s)──▶ CONNECTED
+                      │  ▲ SIP reply: robot left open → CLOSE, restart       │
+                      │  └─ 0xFF reset / wrong reply: restart at SYNC0        │ close()
+                      ▼                                                      ▼
+                    FAILED (no sync)                 LOST (silence, reset) CLOSED
+
+The handshake mirrors ARIA's (§5.2): send SYNC *s*, wait up to `sync_timeout` for one packet;
+the echo of *s* advances, a standard SIP means a robot still open from an earlier client (sent
+CLOSE for every SIP seen in a short window, then start again), 0xFF restarts. Unanswered
+attempts are counted: after 3 misses OPEN is sent as well to dislodge a robot that is
+connected but not open; after `max_misses` the connect fails. Once connected a PULSE goes out
+whenever nothing else was sent for `keepalive` seconds, and the session is lost when no SIP has
+arrived for `link_timeout` (default 2 s, well under ARIA's 8 s) or the controller reports a
+reset (0xFF/0xFE). `close()` stops the robot (VEL 0, RVEL 0), disables the motors only if this
+session enabled them, and sends CLOSE.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from enum import Enum
+
+from arosctl.protocol.command_table import lookup
+from arosctl.protocol.commands import decode_argument, encode
+from arosctl.protocol.config_packet import CONFIG_TYPE, Config
+from arosctl.protocol.decode import RESET, RESET_WITH_DATA, Decoded, decode_packet
+from arosctl.protocol.models import DEFAULT_MODEL, RobotModel, get_model, model_for_subclass
+from arosctl.protocol.packet import Junk, Packet, PacketParser
+from arosctl.protocol.server_packets import Sync2
+from arosctl.protocol.sip import SIP_TYPES, Sip
+
+SYNC0, SYNC1, SYNC2 = 0, 1, 2
+ENABLE = lookup("ENABLE").number
+STILL_OPEN_TYPES = frozenset(range(0x30, 0x40))  # §5.2: treat any 0x3X reply as "still open"
+
+
+class Phase(Enum):
+    IDLE = "idle"
+    SYNCING = "syncing"
+    OPENING = "opening"
+    CONNECTED = "connected"
+    CLOSED = "closed"
+    LOST = "lost"
+    FAILED = "failed"
+
+
+@dataclass(frozen=True)
+class SessionOptions:
+    sync_timeout: float = 1.0  # per handshake step (ARIA: 1000 ms)
+    max_misses: int = 5  # unanswered steps before giving up (ARIA: > 5)
+    max_attempts: int = 50
+    still_open_window: float = 0.2  # keep sending CLOSE for SIPs seen this long (ARIA: 200 ms)
+    open_session: bool = True  # False: stop after SYNC2 (identify only)
+    request_config: bool = True
+    config_retry: float = 0.2
+    config_timeout: float = 1.0
+    keepalive: float = 0.4  # PULSE after this much silence from us (ARIA: 500 ms)
+    link_timeout: float = 2.0  # no SIP for this long = link lost
+    model: str | None = None  # force a model instead of the SYNC2 subclass
+    default_model: str = DEFAULT_MODEL
+    aria_forms: bool = True  # OPEN/CLOSE/CONFIG with int 1, as ARIA sends them
+
+
+# ---- events -------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class PhaseChanged:
+    phase: Phase
+    detail: str = ""
+
+
+@dataclass(frozen=True)
+class Identified:
+    name: str
+    robot_class: str
+    subclass: str
+    model: RobotModel
+    model_matched: bool
+
+
+@dataclass(frozen=True)
+class ConfigReceived:
+    config: Config
+
+
+@dataclass(frozen=True)
+class PacketReceived:
+    packet: Packet
+    decoded: Decoded
+
+
+@dataclass(frozen=True)
+class JunkReceived:
+    junk: Junk
+
+
+@dataclass(frozen=True)
+class CommandSent:
+    wire: bytes
+    name: str
+    keepalive: bool = False
+
+
+@dataclass(frozen=True)
+class SessionWarning:
+    message: str
+
+
+@dataclass(frozen=True)
+class ConnectFailed:
+    reason: str
+    attempts: int
+    misses: int
+
+
+@dataclass(frozen=True)
+class LinkLost:
+    reason: str
+
+
+SessionEvent = (
+    PhaseChanged | Identified | ConfigReceived | PacketReceived | JunkReceived | CommandSent | SessionWarning
+    | ConnectFailed | LinkLost
+)
+
+
+@dataclass
+class SessionStats:
+    packets_by_type: dict[str, int] = field(default_factory=dict)
+    sips: int = 0
+    commands_sent: int = 0
+    pulses_sent: int = 0
+    restarts: int = 0
+
+
+class ClientSession:
+    """One connection's protocol state; see the module docstring."""
+
+    def __init__(self, options: SessionOptions | None = None) -> None:
+        self.options = options or SessionOptions()
+        self.phase = Phase.IDLE
+        self.parser = PacketParser()
+        self.stats = SessionStats()
+        self.identity: Identified | None = None
+        self.config: Config | None = None
+        self.model: RobotModel = get_model(self.options.model or self.options.default_model)
+        self.last_sip: Sip | None = None
+        self.motors_enabled_by_us = False
+        self._out = bytearray()
+        self._step = SYNC0
+        self._attempts = 0
+        self._misses = 0
+        self._step_deadline = 0.0
+        self._close_window_until: float | None = None
+        self._last_sent = 0.0
+        self._last_sip_at = 0.0
+        self._opened_at = 0.0
+        self._config_next = 0.0
+
+    # ---- what the caller drives ----------------------------------------------------------
+
+    def start(self, now: float) -> list[SessionEvent]:
+        if self.phase is not Phase.IDLE:
+            raise RuntimeError(f"session already started ({self.phase.value})")
+        events: list[SessionEvent] = [self._set_phase(Phase.SYNCING)]
+        events += self._send_sync(SYNC0, now)
+        return events
+
+    def data_to_send(self) -> bytes:
+        data = bytes(self._out)
+        self._out.clear()
+        return data
+
+    def receive_data(self, data: bytes, now: float) -> list[SessionEvent]:
+        events: list[SessionEvent] = []
+        for item in self.parser.feed(data):
+            events += self._on_parse_event(item, now)
+        return events
+
+    def tick(self, now: float) -> list[SessionEvent]:
+        """Handle timeouts: handshake retries, CONFIG retries, keep-alive, link loss."""
+        if self.phase is Phase.SYNCING:
+            return self._tick_syncing(now)
+        if self.phase is Phase.OPENING:
+            return self._tick_opening(now)
+        if self.phase is Phase.CONNECTED:
+            return self._tick_connected(now)
+        return []
+
+    def next_deadline(self) -> float | None:
+        """The latest time at which `tick` must next be called (None: no timer running)."""
+        if self.phase is Phase.SYNCING:
+            if self._close_window_until is not None:
+                return self._close_window_until
+            return self._step_deadline
+        if self.phase is Phase.OPENING:
+            return min(self._config_next, self._opened_at + self.options.config_timeout)
+        if self.phase is Phase.CONNECTED:
+            return min(self._last_sent + self.options.keepalive, self._last_sip_at + self.options.link_timeout)
+        return None
+
+    def send_command(self, wire: bytes, now: float) -> list[SessionEvent]:
+        """Queue an already-encoded command packet (from `commands.encode`)."""
+        if self.phase not in (Phase.CONNECTED, Phase.OPENING):
+            raise RuntimeError(f"cannot send a command while {self.phase.value}")
+        if wire[3] == ENABLE and len(wire) >= 9:
+            value = decode_argument(lookup("ENABLE"), wire[4:-2])
+            if value == 1:
+                self.motors_enabled_by_us = True
+        return [self._queue(wire, now, self._name_of(wire))]
+
+    def close(self, now: float) -> list[SessionEvent]:
+        """The safe-close sequence: stop, disable motors if we enabled them, CLOSE."""
+        if self.phase in (Phase.CLOSED, Phase.FAILED, Phase.IDLE):
+            return []
+        events: list[SessionEvent] = []
+        if self.phase in (Phase.CONNECTED, Phase.OPENING, Phase.LOST):
+            events.append(self._queue(encode("VEL", 0), now, "VEL"))
+            events.append(self._queue(encode("RVEL", 0), now, "RVEL"))
+            if self.motors_enabled_by_us:
+                events.append(self._queue(encode("ENABLE", 0), now, "ENABLE"))
+                self.motors_enabled_by_us = False
+        if self.phase is not Phase.SYNCING or self._step > SYNC0:
+            events.append(self._queue(self._close_packet(), now, "CLOSE"))
+        events.append(self._set_phase(Phase.CLOSED))
+        return events
+
+    @property
+    def connected(self) -> bool:
+        return self.phase is Phase.CONNECTED
+
+    # ---- internals ---------------------------------------------------------------------------
+
+    def _set_phase(self, phase: Phase, detail: str = "") -> PhaseChanged:
+        self.phase = phase
+        return PhaseChanged(phase, detail)
+
+    def _queue(self, wire: bytes, now: float, name: str, keepalive: bool = False) -> CommandSent:
+        self._out += wire
+        self._last_sent = now
+        self.stats.commands_sent += 1
+        return CommandSent(wire, name, keepalive)
+
+    def _name_of(self, wire: bytes) -> str:
+        try:
+            from arosctl.protocol.command_table import lookup_number
+
+            return lookup_number(wire[3], handshake=self.phase is Phase.SYNCING).name
+        except Exception:
+            return f"CMD{wire[3]}"
+
+    def _close_packet(self) -> bytes:
+        return encode("CLOSE", 1) if self.options.aria_forms else encode("CLOSE")
+
+    def _send_sync(self, step: int, now: float) -> list[SessionEvent]:
+        self._step = step
+        self._attempts += 1
+        self._step_deadline = now + self.options.sync_timeout
+        return [self._queue(encode(("SYNC0", "SYNC1", "SYNC2")[step]), now, f"SYNC{step}")]
+
+    def _restart(self, now: float, why: str) -> list[SessionEvent]:
+        self.stats.restarts += 1
+        events: list[SessionEvent] = [SessionWarning(f"handshake restarted: {why}")]
+        if self._attempts >= self.options.max_attempts:
+            return events + self._fail(f"no complete handshake after {self._attempts} attempts")
+        return events + self._send_sync(SYNC0, now)
+
+    def _fail(self, reason: str) -> list[SessionEvent]:
+        self.phase = Phase.FAILED
+        return [ConnectFailed(reason, self._attempts, self._misses), PhaseChanged(Phase.FAILED, reason)]
+
+    def _on_parse_event(self, item: Packet | Junk, now: float) -> list[SessionEvent]:
+        if isinstance(item, Junk):
+            return [JunkReceived(item)]
+        decoded = decode_packet(item, self.model)
+        name = type(decoded).__name__
+        self.stats.packets_by_type[name] = self.stats.packets_by_type.get(name, 0) + 1
+        events: list[SessionEvent] = [PacketReceived(item, decoded)]
+        if self.phase is Phase.SYNCING:
+            events += self._on_sync_reply(item, decoded, now)
+        elif self.phase in (Phase.OPENING, Phase.CONNECTED):
+            events += self._on_session_packet(item, decoded, now)
+        return events
+
+    def _on_sync_reply(self, packet: Packet, decoded: Decoded, now: float) -> list[SessionEvent]:
+        ptype = packet.type
+        if ptype in STILL_OPEN_TYPES:
+            # A robot left open by an earlier client: CLOSE it (once per SIP) and start again.
+            events: list[SessionEvent] = []
+            if self._close_window_until is None:
+                self._close_window_until = now + self.options.still_open_window
+                events.append(SessionWarning("robot was left open by another client: closing it first"))
+            events.append(self._queue(self._close_packet(), now, "CLOSE"))
+            return events
+        if self._close_window_until is not None:
+            return []  # still inside the window; the restart happens on the tick
+        if ptype == RESET:
+            self.parser = PacketParser()
+            return self._restart(now, "controller reset (0xFF)")
+        if ptype != self._step:
+            return self._restart(now, f"reply type 0x{ptype:02X} to SYNC{self._step}")
+        if self._step < SYNC2:
+            return self._send_sync(self._step + 1, now)
+        assert isinstance(decoded, Sync2)
+        return self._on_identified(decoded, now)
+
+    def _on_identified(self, sync2: Sync2, now: float) -> list[SessionEvent]:
+        if self.options.model:
+            model, matched = get_model(self.options.model), True
+        else:
+            model, matched = model_for_subclass(sync2.subclass, self.options.default_model)
+        self.model = model
+        ident = Identified(sync2.name, sync2.robot_class, sync2.subclass, model, matched)
+        self.identity = ident
+        events: list[SessionEvent] = [ident]
+        if not matched:
+            events.append(SessionWarning(
+                f"unknown subclass {sync2.subclass!r}: using the {model.subclass} model (override with --model)"))
+        if not self.options.open_session:
+            events.append(self._set_phase(Phase.CLOSED, "identified (not opened)"))
+            return events
+        events.append(self._queue(encode("OPEN", 1) if self.options.aria_forms else encode("OPEN"), now, "OPEN"))
+        self._opened_at = now
+        self._last_sip_at = now
+        if self.options.request_config:
+            events.append(self._set_phase(Phase.OPENING))
+            events += self._request_config(now)
+        else:
+            events.append(self._set_phase(Phase.CONNECTED))
+        return events
+
+    def _request_config(self, now: float) -> list[SessionEvent]:
+        self._config_next = now + self.options.config_retry
+        return [self._queue(encode("CONFIG", 1) if self.options.aria_forms else encode("CONFIG"), now, "CONFIG")]
+
+    def _on_session_packet(self, packet: Packet, decoded: Decoded, now: float) -> list[SessionEvent]:
+        ptype = packet.type
+        if ptype in (RESET, RESET_WITH_DATA):
+            self.phase = Phase.LOST
+            return [LinkLost("the robot's controller reset"), PhaseChanged(Phase.LOST, "controller reset")]
+        events: list[SessionEvent] = []
+        if ptype in SIP_TYPES and isinstance(decoded, Sip):
+            self.stats.sips += 1
+            self._last_sip_at = now
+            self.last_sip = decoded
+        elif ptype == CONFIG_TYPE and isinstance(decoded, Config):
+            self.config = decoded
+            events.append(ConfigReceived(decoded))
+            if self.phase is Phase.OPENING:
+                events.append(self._set_phase(Phase.CONNECTED))
+        return events
+
+    def _tick_syncing(self, now: float) -> list[SessionEvent]:
+        if self._close_window_until is not None:
+            if now < self._close_window_until:
+                return []
+            self._close_window_until = None
+            return self._restart(now, "closed a robot that was left open")
+        if now < self._step_deadline:
+            return []
+        self._misses += 1
+        o = self.options
+        if (self._misses > o.max_misses and self._misses >= self._attempts) or self._misses > 2 * o.max_misses:
+            return self._fail(f"no answer to SYNC{self._step} ({self._misses} attempts unanswered)")
+        events: list[SessionEvent] = []
+        if self._misses > 3:
+            # ARIA: "dislodge" a robot that is connected but not open.
+            events.append(self._queue(encode("OPEN", 1), now, "OPEN"))
+        return events + self._send_sync(SYNC0, now)
+
+    def _tick_opening(self, now: float) -> list[SessionEvent]:
+        if now >= self._opened_at + self.options.config_timeout:
+            return [SessionWarning("no CONFIG packet from the robot; using the model's defaults"),
+                    self._set_phase(Phase.CONNECTED)]
+        if now >= self._config_next:
+            return self._request_config(now)
+        return []
+
+    def _tick_connected(self, now: float) -> list[SessionEvent]:
+        if now - self._last_sip_at >= self.options.link_timeout:
+            self.phase = Phase.LOST
+            reason = f"no SIP from the robot for {now - self._last_sip_at:.1f} s"
+            return [LinkLost(reason), PhaseChanged(Phase.LOST, reason)]
+        if now - self._last_sent >= self.options.keepalive:
+            self.stats.pulses_sent += 1
+            return [self._queue(encode("PULSE"), now, "PULSE", keepalive=True)]
+        return []
+
+
+def commands_of(events: Sequence[SessionEvent]) -> list[str]:
+    """The names of the commands among `events` (for tests and logs)."""
+    return [e.name for e in events if isinstance(e, CommandSent)]

@@ -1,0 +1,80 @@
+"""Open the link a `--port` names and bring up a `Robot` session on it, saying what happened."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from arosctl.capture import CaptureWriter
+from arosctl.errors import NoSync
+from arosctl.links.base import Link, LinkClosed
+from arosctl.links.resolve import BAUD_RATES, PortSpec, open_link, parse_baud, parse_port
+from arosctl.protocol.commands import encode
+from arosctl.protocol.packet import Packet, PacketParser
+from arosctl.protocol.session import SessionOptions
+from arosctl.runtime.robot import Robot
+
+
+@dataclass
+class ConnectSettings:
+    port: str | None = None
+    baud: str | int | None = 9600
+    timeout: float = 5.0
+    model: str | None = None
+    capture: str | None = None
+    open_session: bool = True
+    link_timeout: float = 2.0
+    keepalive: float = 0.4
+
+
+def open_port(settings: ConnectSettings, say: Callable[[str], None]) -> tuple[Link, PortSpec]:
+    spec = parse_port(settings.port)
+    baud = parse_baud(settings.baud)
+    link = open_link(spec, baud or 9600)
+    say(f"arosctl: link {link.description}" + (" (auto-detected)" if spec.kind == "auto" else ""))
+    if baud is None:
+        if link.kind == "serial":
+            rate = find_baud(link)
+            if rate is None:
+                link.close()
+                raise NoSync("no robot echoed SYNC0 at any baud rate", "is the robot on? is the cable right?")
+            say(f"arosctl: robot answers at {rate} baud")
+        else:
+            say("arosctl: --baud auto: not a serial line, ignored")
+    return link, spec
+
+
+def find_baud(link: Link, per_rate: float = 0.3) -> int | None:
+    """Try each baud rate of PROTOCOL.md §1.1 until SYNC0 is echoed (or a SIP shows an open robot)."""
+    for rate in BAUD_RATES:
+        link.set_baud(rate)
+        link.discard_input()
+        parser = PacketParser()
+        link.write(encode("SYNC0"))
+        import time
+
+        end = time.monotonic() + per_rate
+        while time.monotonic() < end:
+            try:
+                data = link.read(256, end - time.monotonic())
+            except LinkClosed:
+                return None
+            for item in parser.feed(data):
+                if isinstance(item, Packet) and (item.type == 0 or 0x30 <= item.type <= 0x3F):
+                    return rate
+    return None
+
+
+def start_robot(settings: ConnectSettings, say: Callable[[str], None]) -> Robot:
+    """Open, handshake, OPEN and CONFIG; the caller owns the returned Robot (use it in `with`)."""
+    link, _spec = open_port(settings, say)
+    capture = CaptureWriter(settings.capture, header=f"link {link.description}") if settings.capture else None
+    options = SessionOptions(open_session=settings.open_session, model=settings.model,
+                             link_timeout=settings.link_timeout, keepalive=settings.keepalive)
+    robot = Robot(link, options, capture=capture, on_message=lambda m: say(f"arosctl: {m}"))
+    try:
+        robot.connect(timeout=settings.timeout)
+    except BaseException:
+        robot.close()
+        raise
+    return robot

@@ -1,0 +1,367 @@
+"""`Robot`: one live session over a link — the I/O thread, keep-alive, listeners and safe close.
+
+The protocol work is all in `ClientSession`; this class only moves bytes and time to and from
+it. One thread ("arosctl-io") reads the link, feeds the session, runs its timers (so keep-alive
+PULSEs never lapse, whatever the caller is doing) and fans every event out to the listeners
+(capture writer, printers, the shell). Commands from the caller's thread are written at once,
+under the same lock, so nothing is reordered and command-to-wire latency stays small.
+
+`with Robot(...) as robot:` guarantees the safe close on every way out — normal return,
+exception, Ctrl-C, SIGTERM/SIGHUP (see `signals.py`) and a lost link: VEL 0 and RVEL 0,
+ENABLE 0 if this session enabled the motors, CLOSE, then the port is closed.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+from arosctl.capture import CaptureWriter
+from arosctl.errors import LinkLost, NoSync, RobotRefused
+from arosctl.links.base import Link, LinkClosed
+from arosctl.protocol import session as s
+from arosctl.protocol.commands import ArgValue, encode
+from arosctl.protocol.config_packet import Config
+from arosctl.protocol.models import RobotModel
+from arosctl.protocol.odometry import Odometry, Pose
+from arosctl.protocol.packet import Packet
+from arosctl.protocol.sip import Sip
+
+Listener = Callable[["RobotEvent"], None]
+SERIAL_COMMAND_GAP = 0.004  # the AROS manual: at most one command every 3–5 ms
+
+
+@dataclass(frozen=True)
+class RobotEvent:
+    """A session event with the wall-clock time it happened."""
+
+    t: float
+    event: s.SessionEvent
+
+
+@dataclass
+class LinkStats:
+    packets_by_type: dict[str, int] = field(default_factory=dict)
+    checksum_failures: int = 0
+    junk_bytes: int = 0
+    resyncs: int = 0
+    sips: int = 0
+    sip_rate_hz: float = 0.0
+    commands_sent: int = 0
+    pulses_sent: int = 0
+    bytes_in: int = 0
+    bytes_out: int = 0
+
+
+class Robot:
+    def __init__(self, link: Link, options: s.SessionOptions | None = None, *,
+                 capture: CaptureWriter | None = None, on_message: Callable[[str], None] | None = None,
+                 clock: Callable[[], float] = time.monotonic, wall: Callable[[], float] = time.time) -> None:
+        self.link = link
+        self.session = s.ClientSession(options)
+        self.capture = capture
+        self._say = on_message or (lambda _m: None)
+        self._clock, self._wall = clock, wall
+        self._lock = threading.RLock()
+        self._changed = threading.Condition(self._lock)
+        self._listeners: list[Listener] = []
+        self._thread: threading.Thread | None = None
+        self._stop = threading.Event()
+        self._lost: str | None = None
+        self._closed = False
+        self._sip_times: deque[float] = deque(maxlen=50)
+        self._bytes_in = self._bytes_out = 0
+        self.odometry: Odometry | None = None
+        self.sip_count = 0
+        self.last_sip_time = 0.0
+
+    # ---- lifecycle -----------------------------------------------------------------------
+
+    def __enter__(self) -> Robot:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def connect(self, timeout: float = 5.0) -> s.Identified:
+        """Handshake (and OPEN + CONFIG unless the options say not); raises `NoSync`."""
+        self.link.discard_input()  # packets a previous client left waiting (ARIA: drained)
+        with self._lock:
+            events = self.session.start(self._clock())
+            self._write_events(events)
+        self._dispatch(events)
+        self._thread = threading.Thread(target=self._run, name="arosctl-io", daemon=True)
+        self._thread.start()
+        deadline = self._clock() + timeout
+        with self._changed:
+            while self.session.phase in (s.Phase.SYNCING, s.Phase.OPENING, s.Phase.IDLE):
+                if self._lost is not None:
+                    raise NoSync(f"no robot answered: {self._lost}", _no_sync_hint(self.link))
+                left = deadline - self._clock()
+                if left <= 0:
+                    break
+                self._changed.wait(min(left, 0.1))
+            phase = self.session.phase
+        if phase is s.Phase.FAILED or phase in (s.Phase.SYNCING, s.Phase.IDLE):
+            self._halt_thread()
+            raise NoSync(f"no robot answered the handshake on {self.link.description} within {timeout:g} s",
+                         _no_sync_hint(self.link))
+        ident = self.session.identity
+        assert ident is not None
+        return ident
+
+    def close(self) -> None:
+        """The safe close; idempotent, never raises for a dead link."""
+        if self._closed:
+            return
+        self._closed = True
+        with _signals_blocked():
+            try:
+                with self._lock:
+                    events = self.session.close(self._clock())
+                    self._write_events(events)
+                self._dispatch(events)
+            except LinkClosed:
+                pass
+            finally:
+                self._halt_thread()
+                try:
+                    self.link.close()
+                finally:
+                    if self.capture:
+                        self.capture.close()
+
+    def _halt_thread(self) -> None:
+        self._stop.set()
+        if self._thread is not None and self._thread is not threading.current_thread():
+            self._thread.join(timeout=2.0)
+
+    # ---- commands --------------------------------------------------------------------------
+
+    def send(self, command: str | int, *args: ArgValue) -> bytes:
+        """Encode (validated) and send one command; returns the bytes written."""
+        wire = encode(command, *args)
+        self.send_packet(wire)
+        return wire
+
+    def send_packet(self, wire: bytes) -> None:
+        self._check_alive()
+        with self._lock:
+            try:
+                events = self.session.send_command(wire, self._clock())
+                self._write_events(events)
+            except LinkClosed as exc:
+                self._mark_lost(str(exc))
+                raise LinkLost(str(exc)) from None
+        self._dispatch(events)
+
+    def stop(self) -> None:
+        self.send("VEL", 0)
+        self.send("RVEL", 0)
+
+    def enable_motors(self, timeout: float = 1.0) -> None:
+        """ENABLE 1, then wait for a SIP showing the motors on; `RobotRefused` if they stay off."""
+        self.send("ENABLE", 1)
+        try:
+            self.wait_for_sip(lambda sip: sip.motors_enabled, timeout)
+        except TimeoutError:
+            sip = self.latest_sip
+            why = "the e-stop is pressed" if sip is not None and sip.estop else "the motors stayed disabled"
+            raise RobotRefused(f"cannot enable the motors: {why}",
+                               "release the e-stop / check the motor power switch") from None
+
+    # ---- state -----------------------------------------------------------------------------
+
+    @property
+    def identity(self) -> s.Identified | None:
+        return self.session.identity
+
+    @property
+    def config(self) -> Config | None:
+        return self.session.config
+
+    @property
+    def model(self) -> RobotModel:
+        return self.session.model
+
+    @property
+    def latest_sip(self) -> Sip | None:
+        return self.session.last_sip
+
+    @property
+    def pose(self) -> Pose | None:
+        return self.odometry.pose if self.odometry else None
+
+    @property
+    def lost(self) -> str | None:
+        return self._lost
+
+    def stats(self) -> LinkStats:
+        with self._lock:
+            p = self.session.parser.stats
+            st = self.session.stats
+            times = list(self._sip_times)
+            rate = (len(times) - 1) / (times[-1] - times[0]) if len(times) > 2 and times[-1] > times[0] else 0.0
+            return LinkStats(dict(st.packets_by_type), p.checksum_failures, p.junk_bytes, p.resyncs, st.sips, rate,
+                             st.commands_sent, st.pulses_sent, self._bytes_in, self._bytes_out)
+
+    def add_listener(self, listener: Listener) -> Callable[[], None]:
+        with self._lock:
+            self._listeners.append(listener)
+
+        def remove() -> None:
+            with self._lock:
+                if listener in self._listeners:
+                    self._listeners.remove(listener)
+
+        return remove
+
+    def wait_for_sip(self, predicate: Callable[[Sip], bool] | None = None, timeout: float = 2.0,
+                     *, newer_than: int | None = None) -> Sip:
+        """Block until a SIP (newer than the count given, and matching `predicate`) arrives."""
+        deadline = self._clock() + timeout
+        seen = self.sip_count if newer_than is None else newer_than
+        with self._changed:
+            while True:
+                self._check_alive()
+                sip = self.session.last_sip
+                if sip is not None and self.sip_count > seen and (predicate is None or predicate(sip)):
+                    return sip
+                left = deadline - self._clock()
+                if left <= 0:
+                    raise TimeoutError("no matching SIP in time")
+                self._changed.wait(min(left, 0.1))
+
+    def wait_closed_or_lost(self, timeout: float) -> bool:
+        with self._changed:
+            end = self._clock() + timeout
+            while self._lost is None:
+                left = end - self._clock()
+                if left <= 0:
+                    return False
+                self._changed.wait(left)
+            return True
+
+    def _check_alive(self) -> None:
+        if self._lost is not None:
+            raise LinkLost(f"link lost: {self._lost}", "check the cable / that the robot is powered")
+        if self._closed:
+            raise LinkLost("the session is closed")
+
+    # ---- the I/O thread --------------------------------------------------------------------
+
+    def _run(self) -> None:
+        while not self._stop.is_set():
+            with self._lock:
+                deadline = self.session.next_deadline()
+            now = self._clock()
+            wait = 0.05 if deadline is None else min(max(deadline - now, 0.0), 0.05)
+            try:
+                data = self.link.read(4096, wait)
+            except LinkClosed as exc:
+                if not self._stop.is_set():
+                    self._mark_lost(str(exc))
+                return
+            except Exception as exc:  # a transport bug must not leave the robot without keep-alive
+                if not self._stop.is_set():
+                    self._mark_lost(f"read failed: {exc}")
+                return
+            if self._stop.is_set():
+                return
+            with self._lock:
+                now = self._clock()
+                events: list[s.SessionEvent] = []
+                if data:
+                    self._bytes_in += len(data)
+                    events += self.session.receive_data(data, now)
+                events += self.session.tick(now)
+                try:
+                    self._write_events(events)
+                except LinkClosed as exc:
+                    self._mark_lost(str(exc))
+                    return
+            self._dispatch(events)
+
+    def _write_events(self, events: list[s.SessionEvent]) -> None:
+        """Write what the session queued, packet by packet (paced on serial lines)."""
+        sent = [e for e in events if isinstance(e, s.CommandSent)]
+        self.session.data_to_send()  # the same bytes as `sent`, drained
+        for i, e in enumerate(sent):
+            if i and self.link.kind == "serial":
+                time.sleep(SERIAL_COMMAND_GAP)
+            self.link.write(e.wire)
+            self._bytes_out += len(e.wire)
+            if self.capture:
+                self.capture.write(self._wall(), "tx", e.wire)
+
+    def _dispatch(self, events: list[s.SessionEvent]) -> None:
+        if not events:
+            return
+        t = self._wall()
+        with self._changed:
+            for e in events:
+                if isinstance(e, s.PacketReceived):
+                    if self.capture:
+                        self.capture.write(t, "rx", e.packet.wire)
+                    if isinstance(e.decoded, Sip):
+                        self.sip_count += 1
+                        self.last_sip_time = t
+                        self._sip_times.append(self._clock())
+                        if self.odometry is not None:
+                            self.odometry.update(e.decoded.raw)
+                elif isinstance(e, s.JunkReceived):
+                    if self.capture:
+                        self.capture.write_item(t, "rx", e.junk)
+                elif isinstance(e, s.Identified):
+                    self.odometry = Odometry(e.model)
+                elif isinstance(e, s.LinkLost):
+                    self._lost = e.reason
+                elif isinstance(e, s.SessionWarning):
+                    self._say(f"warning: {e.message}")
+            listeners = list(self._listeners)
+            self._changed.notify_all()
+        for listener in listeners:
+            for e in events:
+                try:
+                    listener(RobotEvent(t, e))
+                except Exception as exc:  # a broken printer must not stop the session
+                    self._say(f"warning: a listener failed: {exc}")
+
+    def _mark_lost(self, reason: str) -> None:
+        with self._changed:
+            if self._lost is None:
+                self._lost = reason
+                self.session.phase = s.Phase.LOST if self.session.phase is not s.Phase.CLOSED else s.Phase.CLOSED
+            self._changed.notify_all()
+        self._dispatch([s.LinkLost(reason)])
+
+
+def _no_sync_hint(link: Link) -> str:
+    if link.kind == "serial":
+        return "is the robot on? right baud (--baud, or --baud auto)? another client attached?"
+    return "is the simulator or bridge running and serving a robot on that port?"
+
+
+class _signals_blocked:
+    """Hold SIGINT/SIGTERM/SIGHUP while the close sequence goes out, so it is never cut short."""
+
+    def __enter__(self) -> None:
+        import signal
+
+        self._old: set[int] | None = None
+        if threading.current_thread() is threading.main_thread():
+            held = {signal.SIGINT, signal.SIGTERM, signal.SIGHUP}
+            self._old = {int(x) for x in signal.pthread_sigmask(signal.SIG_BLOCK, held)}
+
+    def __exit__(self, *exc: object) -> None:
+        import signal
+
+        if self._old is not None:
+            signal.pthread_sigmask(signal.SIG_SETMASK, self._old)
+
+
+def packets_of(events: list[RobotEvent]) -> list[Packet]:
+    return [e.event.packet for e in events if isinstance(e.event, s.PacketReceived)]

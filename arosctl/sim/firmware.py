@@ -1,0 +1,576 @@
+"""The simulated robot's firmware as a sans-IO server state machine: bytes in, bytes out, time in.
+
+Feed received bytes with `receive_data(data, now)`, call `advance(now)` no later than
+`next_deadline()`, and write what `data_to_send()` returns. `now` is simulation time in seconds
+(the servers scale wall time by `--speed`). Log lines for the operator collect in `log`.
+
+What it does, compared with AMRISim (PROTOCOL.md §9):
+
+* handshake SYNC0 → SYNC1 → SYNC2 strictly in order (a SYNC0 always restarts it), SYNC2 reply
+  with the robot's name, class `Pioneer` and the model's subclass; no SIPs until OPEN;
+* after OPEN one SIP per SIP cycle, type 0x33 while moving and 0x32 when still (AMRISim: always
+  0x32), CONTROL carrying the heading set-point; ENCODER and IO streams after the SIP, SIMSTAT
+  before it;
+* sonar fired one disc per array per sonar cycle in the POLLING sequence; a SIP carries only the
+  readings taken since the previous SIP, in firing order;
+* **the watchdog is enforced**: no command for WATCHDOG ms and the wheels stop (the set-points are
+  kept; the next command lets motion resume, as the manuals describe);
+* RESET and MAINTENANCE reset the controller (a 0xFF packet, back to waiting for SYNC0) instead
+  of aborting; unknown or malformed packets are counted and ignored.
+"""
+
+from __future__ import annotations
+
+import math
+import random
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from arosctl.protocol import server_packets as sp
+from arosctl.protocol.command_table import CommandSpec, lookup_number
+from arosctl.protocol.commands import decode_argument
+from arosctl.protocol.config_packet import Config, encode_config
+from arosctl.protocol.errors import UnknownCommand
+from arosctl.protocol.models import RobotModel
+from arosctl.protocol.packet import Packet, PacketParser, frame
+from arosctl.protocol.sip import (
+    FLAG_ESTOP,
+    FLAG_MOTORS,
+    SIP_MOVING,
+    SIP_STOPPED,
+    STALL_LEFT,
+    STALL_RIGHT,
+    TEMPERATURE_NONE,
+    SipRaw,
+    encode_sip,
+)
+from arosctl.sim.physics import STEP_S, DiffDrive, Limits, wrap_pi
+from arosctl.sim.world import World
+
+SIP_CYCLE_S = 0.1
+WATCHDOG_S = 2.0
+SONAR_CYCLE_MS = 40
+SONAR_MIN_MM, SONAR_MAX_MM = 100.0, 5000.0
+TICKS_PER_MM = 66.0
+RESET_PACKET = frame(b"\xff")
+DEFAULT_NAME = "arosctl-sim"
+SERIAL = "SIM"  # ARIA recognises a simulator by this serial number
+MAX_SIP_READINGS = 48  # keeps a SIP's byte count below 200
+
+
+@dataclass
+class SimOptions:
+    name: str = DEFAULT_NAME
+    close_link_on_close: bool = True  # AMRISim closes a TCP connection on CLOSE
+    sonar_noise_mm: float = 2.0
+    trans_max: float | None = None
+    rot_max_deg: float | None = None
+
+
+class SimFirmware:
+    def __init__(self, model: RobotModel, world: World, *, start: tuple[float, float, float] = (0.0, 0.0, 0.0),
+                 now: float = 0.0, seed: int | None = None, options: SimOptions | None = None) -> None:
+        self.model, self.world = model, world
+        self.options = options or SimOptions()
+        self.start_pose = start
+        self.rng = random.Random(seed)
+        limits = Limits(
+            trans_max=float(self.options.trans_max or model.max_vel_mm_s),
+            trans_accel=300.0, trans_decel=300.0,
+            rot_max=math.radians(self.options.rot_max_deg or min(model.max_rvel_deg_s, 300)),
+            rot_accel=math.radians(100.0), rot_decel=math.radians(100.0),
+        )
+        self.drive = DiffDrive(limits, start[0], start[1], math.radians(start[2]))
+        self.radius = max(model.width_mm, model.length_mm) / 2.0
+        self.log: list[str] = []
+        self.on_exit: Callable[[int], None] | None = None
+        self.said: list[bytes] = []
+        self.bad_packets = 0
+        self.unknown_commands = 0
+        self.estop_button = False  # the red STOP button on the robot (tests and --estop press it)
+        self._t = now
+        self._next_sip = now
+        self._out = bytearray()
+        self._parser = PacketParser()
+        self._battery_dv = 250.0 if model.subclass.startswith("powerbot") else 130.0
+        self._battest = 0
+        self._digout = 0xFF
+        self._reset_session()
+        self._arrays = self._default_sequences()
+
+    # ---- the driver's interface -----------------------------------------------------------------
+
+    def receive_data(self, data: bytes, now: float) -> None:
+        self.advance(now)
+        for item in self._parser.feed(data):
+            if isinstance(item, Packet):
+                self._on_packet(item)
+            else:
+                self.bad_packets += 1
+
+    def data_to_send(self) -> bytes:
+        data = bytes(self._out)
+        self._out.clear()
+        return data
+
+    def next_deadline(self) -> float | None:
+        return self._next_sip if self.is_open else None
+
+    def advance(self, now: float) -> None:
+        """Run physics, sonar and the SIP timer up to `now`."""
+        if not self.is_open and not self.drive.moving and now - self._t > 1.0:
+            self._t = now - STEP_S  # nothing happens to an idle, closed robot: skip ahead
+        while self._t + STEP_S <= now + 1e-9:
+            self._t += STEP_S
+            self._step(STEP_S)
+            if self.is_open and self._t + 1e-9 >= self._next_sip:
+                self._emit_cycle()
+                self._next_sip += SIP_CYCLE_S
+                if self._next_sip < self._t:  # fell behind (a paused process): don't burst
+                    self._next_sip = self._t + SIP_CYCLE_S
+
+    def client_gone(self) -> None:
+        """The connection dropped without CLOSE: the next client starts a fresh handshake."""
+        if self.is_open:
+            self.log.append("client left without CLOSE; robot stopped, session reset")
+        self.drive.stop()
+        self._reset_session()
+
+    @property
+    def is_open(self) -> bool:
+        return self._phase == "open"
+
+    @property
+    def pose(self) -> tuple[float, float, float]:
+        """True pose: x mm, y mm, th deg."""
+        return self.drive.x, self.drive.y, math.degrees(self.drive.th)
+
+    # ---- state ----------------------------------------------------------------------------------
+
+    def _reset_session(self) -> None:
+        self._phase = "sync"
+        self._sync_step = 0
+        self._next_sip = self._t
+        self.motors = False
+        self._estop = False
+        self._last_command = self._t
+        self._watchdog_tripped = False
+        self._encoder_stream = self._io_stream = self._simstat_stream = False
+        self._pending_readings: dict[int, int] = {}
+        self._sonar_on = [True, True, True, True]
+        self._bumpstall = 0
+        self.sonar_cycle_ms = SONAR_CYCLE_MS
+        self._next_fire = self._t
+        self._sonar_cursor = [0, 0, 0, 0]
+        self.watchdog_s = WATCHDOG_S
+        self._vel2 = False
+        self.closed_by_client = False
+
+    def _default_sequences(self) -> list[list[int]]:
+        arrays: list[list[int]] = [[], [], [], []]
+        for pose in self.model.sonar_poses[: self.model.sonar_num]:
+            if (pose.x_mm, pose.y_mm, pose.heading_deg) == (0.0, 0.0, -180.0):
+                continue  # a placeholder in the parameter file, not a transducer
+            arrays[min(pose.index // 8, 3)].append(pose.index)
+        return arrays
+
+    # ---- packets --------------------------------------------------------------------------------
+
+    def _send(self, wire: bytes) -> None:
+        self._out += wire
+
+    def _on_packet(self, packet: Packet) -> None:
+        number = packet.type
+        if self._phase == "sync":
+            self._on_sync(number)
+            return
+        try:
+            spec = lookup_number(number, handshake=False)
+        except UnknownCommand:
+            self.unknown_commands += 1
+            self.log.append(f"ignored unknown command {number}")
+            self._touch_watchdog()
+            return
+        self._touch_watchdog()
+        handler = _HANDLERS.get(spec.name)
+        if handler is None:
+            self.log.append(f"accepted {spec.name} (not simulated)")
+            return
+        handler(self, spec, decode_argument(spec, packet.payload), packet.payload)
+
+    def _on_sync(self, number: int) -> None:
+        if number == 0:
+            self._sync_step = 1
+            self._send(frame(b"\x00"))
+        elif number == 1 and self._sync_step == 1:
+            self._sync_step = 2
+            self._send(frame(b"\x01"))
+        elif number == 2 and self._sync_step == 2:
+            self._sync_step = 0
+            self._phase = "ready"
+            self._last_command = self._t
+            self._send(sp.encode_sync2(self.options.name, self.model.robot_class, self.model.subclass))
+            self.log.append("handshake complete")
+        # anything else before the handshake is ignored, as on the real controller
+
+    def _touch_watchdog(self) -> None:
+        self._last_command = self._t
+        if self._watchdog_tripped:
+            self._watchdog_tripped = False
+            self.log.append("watchdog: command received, motion may resume")
+
+    # ---- per step and per SIP cycle -------------------------------------------------------------
+
+    def _step(self, dt: float) -> None:
+        if self.is_open and not self._watchdog_tripped and self._t - self._last_command > self.watchdog_s:
+            self._watchdog_tripped = True
+            self.log.append(f"watchdog: no command for {self.watchdog_s:.1f} s, wheels stopped")
+        halted = not self.motors or self._watchdog_tripped
+        self.drive.step(dt, self.world, self.radius, halted=halted, estop=self._estop)
+        if self._estop and not self.drive.moving:
+            self._estop = False
+        used = 0.05 if self.motors else 0.01  # decivolts per minute
+        self._battery_dv = max(110.0, self._battery_dv - used * dt / 60.0 * 10)
+        if self.is_open:
+            while self._t + 1e-9 >= self._next_fire:
+                self._fire_sonar()
+                self._next_fire += self.sonar_cycle_ms / 1000.0
+
+    def _fire_sonar(self) -> None:
+        for a, seq in enumerate(self._arrays):
+            if not seq or not self._sonar_on[a]:
+                continue
+            index = seq[self._sonar_cursor[a] % len(seq)]
+            self._sonar_cursor[a] += 1
+            self._pending_readings.pop(index, None)
+            self._pending_readings[index] = self._range_units(index)
+
+    def _range_units(self, index: int) -> int:
+        pose = self.model.sonar_poses[index]
+        d = self.drive
+        c, s = math.cos(d.th), math.sin(d.th)
+        x = d.x + pose.x_mm * c - pose.y_mm * s
+        y = d.y + pose.x_mm * s + pose.y_mm * c
+        found = self.world.sonar_range(x, y, d.th + math.radians(pose.heading_deg), SONAR_MAX_MM)
+        mm = SONAR_MAX_MM if found is None else found + self.rng.gauss(0.0, self.options.sonar_noise_mm)
+        mm = max(SONAR_MIN_MM, min(SONAR_MAX_MM, mm))
+        return round(mm / self.model.range_conv)
+
+    def _emit_cycle(self) -> None:
+        if self._simstat_stream:
+            self._send(self._simstat())
+        self._send(self._sip())
+        if self._encoder_stream:
+            self._send(self._encoder())
+        if self._io_stream:
+            self._send(self._io())
+
+    def _sip(self) -> bytes:
+        m, d = self.model, self.drive
+        half_diff = d.w / m.diff_conv  # (R − L)/2 in mm/s
+        left, right = d.v - half_diff, d.v + half_diff
+        per_unit = 2 * math.pi / m.angle_units_per_rev
+        half_rev = m.angle_units_per_rev // 2
+        th_units = round(d.odo_th / per_unit)
+        th_units = (th_units + half_rev) % m.angle_units_per_rev - half_rev
+        control = th_units
+        if d.rot_mode == "head":
+            control = (round(d.head_goal / per_unit) + half_rev) % m.angle_units_per_rev - half_rev
+        stall = 0
+        if d.stalled:
+            stall |= STALL_LEFT | STALL_RIGHT
+            if d.bump_front and m.front_bumpers:
+                stall |= ((1 << m.num_front_bumpers) - 1) << 9
+            if d.bump_rear and m.rear_bumpers:
+                stall |= ((1 << m.num_rear_bumpers) - 1) << 1
+        flags = FLAG_MOTORS if self.motors else 0
+        for a, seq in enumerate(self._arrays):
+            if seq and self._sonar_on[a]:
+                flags |= 1 << (a + 1)
+        if self.estop_button:
+            flags |= FLAG_ESTOP
+        readings = tuple(self._pending_readings.items())[:MAX_SIP_READINGS]
+        self._pending_readings.clear()
+        battery = self._battest or round(self._battery_dv)
+        raw = SipRaw(
+            type=SIP_MOVING if d.moving else SIP_STOPPED,
+            x_raw=round(d.odo_x / m.dist_conv) & 0xFFFF,
+            y_raw=round(d.odo_y / m.dist_conv) & 0xFFFF,
+            th_raw=th_units,
+            lvel_raw=_s16(left / m.vel_conv),
+            rvel_raw=_s16(right / m.vel_conv),
+            battery_raw=min(255, battery),
+            stall_bumpers=stall,
+            control_raw=control,
+            flags=flags,
+            compass_raw=0,
+            sonar_count=len(readings),
+            sonar_raw=readings,
+            grip_state=0, anport=0, analog=0, digin=0xFF, digout=self._digout,
+            battery_x10=battery, charge_state=0,
+            rotvel_x10=_s16(math.degrees(d.w) * 10), fault_flags=0, latvel=0,
+            temperature=TEMPERATURE_NONE, state_of_charge=0,
+        )
+        return encode_sip(raw)
+
+    def _encoder(self) -> bytes:
+        d = self.drive
+        return sp.encode_encoder(_s32(d.travelled_left * TICKS_PER_MM), _s32(d.travelled_right * TICKS_PER_MM))
+
+    def _io(self) -> bytes:
+        return sp.encode_io((0xFF, 0xFF, 0xFF, 0xFF), (self._digout,), (0, 0, 0, 0, 0))
+
+    def _simstat(self) -> bytes:
+        d = self.drive
+        ms = int(SIP_CYCLE_S * 1000)
+        stat = sp.SimStat(0, ms, ms, ms, round(d.x), round(d.y), 0, round(math.degrees(d.th)),
+                          0, 0, 0, -1, 0, 0, 0)
+        return sp.encode_simstat(stat)
+
+    def config(self) -> Config:
+        m, lim = self.model, self.drive.limits
+        return Config(
+            robot_type=m.robot_class, subtype=m.subclass, serial=SERIAL, rotveltop_deg_s=m.max_rvel_deg_s,
+            transveltop_mm_s=m.max_vel_mm_s, rotacctop_deg_s2=300, transacctop_mm_s2=1000, pwmmax=400,
+            name=self.options.name, sipcycle_ms=int(SIP_CYCLE_S * 1000), hasgripper=0,
+            frontsonar=1 if m.sonar_num else 0, rearsonar=1 if m.sonar_num > 8 else 0, lowbattery_dv=110,
+            watchdog_ms=int(self.watchdog_s * 1000), rotvelmax_deg_s=round(math.degrees(lim.rot_max)),
+            transvelmax_mm_s=int(lim.trans_max), rotaccel_deg_s2=round(math.degrees(lim.rot_accel)),
+            rotdecel_deg_s2=round(math.degrees(lim.rot_decel)), transaccel_mm_s2=int(lim.trans_accel),
+            transdecel_mm_s2=int(lim.trans_decel),
+            frontbumps=m.num_front_bumpers if m.front_bumpers else 0,
+            rearbumps=m.num_rear_bumpers if m.rear_bumpers else 0,
+            sonarcycle_ms=self.sonar_cycle_ms, autobaud=0, ticksmm=int(TICKS_PER_MM), shutdownvolts_dv=105,
+            firmware_version="arosctl-sim",
+        )
+
+    # ---- command handlers (one per command; see _HANDLERS) --------------------------------------
+
+    def _motion_allowed(self) -> bool:
+        return not self._estop
+
+    def h_open(self, spec: CommandSpec, arg: object, payload: bytes) -> None:
+        if self._phase == "ready":
+            self._phase = "open"
+            self._next_sip = self._t
+            self._next_fire = self._t
+            self.log.append("OPEN: servers started")
+
+    def h_close(self, spec: CommandSpec, arg: object, payload: bytes) -> None:
+        self.log.append("CLOSE: session ended")
+        self.motors = False
+        self.drive.stop()
+        self._reset_session()
+        self.closed_by_client = True
+
+    def h_pulse(self, spec: CommandSpec, arg: object, payload: bytes) -> None:
+        pass
+
+    def h_enable(self, spec: CommandSpec, arg: object, payload: bytes) -> None:
+        self.motors = arg == 1
+        self.drive.stop()
+        self.log.append(f"motors {'enabled' if self.motors else 'disabled'}")
+
+    def h_vel(self, spec: CommandSpec, arg: object, payload: bytes) -> None:
+        if isinstance(arg, int) and self._motion_allowed():
+            self._cancel_vel2()
+            self.drive.set_velocity(float(arg))
+
+    def h_rvel(self, spec: CommandSpec, arg: object, payload: bytes) -> None:
+        if isinstance(arg, int) and self._motion_allowed():
+            self._cancel_vel2()
+            self.drive.set_rotation(math.radians(arg))
+
+    def h_move(self, spec: CommandSpec, arg: object, payload: bytes) -> None:
+        if isinstance(arg, int) and self._motion_allowed():
+            self._cancel_vel2()
+            self.drive.move(float(arg))
+
+    def h_head(self, spec: CommandSpec, arg: object, payload: bytes) -> None:
+        if isinstance(arg, int) and self._motion_allowed():
+            self._cancel_vel2()
+            self.drive.head_to(math.radians(arg))
+
+    def h_dhead(self, spec: CommandSpec, arg: object, payload: bytes) -> None:
+        if isinstance(arg, int) and self._motion_allowed():
+            self._cancel_vel2()
+            self.drive.head_to(self.drive.odo_th + math.radians(arg))
+
+    def h_dchead(self, spec: CommandSpec, arg: object, payload: bytes) -> None:
+        if isinstance(arg, int) and self._motion_allowed():
+            base = self.drive.head_goal if self.drive.rot_mode == "head" else self.drive.odo_th
+            self._cancel_vel2()
+            self.drive.head_to(base + math.radians(arg))
+
+    def h_vel2(self, spec: CommandSpec, arg: object, payload: bytes) -> None:
+        if isinstance(arg, list) and self._motion_allowed():
+            left, right = (v * self.model.vel2_divisor for v in arg)
+            self.drive.set_velocity((left + right) / 2)
+            self.drive.set_rotation((right - left) / 2 * self.model.diff_conv)
+            self._vel2 = True
+
+    def _cancel_vel2(self) -> None:
+        if self._vel2:
+            self._vel2 = False
+            self.drive.stop()
+
+    def h_stop(self, spec: CommandSpec, arg: object, payload: bytes) -> None:
+        self.drive.stop()
+
+    def h_estop(self, spec: CommandSpec, arg: object, payload: bytes) -> None:
+        self.drive.stop()
+        self._estop = True
+        self.log.append("E-STOP")
+
+    def h_seta(self, spec: CommandSpec, arg: object, payload: bytes) -> None:
+        if isinstance(arg, int) and arg:
+            if arg > 0:
+                self.drive.limits.trans_accel = float(arg)
+            else:
+                self.drive.limits.trans_decel = float(-arg)
+
+    def h_setra(self, spec: CommandSpec, arg: object, payload: bytes) -> None:
+        if isinstance(arg, int) and arg:
+            if arg > 0:
+                self.drive.limits.rot_accel = math.radians(arg)
+            else:
+                self.drive.limits.rot_decel = math.radians(-arg)
+
+    def h_setv(self, spec: CommandSpec, arg: object, payload: bytes) -> None:
+        if isinstance(arg, int):
+            self.drive.limits.trans_max = float(min(abs(arg), self.model.max_vel_mm_s))
+
+    def h_setrv(self, spec: CommandSpec, arg: object, payload: bytes) -> None:
+        if isinstance(arg, int):
+            self.drive.limits.rot_max = math.radians(min(abs(arg), self.model.max_rvel_deg_s))
+
+    def h_seto(self, spec: CommandSpec, arg: object, payload: bytes) -> None:
+        d = self.drive
+        d.odo_x = d.odo_y = d.odo_th = 0.0
+        d.head_goal = 0.0
+
+    def h_config(self, spec: CommandSpec, arg: object, payload: bytes) -> None:
+        self._send(encode_config(self.config(), upto=None))
+
+    def h_encoder(self, spec: CommandSpec, arg: object, payload: bytes) -> None:
+        self._encoder_stream = isinstance(arg, int) and arg >= 2
+        if arg == 1:
+            self._send(self._encoder())
+
+    def h_iorequest(self, spec: CommandSpec, arg: object, payload: bytes) -> None:
+        self._io_stream = isinstance(arg, int) and arg >= 2
+        if arg == 1:
+            self._send(self._io())
+
+    def h_sonar(self, spec: CommandSpec, arg: object, payload: bytes) -> None:
+        if not isinstance(arg, int):
+            return
+        on, array = bool(arg & 1), (arg >> 1) & 0x7
+        targets = range(4) if array == 0 else [array - 1] if array <= 4 else []
+        for a in targets:
+            self._sonar_on[a] = on
+        self.log.append(f"sonar {'on' if on else 'off'}" + (f" (array {array})" if array else ""))
+
+    def h_polling(self, spec: CommandSpec, arg: object, payload: bytes) -> None:
+        numbers = [n for n in (arg if isinstance(arg, list) else []) if 1 <= n <= 32]
+        if not numbers:
+            self._sonar_on = [False] * 4
+            self.log.append("POLLING empty: sonar off")
+            return
+        for a in range(4):
+            members = [n - 1 for n in numbers if (n - 1) // 8 == a and n - 1 < self.model.sonar_num]
+            if members or any((n - 1) // 8 == a for n in numbers):
+                self._arrays[a] = members[:16]
+                self._sonar_cursor[a] = 0
+        self.log.append(f"POLLING {', '.join(map(str, numbers))}")
+
+    def h_sonarcycle(self, spec: CommandSpec, arg: object, payload: bytes) -> None:
+        if isinstance(arg, int) and arg > 0:
+            self.sonar_cycle_ms = arg
+
+    def h_bumpstall(self, spec: CommandSpec, arg: object, payload: bytes) -> None:
+        if isinstance(arg, int):
+            self._bumpstall = arg
+
+    def h_say(self, spec: CommandSpec, arg: object, payload: bytes) -> None:
+        data = bytes(arg) if isinstance(arg, list) else b""
+        self.said.append(data)
+        total_ms = sum(data[i] * 20 for i in range(0, len(data) - 1, 2))
+        self.log.append(f"SAY: {len(data) // 2} tone(s), {total_ms} ms")
+
+    def h_digout(self, spec: CommandSpec, arg: object, payload: bytes) -> None:
+        if isinstance(arg, list):
+            mask, bits = arg
+            self._digout = (self._digout & ~mask | bits & mask) & 0xFF
+
+    def h_battest(self, spec: CommandSpec, arg: object, payload: bytes) -> None:
+        if isinstance(arg, int):
+            self._battest = arg
+
+    def h_sim_set_pose(self, spec: CommandSpec, arg: object, payload: bytes) -> None:
+        if isinstance(arg, list) and len(arg) == 3:
+            self.drive.x, self.drive.y = float(arg[0]), float(arg[1])
+            self.drive.th = wrap_pi(math.radians(arg[2]))
+            self.log.append(f"SIM_SET_POSE {arg[0]} {arg[1]} {arg[2]}")
+
+    def h_sim_reset(self, spec: CommandSpec, arg: object, payload: bytes) -> None:
+        d = self.drive
+        d.x, d.y, d.th = self.start_pose[0], self.start_pose[1], math.radians(self.start_pose[2])
+        d.odo_x = d.odo_y = d.odo_th = 0.0
+        d.stop()
+        self.log.append("SIM_RESET")
+
+    def h_sim_stat(self, spec: CommandSpec, arg: object, payload: bytes) -> None:
+        self._simstat_stream = arg == 2
+        if arg == 1:
+            self._send(self._simstat())
+
+    def h_sim_ctrl(self, spec: CommandSpec, arg: object, payload: bytes) -> None:
+        if arg == 6:
+            from arosctl import __version__
+
+            self._send(sp.encode_siminfo(sp.SimInfo("arosctl-sim", __version__, 0, ())))
+        else:
+            self.log.append(f"SIM_CTRL {arg} (not simulated)")
+
+    def h_sim_message(self, spec: CommandSpec, arg: object, payload: bytes) -> None:
+        self.log.append(f"message: {arg}")
+
+    def h_sim_exit(self, spec: CommandSpec, arg: object, payload: bytes) -> None:
+        self.log.append(f"SIM_EXIT {arg}")
+        if self.on_exit is not None:
+            self.on_exit(arg if isinstance(arg, int) else 0)
+
+    def h_reset(self, spec: CommandSpec, arg: object, payload: bytes) -> None:
+        self.log.append(f"{spec.name}: controller reset")
+        self.motors = False
+        self.drive.stop()
+        self._reset_session()
+        self._send(RESET_PACKET)
+
+
+def _s16(v: float) -> int:
+    return max(-32768, min(32767, round(v)))
+
+
+def _s32(v: float) -> int:
+    return max(-(2**31), min(2**31 - 1, round(v)))
+
+
+Handler = Callable[[SimFirmware, CommandSpec, object, bytes], None]
+_HANDLERS: dict[str, Handler] = {
+    "PULSE": SimFirmware.h_pulse, "OPEN": SimFirmware.h_open, "CLOSE": SimFirmware.h_close,
+    "ENABLE": SimFirmware.h_enable, "VEL": SimFirmware.h_vel, "RVEL": SimFirmware.h_rvel,
+    "ROTATE": SimFirmware.h_rvel, "MOVE": SimFirmware.h_move, "HEAD": SimFirmware.h_head,
+    "DHEAD": SimFirmware.h_dhead, "DCHEAD": SimFirmware.h_dchead, "VEL2": SimFirmware.h_vel2,
+    "STOP": SimFirmware.h_stop, "ESTOP": SimFirmware.h_estop, "QSTOP": SimFirmware.h_estop,
+    "SETA": SimFirmware.h_seta, "SETRA": SimFirmware.h_setra, "SETV": SimFirmware.h_setv,
+    "SETRV": SimFirmware.h_setrv, "SETO": SimFirmware.h_seto, "CONFIG": SimFirmware.h_config,
+    "ENCODER": SimFirmware.h_encoder, "IOREQUEST": SimFirmware.h_iorequest, "SONAR": SimFirmware.h_sonar,
+    "POLLING": SimFirmware.h_polling, "SONARCYCLE": SimFirmware.h_sonarcycle,
+    "BUMPSTALL": SimFirmware.h_bumpstall, "SAY": SimFirmware.h_say, "DIGOUT": SimFirmware.h_digout,
+    "BATTEST": SimFirmware.h_battest, "SIM_SET_POSE": SimFirmware.h_sim_set_pose,
+    "SIM_RESET": SimFirmware.h_sim_reset, "SIM_STAT": SimFirmware.h_sim_stat, "SIM_CTRL": SimFirmware.h_sim_ctrl,
+    "SIM_MESSAGE": SimFirmware.h_sim_message, "SIM_EXIT": SimFirmware.h_sim_exit,
+    "RESET": SimFirmware.h_reset, "MAINTENANCE": SimFirmware.h_reset,
+}
