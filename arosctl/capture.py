@@ -131,9 +131,8 @@ class CaptureWriter:
     def __init__(self, path: str | Path, *, header: str | None = None) -> None:
         self.path = Path(path)
         try:
-            raw: IO[bytes] = (  # closed in close(); a writer lives as long as its session
-                gzip.GzipFile(self.path, "wb") if self.path.suffix == ".gz" else self.path.open("wb")  # noqa: SIM115
-            )
+            # closed in close(): a writer lives as long as its session
+            raw: IO[bytes] = gzip.GzipFile(self.path, "wb") if self.path.suffix == ".gz" else self.path.open("wb")  # type: ignore[assignment]
         except OSError as exc:
             raise BadFile(f"cannot write capture {path}: {exc.strerror or exc}") from None
         self._file = io.TextIOWrapper(raw, encoding="ascii", newline="\n", write_through=True)

@@ -44,7 +44,7 @@ def root(
     """Talk to Pioneer-family robots (AROS / P2OS / ARCOS) and their simulators."""
 
 
-from arosctl.cli import cmd_decode, cmd_send, cmd_sync  # noqa: E402,F401  (registration)
+from arosctl.cli import cmd_decode, cmd_drive, cmd_send, cmd_sync  # noqa: E402,F401  (registration)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -68,6 +68,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         return ExitStatus.ERROR
     except Exception as exc:
         return report(exc, debug=debug)
+    except BaseException as exc:
+        from arosctl.runtime.signals import Terminated
+
+        if isinstance(exc, Terminated | KeyboardInterrupt):
+            print(f"arosctl: interrupted ({exc}); the robot was stopped and the session closed"
+                  if str(exc) else "arosctl: interrupted", file=sys.stderr)
+            return ExitStatus.INTERRUPTED
+        raise
     return int(result) if isinstance(result, int) else ExitStatus.OK
 
 

@@ -29,7 +29,7 @@ class Connection:
     port: str | None
     baud: str
     model: str | None
-    timeout: float
+    timeout: float | None
     capture: str | None
     verbose: int
     quiet: bool
@@ -42,10 +42,14 @@ class Connection:
 
             print(message, file=sys.stderr, flush=True)
 
+    @property
+    def connect_timeout(self) -> float:
+        return 5.0 if self.timeout is None else self.timeout
+
     def settings(self, **overrides: Any) -> Any:
         from arosctl.runtime.connect import ConnectSettings
 
-        base: dict[str, Any] = dict(port=self.port, baud=self.baud, timeout=self.timeout, model=self.model,
+        base: dict[str, Any] = dict(port=self.port, baud=self.baud, timeout=self.connect_timeout, model=self.model,
                                     capture=self.capture)
         base.update(overrides)
         return ConnectSettings(**base)
@@ -61,8 +65,9 @@ _CONNECTION_PARAMS: dict[str, tuple[Any, Any]] = {
     "model": (Annotated[str | None, typer.Option(
         "--model", "-m", envvar="AROSCTL_MODEL",
         help="Force a robot model (default: chosen from the robot's subclass).")], None),
-    "timeout": (Annotated[float, typer.Option(
-        "--timeout", envvar="AROSCTL_TIMEOUT", help="Seconds to wait for the robot to answer.")], 5.0),
+    "timeout": (Annotated[float | None, typer.Option(
+        "--timeout", envvar="AROSCTL_TIMEOUT", min=0.1,
+        help="Seconds to wait for the robot to answer (default 5), and for a motion to finish.")], None),
     "capture": (Annotated[str | None, typer.Option(
         "--capture", envvar="AROSCTL_CAPTURE", help="Record every packet both ways to this .aroslog file.")], None),
     "verbose": (Annotated[int, typer.Option("--verbose", "-v", count=True, help="More messages on stderr.")], 0),

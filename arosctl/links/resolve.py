@@ -99,7 +99,7 @@ def _open_tcp(host: str, port: int, timeout: float) -> Link:
     except TimeoutError:
         raise CannotOpen(f"no answer from {where} within {timeout:g} s", "check the address and the network") from None
     except OSError as exc:
-        raise CannotOpen(f"cannot connect to {where}: {exc.strerror or exc}") from None
+        raise CannotOpen(f"cannot connect to {where}: {exc.strerror or exc}", "check the address in --port") from None
 
 
 def _open_url(url: str, baud: int) -> Link:
@@ -113,7 +113,7 @@ def _open_url(url: str, baud: int) -> Link:
     except Exception as exc:
         if isinstance(exc, CannotOpen | BadArgument):
             raise
-        raise CannotOpen(f"cannot open {url}: {exc}") from None
+        raise CannotOpen(f"cannot open {url}: {exc}", "check the URL in --port") from None
 
 
 def _open_serial(device: str, baud: int) -> Link:
@@ -140,9 +140,9 @@ def _serial_error(device: str, exc: Exception) -> CannotOpen:
                           "add yourself to the dialout group (sudo usermod -aG dialout $USER), then log in again")
     if code in (errno.EBUSY, errno.EAGAIN) or "exclusively lock" in text or "busy" in text.lower():
         return CannotOpen(f"{device} is busy", "another program (a ROS driver, another arosctl?) has it open")
-    if code in (errno.ENOTTY, errno.EINVAL) or "Not a typewriter" in text:
+    if code in (errno.ENOTTY, errno.EINVAL) or "Not a typewriter" in text or "Inappropriate ioctl" in text:
         return CannotOpen(f"{device} is not a serial port", "give a serial device, HOST:PORT or sim://")
-    return CannotOpen(f"cannot open {device}: {text}")
+    return CannotOpen(f"cannot open {device}: {text}", "check --port; 'arosctl ports' lists the serial ports")
 
 
 def usb_serial_ports() -> list[tuple[str, str]]:

@@ -342,7 +342,7 @@ class Robot:
 def _no_sync_hint(link: Link) -> str:
     if link.kind == "serial":
         return "is the robot on? right baud (--baud, or --baud auto)? another client attached?"
-    return "is the simulator or bridge running and serving a robot on that port?"
+    return "is the simulator or bridge running and serving a robot on that port? another client attached?"
 
 
 class _signals_blocked:

@@ -1,0 +1,45 @@
+"""Opening a robot session for a command: signals, link, handshake, and the guaranteed safe close."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from contextlib import contextmanager
+from typing import Any
+
+from arosctl.cli.options import Connection
+from arosctl.runtime.robot import Robot, RobotEvent
+
+
+@contextmanager
+def robot_session(conn: Connection, **overrides: Any) -> Iterator[Robot]:
+    """`with robot_session(conn) as robot:` — every way out stops the robot and closes the session."""
+    from arosctl.protocol import session as s
+    from arosctl.runtime.connect import start_robot
+    from arosctl.runtime.signals import terminate_on_signals
+
+    def phases(ev: RobotEvent) -> None:
+        if isinstance(ev.event, s.PhaseChanged):
+            conn.say(f"arosctl: {ev.event.phase.value}" + (f" ({ev.event.detail})" if ev.event.detail else ""))
+
+    with terminate_on_signals():
+        robot = start_robot(conn.settings(**overrides), conn.say)
+        with robot:
+            if conn.verbose:
+                robot.add_listener(phases)
+            ident = robot.identity
+            if ident is not None:
+                conn.say(f"arosctl: connected to {ident.name!r} ({ident.robot_class} {ident.subclass}), "
+                         f"model {robot.model.subclass}")
+            yield robot
+
+
+def first_sip(robot: Robot, timeout: float = 2.0) -> Any:
+    """The first SIP of the session (waits for one)."""
+    from arosctl.errors import LinkLost
+
+    if robot.latest_sip is not None:
+        return robot.latest_sip
+    try:
+        return robot.wait_for_sip(timeout=timeout, newer_than=0)
+    except TimeoutError:
+        raise LinkLost("the robot sent no SIP after OPEN", "is another client attached? check the link") from None

@@ -1,0 +1,158 @@
+"""Scripted robots for tests: the project's simulated firmware behind a real TCP socket or pty,
+recording every packet both ways and able to misbehave on cue (fall silent, stay open, reset)."""
+
+from __future__ import annotations
+
+import os
+import select
+import socket
+import threading
+import time
+import tty
+from dataclasses import dataclass, field
+
+from arosctl.protocol.models import get_model
+from arosctl.protocol.packet import Packet, PacketParser
+from arosctl.sim.firmware import SimFirmware
+from arosctl.sim.world import builtin_world
+
+
+@dataclass
+class Seen:
+    t: float
+    wire: bytes
+
+    @property
+    def type(self) -> int:
+        return self.wire[3]
+
+
+@dataclass
+class ScriptedRobot:
+    """Serve one client at a time; `mute` drops everything we would send (a dead robot)."""
+
+    model: str = "p3dx-sh"
+    transport: str = "tcp"  # or "pty"
+    mute: bool = False
+    start_open: bool = False  # a robot left open by an earlier client: SIPs before any SYNC
+    received: list[Seen] = field(default_factory=list)
+    sent: list[Seen] = field(default_factory=list)
+    raw_sent: bytearray = field(default_factory=bytearray)
+
+    def __post_init__(self) -> None:
+        self.firmware = SimFirmware(get_model(self.model), builtin_world(), now=0.0, seed=1)
+        self._t0 = time.monotonic()
+        self._cond = threading.Condition()
+        self._stop = threading.Event()
+        self._rx = PacketParser()
+        self._tx = PacketParser()
+        if self.start_open:
+            self.firmware.receive_data(b"".join(_sync_script()), 0.0)
+            self.firmware.data_to_send()
+        if self.transport == "tcp":
+            self._listener = socket.socket()
+            self._listener.bind(("127.0.0.1", 0))
+            self._listener.listen(1)
+            self.port = f"127.0.0.1:{self._listener.getsockname()[1]}"
+        else:
+            self._master, self._slave = os.openpty()
+            tty.setraw(self._slave)
+            self.port = os.ttyname(self._slave)
+        self._thread = threading.Thread(target=self._serve, name="arosctl-test-peer", daemon=True)
+        self._thread.start()
+
+    def now(self) -> float:
+        return time.monotonic() - self._t0
+
+    def close(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=3)
+        if self.transport == "tcp":
+            self._listener.close()
+        else:
+            os.close(self._master)
+            os.close(self._slave)
+
+    def __enter__(self) -> ScriptedRobot:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def wait_until(self, predicate, timeout: float = 5.0) -> bool:
+        end = time.monotonic() + timeout
+        with self._cond:
+            while not predicate(self):
+                left = end - time.monotonic()
+                if left <= 0:
+                    return False
+                self._cond.wait(left)
+            return True
+
+    def names(self) -> list[int]:
+        return [s.type for s in self.received]
+
+    # ---- serving ------------------------------------------------------------------------------
+
+    def _serve(self) -> None:
+        if self.transport == "tcp":
+            self._listener.settimeout(0.1)
+            while not self._stop.is_set():
+                try:
+                    conn, _ = self._listener.accept()
+                except TimeoutError:
+                    continue
+                except OSError:
+                    return
+                with conn:
+                    self._pump(conn.fileno(), conn.recv, conn.sendall)
+                self.firmware.client_gone()
+        else:
+            os.set_blocking(self._master, False)
+            self._pump(self._master, lambda n: os.read(self._master, n), lambda d: os.write(self._master, d))
+
+    def _pump(self, fd, recv, send) -> None:
+        while not self._stop.is_set():
+            deadline = self.firmware.next_deadline()
+            wait = 0.05 if deadline is None else max(0.0, min(0.05, deadline - self.now()))
+            ready, _, _ = select.select([fd], [], [], wait)
+            data = b""
+            if ready:
+                try:
+                    data = recv(65536)
+                except (BlockingIOError, InterruptedError):
+                    data = b""
+                except OSError:
+                    return
+                if not data and self.transport == "tcp":
+                    return
+            now = self.now()
+            with self._cond:
+                if data:
+                    for item in self._rx.feed(data):
+                        if isinstance(item, Packet):
+                            self.received.append(Seen(now, item.wire))
+                    self.firmware.receive_data(data, now)
+                self.firmware.advance(now)
+                out = self.firmware.data_to_send()
+                self.firmware.log.clear()
+                if out and not self.mute:
+                    self.raw_sent += out
+                    for item in self._tx.feed(out):
+                        if isinstance(item, Packet):
+                            self.sent.append(Seen(now, item.wire))
+                self._cond.notify_all()
+            if out and not self.mute:
+                try:
+                    send(out)
+                except OSError:
+                    return
+            if self.transport == "tcp" and self.firmware.closed_by_client:
+                self.firmware.closed_by_client = False
+                return
+
+
+def _sync_script() -> list[bytes]:
+    from arosctl.protocol.commands import encode
+
+    return [encode("SYNC0"), encode("SYNC1"), encode("SYNC2"), encode("OPEN", 1)]

@@ -1,0 +1,126 @@
+"""The threaded runtime over real links (TCP on 127.0.0.1 and a pty) against scripted robots."""
+
+from __future__ import annotations
+
+import itertools
+
+import pytest
+
+from arosctl.capture import capture_events, open_text, read_records
+from arosctl.errors import LinkLost, NoSync
+from arosctl.links.resolve import open_link, parse_port
+from arosctl.protocol.commands import encode
+from arosctl.protocol.packet import Packet
+from arosctl.protocol.session import SessionOptions
+from arosctl.runtime.connect import ConnectSettings, start_robot
+from arosctl.runtime.robot import Robot
+from peers import ScriptedRobot
+
+PULSE, CLOSE, VEL, RVEL, ENABLE = 0, 2, 11, 21, 4
+
+
+@pytest.fixture(params=["tcp", "pty"])
+def peer(request):
+    with ScriptedRobot(transport=request.param) as p:
+        yield p
+
+
+def robot_on(peer: ScriptedRobot, **options) -> Robot:
+    link = open_link(parse_port(peer.port))
+    robot = Robot(link, SessionOptions(**options))
+    robot.connect(timeout=3.0)
+    return robot
+
+
+def after_close(peer: ScriptedRobot, last_user_command: bytes) -> list[bytes]:
+    """What the robot received after `last_user_command`, once CLOSE has arrived."""
+    assert peer.wait_until(lambda p: p.received and p.received[-1].type == CLOSE, timeout=3.0)
+    wires = [s.wire for s in peer.received]
+    last = max(i for i, w in enumerate(wires) if w == last_user_command)
+    return [w for w in wires[last + 1 :] if w != encode("PULSE")]
+
+
+def test_connect_and_sips_flow(peer):
+    with robot_on(peer) as robot:
+        assert robot.identity.subclass == "p3dx-sh"
+        assert robot.config is not None and robot.config.watchdog_ms == 2000
+        first = robot.sip_count
+        robot.wait_for_sip(lambda sip: robot.sip_count >= first + 3, timeout=2.0)
+        assert robot.stats().sips >= 3
+
+
+def test_keepalive_is_on_the_wire_at_the_promised_interval(peer):
+    with robot_on(peer, keepalive=0.4) as robot:
+        start = len(peer.received)
+        assert peer.wait_until(lambda p: [s.type for s in p.received[start:]].count(PULSE) >= 4, timeout=4.0)
+        times = [s.t for s in peer.received[start:]]
+        assert robot.stats().pulses_sent >= 4
+    gaps = [b - a for a, b in itertools.pairwise(times)]
+    assert max(gaps) <= 0.5, gaps  # never 500 ms without a command
+
+
+def test_safe_close_after_normal_exit(peer):
+    with robot_on(peer) as robot:
+        robot.send("ENABLE", 1)
+        robot.send("VEL", 200)
+    assert after_close(peer, encode("VEL", 200)) == [
+        encode("VEL", 0), encode("RVEL", 0), encode("ENABLE", 0), encode("CLOSE", 1)]
+
+
+def test_safe_close_after_an_exception(peer):
+    with pytest.raises(ZeroDivisionError), robot_on(peer) as robot:
+        robot.send("VEL", 150)
+        1 / 0  # noqa: B018
+    assert after_close(peer, encode("VEL", 150)) == [encode("VEL", 0), encode("RVEL", 0), encode("CLOSE", 1)]
+
+
+def test_link_loss_is_detected_and_close_still_stops_the_robot(peer):
+    robot = robot_on(peer, link_timeout=0.5)
+    robot.send("VEL", 100)
+    peer.mute = True
+    assert robot.wait_closed_or_lost(timeout=3.0)
+    assert "no SIP" in (robot.lost or "")
+    with pytest.raises(LinkLost):
+        robot.send("VEL", 100)
+    robot.close()
+    assert after_close(peer, encode("VEL", 100)) == [encode("VEL", 0), encode("RVEL", 0), encode("CLOSE", 1)]
+
+
+def test_tcp_peer_closing_the_connection_is_link_loss():
+    with ScriptedRobot() as peer:
+        robot = robot_on(peer)
+        robot.send("CLOSE", 1)  # the simulator drops the TCP connection on CLOSE
+        assert robot.wait_closed_or_lost(timeout=3.0)
+        robot.close()
+
+
+def test_robot_left_open_is_recovered():
+    with ScriptedRobot(transport="pty", start_open=True) as peer, robot_on(peer) as robot:
+        assert robot.identity is not None
+        assert CLOSE in peer.names()[:3]  # SIPs answered our SYNC0: we closed it first
+
+
+def test_silent_peer_gives_no_sync():
+    with ScriptedRobot(mute=True) as peer:
+        link = open_link(parse_port(peer.port))
+        robot = Robot(link, SessionOptions(sync_timeout=0.2))
+        with pytest.raises(NoSync) as info:
+            robot.connect(timeout=1.0)
+        robot.close()
+    assert info.value.hint
+
+
+def test_capture_reads_back_to_exactly_the_packets_on_the_wire(tmp_path, peer):
+    path = tmp_path / "session.aroslog"
+    robot = start_robot(ConnectSettings(port=peer.port, capture=str(path)), lambda _m: None)
+    with robot:
+        robot.send("ENABLE", 1)
+        robot.send("VEL", 100)
+        robot.wait_for_sip(timeout=2.0)
+    assert peer.wait_until(lambda p: p.received and p.received[-1].type == CLOSE, timeout=2.0)
+    events = list(capture_events(read_records(open_text(path))))
+    tx = [e.item.wire for e in events if e.direction == "tx" and isinstance(e.item, Packet)]
+    rx = [e.item.wire for e in events if e.direction == "rx" and isinstance(e.item, Packet)]
+    assert tx == [s.wire for s in peer.received]
+    assert rx == [s.wire for s in peer.sent][: len(rx)]
+    assert len(rx) >= len(peer.sent) - 2  # at most the packets in flight at CLOSE are unread

@@ -1,0 +1,72 @@
+"""Every way out of a running `arosctl` stops the robot and closes the session (seen on the wire)."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+
+import pytest
+
+from arosctl.protocol.commands import encode
+from conftest import arosctl_exe
+from peers import ScriptedRobot
+
+VEL_100 = encode("VEL", 100)
+CLOSE = 2
+
+
+def start_drive(peer: ScriptedRobot) -> subprocess.Popen[str]:
+    cmd = [*arosctl_exe(), "drive", "--port", peer.port, "--enable", "--vel", "100", "--for", "60", "-q"]
+    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def after_last(peer: ScriptedRobot, wire: bytes) -> list[bytes]:
+    wires = [s.wire for s in peer.received]
+    last = max(i for i, w in enumerate(wires) if w == wire)
+    return [w for w in wires[last + 1 :] if w not in (encode("PULSE"),)]
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM, signal.SIGHUP], ids=lambda s: s.name)
+@pytest.mark.parametrize("transport", ["tcp", "pty"])
+def test_signal_stops_the_robot_and_closes(sig, transport):
+    with ScriptedRobot(transport=transport) as peer:
+        proc = start_drive(peer)
+        try:
+            assert peer.wait_until(lambda p: VEL_100 in [s.wire for s in p.received], timeout=10), proc.stderr
+            stop_at = peer.now()
+            os.kill(proc.pid, sig)
+            out, err = proc.communicate(timeout=10)
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+        assert peer.wait_until(lambda p: p.received[-1].type == CLOSE, timeout=3)
+        tail = after_last(peer, VEL_100)
+        stops = {encode("VEL", 0), encode("RVEL", 0)}
+        assert tail[-4:] == [encode("VEL", 0), encode("RVEL", 0), encode("ENABLE", 0), encode("CLOSE", 1)]
+        assert set(tail[:-4]) <= stops, tail  # nothing but stops between the signal and the close
+        close_at = peer.received[-1].t
+        assert close_at - stop_at < 0.5
+        assert proc.returncode == 130, err
+        assert "Traceback" not in err
+
+
+def test_sigkill_leaves_the_robot_to_its_watchdog():
+    # On a serial line (a pty here) nothing tells the robot that its client died: only the
+    # firmware's watchdog can stop it.
+    with ScriptedRobot(transport="pty") as peer:
+        proc = start_drive(peer)
+        try:
+            assert peer.wait_until(lambda p: VEL_100 in [s.wire for s in p.received], timeout=10)
+            assert peer.wait_until(lambda p: p.firmware.drive.v > 50, timeout=5)
+            proc.kill()
+            proc.wait(timeout=5)
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+        # Nothing more arrives; the watchdog (2 s after the last command) trips and the wheels
+        # decelerate from 100 mm/s at 300 mm/s² (a third of a second) to a stop.
+        assert peer.wait_until(lambda p: not p.firmware.drive.moving, timeout=5)
+        stopped_at = peer.now()
+        last_command = peer.received[-1].t
+        assert 2.0 <= stopped_at - last_command <= 2.0 + 100 / 300 + 0.25
