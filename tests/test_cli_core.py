@@ -6,6 +6,7 @@ import json
 import subprocess
 
 import pytest
+
 from conftest import arosctl_exe, load_vectors
 
 SIPS = load_vectors("sips.json")

@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 import pytest
-from conftest import load_vectors
 
 from arosctl.protocol.command_table import lookup
 from arosctl.protocol.commands import StringForm, encode, encode_raw
 from arosctl.protocol.errors import BadArgument
 from arosctl.protocol.packet import hex_bytes, parse_hex
+from conftest import load_vectors
 
 VECTORS = load_vectors("commands.json")["vectors"]
 

@@ -5,10 +5,10 @@ from __future__ import annotations
 import math
 
 import pytest
-from conftest import load_vectors
 
 from arosctl.protocol.errors import UnknownModel
 from arosctl.protocol.models import MODELS, get_model, model_for_subclass
+from conftest import load_vectors
 
 VECTOR_MODELS = load_vectors("models.json")["models"]
 

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import pytest
-from conftest import load_vectors
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -17,6 +16,7 @@ from arosctl.protocol.packet import (
     parse_all,
     parse_hex,
 )
+from conftest import load_vectors
 
 CHECKSUMS = load_vectors("checksum.json")["cases"]
 COMMANDS = [parse_hex(v["hex"]) for v in load_vectors("commands.json")["vectors"]]

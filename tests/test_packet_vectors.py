@@ -6,7 +6,6 @@ import itertools
 import math
 
 import pytest
-from conftest import load_vectors
 
 from arosctl.protocol.config_packet import Config, decode_config, encode_config
 from arosctl.protocol.decode import decode_packet
@@ -15,6 +14,7 @@ from arosctl.protocol.odometry import Odometry, wrap_delta
 from arosctl.protocol.packet import Packet, packets_in, parse_hex
 from arosctl.protocol.server_packets import RawPacket
 from arosctl.protocol.sip import Sip, decode_sip_raw, encode_sip
+from conftest import load_vectors
 
 SIPS = load_vectors("sips.json")
 

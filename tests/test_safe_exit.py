@@ -36,7 +36,7 @@ def test_signal_stops_the_robot_and_closes(sig, transport):
             assert peer.wait_until(lambda p: VEL_100 in [s.wire for s in p.received], timeout=10), proc.stderr
             stop_at = peer.now()
             os.kill(proc.pid, sig)
-            out, err = proc.communicate(timeout=10)
+            _out, err = proc.communicate(timeout=10)
         finally:
             if proc.poll() is None:
                 proc.kill()

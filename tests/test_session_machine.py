@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import pytest
-from conftest import load_vectors
 
 from arosctl.protocol import session as s
 from arosctl.protocol.commands import encode
 from arosctl.protocol.packet import frame, packets_in, parse_hex
+from conftest import load_vectors
 
 SESSION = load_vectors("session.json")["steps"]
 SIPS = load_vectors("sips.json")

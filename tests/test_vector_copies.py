@@ -1,6 +1,7 @@
 """The vectors and captures copied into tests/data must stay identical to ../shared."""
 
 import pytest
+
 from conftest import LOCAL, SHARED
 
 

@@ -49,6 +49,14 @@ def parse_port(text: str | None) -> PortSpec:
     return PortSpec("serial", t)
 
 
+def parse_listen(text: str) -> tuple[str, int]:
+    """HOST:PORT to listen on (port 0 = any free port)."""
+    m = _HOST_PORT.match(text.strip().removeprefix("tcp://"))
+    if not m or int(m.group("port")) > 65535:
+        raise BadArgument(f"bad listen address {text!r}", "use HOST:PORT, e.g. 127.0.0.1:8101")
+    return m.group("host").strip("[]"), int(m.group("port"))
+
+
 def _tcp(m: re.Match[str]) -> PortSpec:
     port = int(m.group("port"))
     if not 0 < port < 65536:

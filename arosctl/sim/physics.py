@@ -89,6 +89,12 @@ class DiffDrive:
         r_dec = lim.estop_rot_decel if estop else lim.rot_decel
         self.v = _approach(self.v, v_target, lim.trans_accel, t_dec, dt)
         self.w = _approach(self.w, w_target, lim.rot_accel, r_dec, dt)
+        if self.trans_mode == "pos" and self.move_left * self.v > 0 and abs(self.v * dt) > abs(self.move_left):
+            self.v = self.move_left / dt  # the last step lands on the goal instead of overshooting it
+        if self.rot_mode == "head":
+            err = wrap_pi(self.head_goal - self.odo_th)
+            if err * self.w > 0 and abs(self.w * dt) > abs(err):
+                self.w = err / dt
         dth = self.w * dt
         ds = self.v * dt
         mid = self.th + dth / 2
@@ -111,6 +117,10 @@ class DiffDrive:
         self.odo_th = wrap_pi(self.odo_th + dth)
         if self.trans_mode == "pos":
             self.move_left -= ds
+            if abs(self.move_left) < 1e-6:
+                self.v = 0.0  # arrived: the profile brought the speed down to this last step
+        if self.rot_mode == "head" and abs(wrap_pi(self.head_goal - self.odo_th)) < 1e-9:
+            self.w = 0.0
         half_track = radius  # only the difference matters for the encoder packet
         self.travelled_left += ds - dth * half_track
         self.travelled_right += ds + dth * half_track

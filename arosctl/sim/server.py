@@ -190,6 +190,7 @@ class SimServer:
             pass
         ep.client = None
         ep.robot.client_gone()
+        self._drain_log(ep)
         self.log(f"sim: {ep.label}: client disconnected ({why})")
         if ep.listener is not None:
             self._sel.register(ep.listener, selectors.EVENT_READ, ("accept", ep))

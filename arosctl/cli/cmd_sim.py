@@ -1,0 +1,83 @@
+"""`arosctl sim`: run the built-in simulator in the foreground (TCP, or a virtual serial port)."""
+
+from __future__ import annotations
+
+import sys
+from typing import Annotated
+
+import typer
+
+from arosctl.cli.main import app
+from arosctl.cli.output import emit_line
+from arosctl.errors import BadArgument, CannotOpen
+
+
+@app.command(epilog="Examples: arosctl sim   |   arosctl sim --model p3at-sh --map office.map --robots 3   |   "
+             "arosctl sim --pty --link /tmp/robot")
+def sim(
+    listen: Annotated[str, typer.Option("--listen", help="TCP address to serve (robot 1; robot k on port+k-1).")]
+    = "127.0.0.1:8101",
+    robots: Annotated[int, typer.Option("--robots", min=1, max=200, help="How many robots to serve.")] = 1,
+    pty: Annotated[bool, typer.Option("--pty", help="Serve a virtual serial port instead of TCP.")] = False,
+    link: Annotated[str | None, typer.Option("--link", help="With --pty: also make this symlink to it.")] = None,
+    model: Annotated[str, typer.Option("--model", "-m", help="Robot model to simulate.")] = "p3dx-sh",
+    map_file: Annotated[str | None, typer.Option("--map", help="A MobileSim/Mapper3 .map file.")] = None,
+    start: Annotated[str | None, typer.Option("--start", help="Start pose X,Y,TH (mm, mm, deg); "
+                                              "default: the map's RobotHome, else the origin.")] = None,
+    seed: Annotated[int | None, typer.Option("--seed", help="Seed for sensor noise (repeatable runs).")] = None,
+    speed: Annotated[float, typer.Option("--speed", min=0.01, help="Simulation speed (2 = twice real time).")] = 1.0,
+    name: Annotated[str | None, typer.Option("--name", help="Robot name reported in SYNC2 and CONFIG.")] = None,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="Log nothing but errors.")] = False,
+) -> None:
+    """Simulate robots that behave like the real firmware (the watchdog included)."""
+    from arosctl.links.resolve import parse_listen
+    from arosctl.protocol.models import get_model
+    from arosctl.runtime.signals import terminate_on_signals
+    from arosctl.sim.factory import SimSpec, load_world, make_robot, parse_start
+    from arosctl.sim.server import SimClock, SimServer
+
+    get_model(model)
+    spec = SimSpec(model=model, map_file=map_file, start=parse_start(start), seed=seed, name=name)
+    if link and not pty:
+        raise BadArgument("--link goes with --pty")
+    world = load_world(map_file)
+
+    def log(message: str) -> None:
+        if not quiet:
+            print(message, file=sys.stderr, flush=True)
+
+    clock = SimClock(speed)
+    server = SimServer(clock, log)
+    for k in range(robots):
+        robot = make_robot(spec, now=clock.now(), world=world, index=k)
+        if world.collides(*robot.pose[:2], robot.radius):
+            log(f"sim: warning: robot {k + 1} starts inside an obstacle at {robot.pose[0]:.0f},{robot.pose[1]:.0f}; "
+                "give --start")
+        if pty:
+            ep = server.add_pty(robot, link if k == 0 else (f"{link}{k + 1}" if link else None))
+            emit_line(ep.link_path or ep.pty_path or "")
+        else:
+            host, first_port = parse_listen(listen)
+            port = first_port + k if first_port else 0
+            try:
+                ep = server.add_tcp(robot, host, port)
+            except OSError as exc:
+                raise CannotOpen(f"cannot listen on {host}:{port}: {exc.strerror or exc}",
+                                 "is another simulator running? choose another --listen port") from None
+            emit_line(f"tcp://{ep.label}")
+        log(f"sim: serving {model} ({world.name}) on {ep.label}")
+    try:
+        with terminate_on_signals():
+            server.serve_forever()
+    except KeyboardInterrupt:
+        pass
+    except BaseException as exc:
+        from arosctl.runtime.signals import Terminated
+
+        if not isinstance(exc, Terminated):
+            raise
+    finally:
+        server.stop()
+        log("sim: stopped")
+    if server.exit_code:
+        raise typer.Exit(server.exit_code)

@@ -1,0 +1,211 @@
+"""The simulator driven by the project's own client over TCP, a pty and sim://; maps; `arosctl sim`."""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import time
+
+import pytest
+
+from arosctl.errors import BadFile
+from arosctl.links.resolve import open_link, parse_port
+from arosctl.protocol.models import get_model
+from arosctl.protocol.session import SessionOptions
+from arosctl.runtime.robot import Robot
+from arosctl.sim.factory import SimSpec, make_robot
+from arosctl.sim.server import SimClock, SimServer
+from arosctl.sim.world import builtin_world, load_map, parse_map
+from conftest import MAPS, arosctl_exe
+
+ROOM_MAP = """2D-Map
+LineMinPos: -3000 -2000
+LineMaxPos: 3000 2000
+NumLines: 4
+Cairn: RobotHome 0 0 0 "" ICON "Home"
+LINES
+-3000 -2000 3000 -2000
+3000 -2000 3000 2000
+3000 2000 -3000 2000
+-3000 2000 -3000 -2000
+DATA
+"""
+
+
+SPEED = 3.0  # faster than real time: the client's keep-alive (0.4 s) still beats the watchdog (2 s / 3)
+
+
+@pytest.fixture(params=["tcp", "pty", "sim"])
+def endpoint(request, tmp_path):
+    """A port string for a p3dx-sh in a 6 m × 4 m room, over each transport."""
+    map_file = tmp_path / "room.map"
+    map_file.write_text(ROOM_MAP)
+    if request.param == "sim":
+        yield f"sim://p3dx-sh?map={map_file}&seed=1&speed={SPEED}"
+        return
+    server = SimServer(SimClock(SPEED))
+    robot = make_robot(SimSpec("p3dx-sh", str(map_file), seed=1), now=0.0)
+    ep = server.add_tcp(robot, "127.0.0.1", 0) if request.param == "tcp" else server.add_pty(robot)
+    with server:
+        yield f"tcp://{ep.label}" if request.param == "tcp" else ep.pty_path
+
+
+def connect(port: str) -> Robot:
+    robot = Robot(open_link(parse_port(port)), SessionOptions())
+    robot.connect(timeout=3.0)
+    return robot
+
+
+def settle(robot: Robot, timeout: float = 15.0):
+    """Wait until a SIP shows the robot at rest after having moved."""
+    robot.wait_for_sip(lambda s: s.moving, timeout=3.0)
+    return robot.wait_for_sip(lambda s: not s.moving and s.vel_mm_s == 0, timeout=timeout)
+
+
+def test_drive_1000_mm_forward(endpoint):
+    with connect(endpoint) as robot:
+        robot.enable_motors()
+        robot.send("MOVE", 1000)
+        sip = settle(robot)
+        assert robot.pose.x_mm == pytest.approx(1000, rel=0.02)
+        assert sip.x_mm == pytest.approx(1000, rel=0.02)
+        assert abs(sip.y_mm) < 20
+
+
+def test_rotate_90_degrees(endpoint):
+    with connect(endpoint) as robot:
+        robot.enable_motors()
+        robot.send("DHEAD", 90)
+        sip = settle(robot)
+        assert abs(sip.th_deg - 90) <= 2
+
+
+def test_sonar_matches_known_walls(endpoint):
+    # Robot at the origin of a 6 m × 4 m room: sonar 0 looks left at the wall y = 2000 from
+    # y = 136; sonars 3 and 4 look ±10° ahead at x = 3000 from x = 166; 7 looks right.
+    poses = get_model("p3dx-sh").sonar_poses
+    expected = {0: 2000 - poses[0].y_mm, 7: 2000 + poses[7].y_mm, 3: 3000 - poses[3].x_mm,
+                4: 3000 - poses[4].x_mm, 11: 3000 + poses[11].x_mm}
+    with connect(endpoint) as robot:
+        readings: dict[int, int] = {}
+        deadline = time.monotonic() + 3
+        while set(expected) - set(readings) and time.monotonic() < deadline:
+            sip = robot.wait_for_sip(timeout=1.0)
+            readings.update(sip.sonar_mm)
+        for index, want in expected.items():
+            assert readings[index] == pytest.approx(want, rel=0.05), index
+
+
+def test_walls_stop_the_robot_and_set_stall_bits(endpoint):
+    with connect(endpoint) as robot:
+        robot.enable_motors()
+        robot.send("VEL", 500)
+        sip = robot.wait_for_sip(lambda s: s.left_stall and s.right_stall, timeout=15.0)
+        radius = max(425, 511) / 2
+        assert sip.x_mm == pytest.approx(3000 - radius, abs=40)  # never through the wall
+        robot.send("VEL", 0)
+
+
+@pytest.mark.parametrize("model", ["p3dx-sh", "p3at-sh", "amigo-sh", "peoplebot-sh", "powerbot"])
+def test_identity_per_model_over_tcp(model):
+    server = SimServer(SimClock())
+    ep = server.add_tcp(make_robot(SimSpec(model), now=0.0), "127.0.0.1", 0)
+    with server, connect(f"tcp://{ep.label}") as robot:
+        assert robot.identity.subclass == model
+        assert robot.model.subclass == model
+        assert robot.config.subtype == model and robot.config.serial == "SIM"
+
+
+def test_a_client_that_leaves_without_close_leaves_the_simulator_serving():
+    server = SimServer(SimClock())
+    ep = server.add_tcp(make_robot(SimSpec(), now=0.0), "127.0.0.1", 0)
+    with server:
+        link = open_link(parse_port(f"tcp://{ep.label}"))
+        robot = Robot(link, SessionOptions())
+        robot.connect(timeout=3.0)
+        robot.send("ENABLE", 1)
+        robot.send("VEL", 300)
+        robot._halt_thread()
+        link._sock.close()  # vanish: no CLOSE, no stop
+        with connect(f"tcp://{ep.label}") as again:
+            sip = again.wait_for_sip(timeout=2.0)
+            assert not sip.motors_enabled and sip.vel_mm_s == 0
+
+
+def test_builtin_world_needs_no_file():
+    world = builtin_world()
+    assert world.segments and not world.collides(0, 0, 300)
+
+
+def test_malformed_map_names_the_line(tmp_path):
+    bad = tmp_path / "bad.map"
+    bad.write_text("2D-Map\nLINES\n0 0 100 100\n0 0 x 5\n")
+    with pytest.raises(BadFile, match="line 4"):
+        load_map(bad)
+    with pytest.raises(BadFile, match="line 1"):
+        parse_map(["not a map"], "x.map")
+
+
+def test_map_tolerates_unknown_lines_and_reads_robothome(tmp_path):
+    world = parse_map(ROOM_MAP.replace("LINES", "Frobnicate: 1 2 3\nLINES").splitlines())
+    assert world.home == (0.0, 0.0, 0.0) and len(world.segments) == 4
+
+
+@pytest.mark.skipif(not MAPS.is_dir(), reason="../shared/maps is not beside this checkout (third-party maps "
+                    "are not committed)")
+@pytest.mark.parametrize("name", ["triangle.map", "office.map", "ActivMediaLab.map", "AMROffice.map"])
+def test_shared_maps_load_and_serve(name):
+    world = load_map(MAPS / name)
+    assert world.segments
+    if name == "AMROffice.map":
+        assert len(world.points) == 23181 and len(world.segments) == 243
+    if name == "triangle.map":
+        assert world.home == (5090.0, 3580.0, 54.0)
+    fw = make_robot(SimSpec("p3dx-sh", str(MAPS / name)), now=0.0, world=world)
+    x, y, th = fw.pose
+    reading = world.sonar_range(x, y, math.radians(th), 5000)
+    assert reading is None or 0 < reading <= 5000
+
+
+def test_arosctl_sim_runs_in_the_foreground_on_localhost():
+    proc = subprocess.Popen([*arosctl_exe(), "sim", "--listen", "127.0.0.1:0", "--robots", "2"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        first = proc.stdout.readline().strip()
+        second = proc.stdout.readline().strip()
+        assert first.startswith("tcp://127.0.0.1:") and second.startswith("tcp://127.0.0.1:")
+        with connect(second) as robot:
+            assert robot.identity.subclass == "p3dx-sh"
+        proc.terminate()
+        _out, err = proc.communicate(timeout=10)
+        assert proc.returncode == 0, err
+        assert "client connected" in err and "stopped" in err
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+
+
+def test_arosctl_sim_default_binds_127_0_0_1_port_8101():
+    proc = subprocess.Popen([*arosctl_exe(), "sim"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        line = proc.stdout.readline().strip()
+        if not line:
+            pytest.skip(f"port 8101 is taken here: {proc.stderr.read().strip()}")
+        assert line == "tcp://127.0.0.1:8101"
+    finally:
+        proc.terminate()
+        proc.wait(timeout=10)
+
+
+def test_arosctl_sim_pty_prints_a_path_and_makes_the_link(tmp_path):
+    link = tmp_path / "robot"
+    proc = subprocess.Popen([*arosctl_exe(), "sim", "--pty", "--link", str(link), "-q"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout.readline().strip() == str(link)
+        with connect(str(link)) as robot:
+            assert robot.identity is not None
+    finally:
+        proc.terminate()
+        proc.wait(timeout=10)
+    assert not link.exists()
