@@ -166,8 +166,9 @@ def test_no_open_stops_after_identification():
     session.start(0.0)
     for reply in (frame(b"\x00"), frame(b"\x01"), SYNC2_REPLY):
         session.receive_data(reply, 0.0)
-    assert session.phase is s.Phase.CLOSED
+    assert session.phase is s.Phase.IDENTIFIED
     assert encode("OPEN", 1) not in sent(session)
+    assert s.commands_of(session.close(0.1)) == ["CLOSE"]  # back to waiting for SYNC0
 
 
 def test_close_does_not_disable_motors_it_did_not_enable():

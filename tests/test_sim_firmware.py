@@ -146,7 +146,7 @@ def test_sim_set_pose_moves_the_true_pose_not_odometry():
     assert fw.pose == pytest.approx((1000, -2000, 90))
     assert sips(fw)[-1].x_mm == 0
     fw.receive_data(encode("SIM_STAT", 1), 0.2)
-    stat = [d for d in decoded(fw) if isinstance(d, SimStat)][0]
+    stat = next(d for d in decoded(fw) if isinstance(d, SimStat))
     assert (stat.true_x, stat.true_y, stat.true_th) == (1000, -2000, 90)
 
 

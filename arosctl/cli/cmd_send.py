@@ -7,7 +7,7 @@ from typing import Annotated
 import typer
 
 from arosctl.cli.main import app
-from arosctl.cli.options import JsonOpt
+from arosctl.cli.options import Connection, JsonOpt, connection_options
 from arosctl.cli.output import emit_json, emit_line
 from arosctl.errors import BadArgument
 
@@ -41,11 +41,14 @@ def build_packet(command: str | None, args: list[str], *, raw_hex: str | None, f
 
 
 @app.command(
-    context_settings={"ignore_unknown_options": True, "allow_interspersed_args": False},
-    epilog="Examples: arosctl send --dry-run VEL -200   |   arosctl send VEL2 10 -10   |   "
-    "arosctl send --dry-run --hex 'FA FB 03 00 00 00'",
+    context_settings={"ignore_unknown_options": True},
+    epilog="Examples: arosctl send --dry-run VEL -200   |   arosctl send --port sim:// SONAR 0 --then-sips 3   |   "
+    "arosctl send --dry-run --hex 'FA FB 03 00 00 00'.  Note: when the command ends the robot is stopped, "
+    "and motors this session enabled are disabled again (use 'arosctl run' for sequences).",
 )
+@connection_options
 def send(
+    conn: Connection,
     command: Annotated[str | None, typer.Argument(metavar="CMD", help="Command name or number.")] = None,
     args: Annotated[list[str] | None, typer.Argument(metavar="[ARG...]", help="Argument(s).")] = None,
     dry_run: Annotated[bool, typer.Option("--dry-run", "-n", help="Print the packet; open no port.")] = False,
@@ -55,24 +58,56 @@ def send(
         bool, typer.Option("--aria-string", help="String arguments in ARIA's form (with a trailing NUL).")
     ] = False,
     list_commands: Annotated[bool, typer.Option("--list", help="List every command and exit.")] = False,
+    then_sips: Annotated[int, typer.Option("--then-sips", min=0, help="Then print the next N decoded SIPs.")] = 0,
+    force: Annotated[bool, typer.Option("--force", help="Allow RESET and MAINTENANCE.")] = False,
     json_out: JsonOpt = False,
 ) -> None:
     """Send one command (by name or number) and print what was sent."""
     from arosctl.protocol.command_view import describe_command
-    from arosctl.protocol.packet import Packet, hex_bytes
+    from arosctl.protocol.packet import Packet
 
     if list_commands:
         _list(json_out)
         return
     packet = build_packet(command, list(args or []), raw_hex=raw_hex, fix_checksum=fix_checksum,
                           aria_string=aria_string)
-    if not dry_run:
-        raise BadArgument("sending to a robot needs a link", "use --dry-run to only print the packet")
     view = describe_command(Packet(packet), handshake=(command or "").upper().startswith("SYNC"))
+    _refuse_dangerous(packet, force)
+    if dry_run:
+        _print_sent(view, packet, json_out)
+        return
+    from arosctl.cli.session import robot_session
+    from arosctl.render import sip_line
+
+    with robot_session(conn) as robot:
+        seen = robot.sip_count
+        robot.send_packet(packet)
+        _print_sent(view, packet, json_out)
+        for _ in range(then_sips):
+            try:
+                sip = robot.wait_for_sip(timeout=2.0, newer_than=seen)
+            except TimeoutError:
+                raise BadArgument("no SIP arrived after the command") from None
+            seen = robot.sip_count
+            emit_json(sip.to_json()) if json_out else emit_line(sip_line(sip))
+
+
+def _print_sent(view: object, packet: bytes, json_out: bool) -> None:
+    from arosctl.protocol.packet import hex_bytes
+
     if json_out:
-        emit_json({**view.to_json(), "hex": hex_bytes(packet)})
+        emit_json({**view.to_json(), "hex": hex_bytes(packet)})  # type: ignore[attr-defined]
     else:
         emit_line(hex_bytes(packet))
+
+
+def _refuse_dangerous(packet: bytes, force: bool) -> None:
+    from arosctl.protocol.command_table import COMMANDS
+
+    dangerous = {c.number for c in COMMANDS if c.dangerous}
+    if packet[3] in dangerous and not force:
+        raise BadArgument("that command resets the robot's controller (and aborts AMRISim/MobileSim)",
+                          "add --force if you really mean it")
 
 
 def _list(json_out: bool) -> None:

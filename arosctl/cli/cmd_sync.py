@@ -19,38 +19,28 @@ def sync(
     json_out: JsonOpt = False,
 ) -> None:
     """Connect, identify the robot, read its CONFIG, and disconnect."""
-    from arosctl.protocol import session as s
-    from arosctl.runtime.connect import start_robot
-    from arosctl.runtime.robot import RobotEvent
-    from arosctl.runtime.signals import terminate_on_signals
+    from arosctl.cli.session import robot_session
 
-    def phases(ev: RobotEvent) -> None:
-        if isinstance(ev.event, s.PhaseChanged) and ev.event.phase in (s.Phase.OPENING, s.Phase.CONNECTED):
-            conn.say(f"arosctl: {ev.event.phase.value}")
-
-    with terminate_on_signals():
-        conn.say("arosctl: syncing")
-        robot = start_robot(conn.settings(open_session=not no_open), conn.say)
-        with robot:
-            robot.add_listener(phases)
-            ident = robot.identity
-            assert ident is not None
-            sip = None
-            if not no_open:
-                try:
-                    sip = robot.wait_for_sip(timeout=1.0, newer_than=0)
-                except TimeoutError:
-                    conn.say("arosctl: warning: no SIP arrived after OPEN")
-            result: dict[str, Any] = {
-                "name": ident.name,
-                "class": ident.robot_class,
-                "subclass": ident.subclass,
-                "model": robot.model.subclass,
-                "model_matched": ident.model_matched,
-                "config": robot.config.to_json() if robot.config else None,
-                "link": robot.link.description,
-                "battery_v": sip.battery_real_v if sip else None,
-            }
+    conn.say("arosctl: syncing")
+    with robot_session(conn, open_session=not no_open) as robot:
+        ident = robot.identity
+        assert ident is not None
+        sip = None
+        if not no_open:
+            try:
+                sip = robot.latest_sip or robot.wait_for_sip(timeout=1.0, newer_than=0)
+            except TimeoutError:
+                conn.say("arosctl: warning: no SIP arrived after OPEN")
+        result: dict[str, Any] = {
+            "name": ident.name,
+            "class": ident.robot_class,
+            "subclass": ident.subclass,
+            "model": robot.model.subclass,
+            "model_matched": ident.model_matched,
+            "config": robot.config.to_json() if robot.config else None,
+            "link": robot.link.description,
+            "battery_v": sip.battery_real_v if sip else None,
+        }
     if json_out:
         emit_json(result)
         return

@@ -44,7 +44,7 @@ def root(
     """Talk to Pioneer-family robots (AROS / P2OS / ARCOS) and their simulators."""
 
 
-from arosctl.cli import cmd_decode, cmd_drive, cmd_send, cmd_sim, cmd_sync  # noqa: E402,F401  (registration)
+from arosctl.cli import cmd_decode, cmd_drive, cmd_send, cmd_sim, cmd_status, cmd_sync  # noqa: E402, F401
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -27,13 +27,24 @@ DebugOpt = Annotated[bool, typer.Option("--debug", help="Show tracebacks for err
 @dataclass
 class Connection:
     port: str | None
-    baud: str
+    baud: str | None
     model: str | None
     timeout: float | None
     capture: str | None
     verbose: int
     quiet: bool
     debug: bool
+    profile: str | None = None
+
+    def __post_init__(self) -> None:
+        """Fill what the command line and environment left unset from the config file."""
+        from arosctl.cli.profiles import config_path, load_settings
+
+        if self.profile is None and not config_path().is_file():
+            return
+        for key, value in load_settings(self.profile).items():
+            if getattr(self, key) is None:
+                setattr(self, key, None if value is None else (str(value) if key != "timeout" else float(value)))
 
     def say(self, message: str) -> None:
         """A progress message on stderr (suppressed by -q)."""
@@ -49,8 +60,8 @@ class Connection:
     def settings(self, **overrides: Any) -> Any:
         from arosctl.runtime.connect import ConnectSettings
 
-        base: dict[str, Any] = dict(port=self.port, baud=self.baud, timeout=self.connect_timeout, model=self.model,
-                                    capture=self.capture)
+        base: dict[str, Any] = dict(port=self.port, baud=self.baud or "9600", timeout=self.connect_timeout,
+                                    model=self.model, capture=self.capture)
         base.update(overrides)
         return ConnectSettings(**base)
 
@@ -60,8 +71,8 @@ _CONNECTION_PARAMS: dict[str, tuple[Any, Any]] = {
         "--port", "-p", envvar="AROSCTL_PORT", show_envvar=True,
         help="Serial device, HOST:PORT, tcp://HOST:PORT, a pyserial URL, or sim://[MODEL]. "
              "Default: localhost:8101, else the only USB serial port.")], None),
-    "baud": (Annotated[str, typer.Option(
-        "--baud", "-b", envvar="AROSCTL_BAUD", help="Serial baud rate, or 'auto' to find it.")], "9600"),
+    "baud": (Annotated[str | None, typer.Option(
+        "--baud", "-b", envvar="AROSCTL_BAUD", help="Serial baud rate (default 9600), or 'auto' to find it.")], None),
     "model": (Annotated[str | None, typer.Option(
         "--model", "-m", envvar="AROSCTL_MODEL",
         help="Force a robot model (default: chosen from the robot's subclass).")], None),
@@ -73,6 +84,8 @@ _CONNECTION_PARAMS: dict[str, tuple[Any, Any]] = {
     "verbose": (Annotated[int, typer.Option("--verbose", "-v", count=True, help="More messages on stderr.")], 0),
     "quiet": (Annotated[bool, typer.Option("--quiet", "-q", help="Only errors on stderr.")], False),
     "debug": (Annotated[bool, typer.Option("--debug", help="Show tracebacks for errors.")], False),
+    "profile": (Annotated[str | None, typer.Option(
+        "--profile", envvar="AROSCTL_PROFILE", help="Use a named profile from the config file.")], None),
 }
 
 

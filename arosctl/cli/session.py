@@ -4,15 +4,37 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 from contextlib import contextmanager
+from contextvars import ContextVar
 from typing import Any
 
 from arosctl.cli.options import Connection
 from arosctl.runtime.robot import Robot, RobotEvent
 
+_SHARED: ContextVar[Robot | None] = ContextVar("arosctl_shared_robot", default=None)
+
+
+@contextmanager
+def shared_session(robot: Robot) -> Iterator[None]:
+    """Inside this block every command uses `robot` instead of opening its own session
+    (the batch runner and the shell: many commands, one session)."""
+    token = _SHARED.set(robot)
+    try:
+        yield
+    finally:
+        _SHARED.reset(token)
+
+
+def in_shared_session() -> bool:
+    return _SHARED.get() is not None
+
 
 @contextmanager
 def robot_session(conn: Connection, **overrides: Any) -> Iterator[Robot]:
     """`with robot_session(conn) as robot:` — every way out stops the robot and closes the session."""
+    shared = _SHARED.get()
+    if shared is not None:
+        yield shared
+        return
     from arosctl.protocol import session as s
     from arosctl.runtime.connect import start_robot
     from arosctl.runtime.signals import terminate_on_signals

@@ -48,6 +48,7 @@ class Phase(Enum):
     SYNCING = "syncing"
     OPENING = "opening"
     CONNECTED = "connected"
+    IDENTIFIED = "identified"  # SYNC2 answered, not opened (--no-open)
     CLOSED = "closed"
     LOST = "lost"
     FAILED = "failed"
@@ -230,6 +231,7 @@ class ClientSession:
             if self.motors_enabled_by_us:
                 events.append(self._queue(encode("ENABLE", 0), now, "ENABLE"))
                 self.motors_enabled_by_us = False
+        # CLOSE also returns a robot that was only identified to waiting for SYNC0.
         if self.phase is not Phase.SYNCING or self._step > SYNC0:
             events.append(self._queue(self._close_packet(), now, "CLOSE"))
         events.append(self._set_phase(Phase.CLOSED))
@@ -327,7 +329,7 @@ class ClientSession:
             events.append(SessionWarning(
                 f"unknown subclass {sync2.subclass!r}: using the {model.subclass} model (override with --model)"))
         if not self.options.open_session:
-            events.append(self._set_phase(Phase.CLOSED, "identified (not opened)"))
+            events.append(self._set_phase(Phase.IDENTIFIED, "not opened"))
             return events
         events.append(self._queue(encode("OPEN", 1) if self.options.aria_forms else encode("OPEN"), now, "OPEN"))
         self._opened_at = now

@@ -1,0 +1,90 @@
+"""`arosctl status` and `arosctl config`: what the robot reports, once or live."""
+
+from __future__ import annotations
+
+from typing import Annotated, Any
+
+import typer
+
+from arosctl.cli.main import app
+from arosctl.cli.options import Connection, JsonOpt, connection_options
+from arosctl.cli.output import emit_json, emit_line, stdout_is_terminal
+
+
+def status_json(robot: Any, sip: Any) -> dict[str, Any]:
+    """The object `status --json` prints: the SIP as `decode --json` has it, plus pose and link."""
+    out: dict[str, Any] = sip.to_json()
+    pose = robot.pose
+    if pose is not None:
+        out["pose"] = {"x_mm": round(pose.x_mm, 1), "y_mm": round(pose.y_mm, 1), "th_deg": round(pose.th_deg, 2),
+                       "distance_mm": round(pose.distance_mm, 1)}
+    st = robot.stats()
+    out["link"] = {"port": robot.link.description, "sip_rate_hz": round(st.sip_rate_hz, 1),
+                   "checksum_failures": st.checksum_failures, "junk_bytes": st.junk_bytes}
+    return out
+
+
+@app.command(epilog="Examples: arosctl status --port sim://   |   arosctl status --json | jq .battery_v   |   "
+             "arosctl status --watch")
+@connection_options
+def status(
+    conn: Connection,
+    watch: Annotated[bool, typer.Option("--watch", "-w", help="Keep showing every SIP (a live table on a terminal).")]
+    = False,
+    count: Annotated[int | None, typer.Option("--count", "-n", min=1, help="With --watch: stop after N SIPs.")] = None,
+    json_out: JsonOpt = False,
+) -> None:
+    """Show one decoded SIP (pose, velocities, battery, flags, sonar)."""
+    from arosctl.cli.session import first_sip, robot_session
+    from arosctl.render import sip_line
+
+    with robot_session(conn) as robot:
+        sip = first_sip(robot)
+        if not watch:
+            emit_json(status_json(robot, sip)) if json_out else emit_line(sip_line(sip))
+            return
+        if stdout_is_terminal() and not json_out:
+            from arosctl.ui.live import watch_live
+
+            watch_live(robot, count)
+            return
+        seen, printed = 0, 0
+        while count is None or printed < count:
+            sip = robot.wait_for_sip(timeout=3.0, newer_than=seen)
+            seen = robot.sip_count
+            emit_json(status_json(robot, sip)) if json_out else emit_line(sip_line(sip))
+            printed += 1
+
+
+@app.command(name="config", epilog="Examples: arosctl config --port /dev/ttyUSB0   |   arosctl config --json")
+@connection_options
+def config_cmd(conn: Connection, json_out: JsonOpt = False) -> None:
+    """Show the robot's CONFIG packet (limits, SIP cycle, watchdog, firmware)."""
+    from arosctl.cli.session import robot_session
+    from arosctl.errors import LinkLost
+
+    with robot_session(conn) as robot:
+        cfg = robot.config
+        if cfg is None:
+            raise LinkLost("the robot sent no CONFIG packet", "old firmware (before P2OS 1.4) has none")
+    data = cfg.to_json()
+    if json_out:
+        emit_json(data)
+        return
+    for key, value in data.items():
+        if key != "type":
+            emit_line(f"{key:<26} {value}")
+
+
+@app.command(epilog="Example: arosctl ports --json")
+def ports(json_out: JsonOpt = False) -> None:
+    """List serial ports (USB adapters show VID:PID and a description)."""
+    from serial.tools import list_ports
+
+    for p in sorted(list_ports.comports(), key=lambda p: p.device):
+        vidpid = f"{p.vid:04X}:{p.pid:04X}" if p.vid is not None else None
+        if json_out:
+            emit_json({"device": p.device, "vid_pid": vidpid, "description": p.description,
+                       "serial_number": p.serial_number, "manufacturer": p.manufacturer})
+        else:
+            emit_line(f"{p.device:<20} {vidpid or '-':<10} {p.description or ''}")

@@ -1,0 +1,1 @@
+"""The interactive side: rich renderers for live tables, and the prompt-toolkit shell."""

@@ -1,0 +1,202 @@
+"""The live dashboard: rich renderables built from a robot's decoded SIPs.
+
+`Dashboard` listens to a `Robot`, keeps the latest values (and when each changed, so fresh
+changes can be highlighted, and how old each sonar reading is) and renders one of its views:
+all, position, sonar, bumpers, io, flags, config, log. The same object drives `status --watch`,
+`sonar-poll` on a terminal and the shell's panel; the renderers never print themselves.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from collections import deque
+from typing import Any
+
+from rich.console import Group, RenderableType
+from rich.table import Table
+from rich.text import Text
+
+from arosctl.protocol import session as s
+from arosctl.protocol.sip import Sip
+
+VIEWS = ("all", "position", "sonar", "bumpers", "io", "flags", "config", "log")
+HIGHLIGHT_S = 0.6
+
+
+class Dashboard:
+    def __init__(self, robot: Any, clock: Any = time.monotonic) -> None:
+        self.robot = robot
+        self.clock = clock
+        self.view = "all"
+        self.sip: Sip | None = None
+        self.sip_at = 0.0
+        self.sonar: dict[int, tuple[int, float]] = {}
+        self.changed: dict[str, float] = {}
+        self.log: deque[str] = deque(maxlen=200)
+        self.teleop_line = ""
+        self._lock = threading.Lock()
+        self._remove = robot.add_listener(self.on_event)
+        if robot.latest_sip is not None:
+            self._take(robot.latest_sip)
+
+    def close(self) -> None:
+        self._remove()
+
+    def on_event(self, ev: Any) -> None:
+        e = ev.event
+        if isinstance(e, s.PacketReceived):
+            if isinstance(e.decoded, Sip):
+                self._take(e.decoded)
+            else:
+                from arosctl.render import packet_line
+
+                self._log(f"rx {packet_line(e.decoded)}")
+        elif isinstance(e, s.CommandSent) and not e.keepalive:
+            from arosctl.protocol.command_view import describe_command
+            from arosctl.protocol.packet import Packet
+
+            self._log(f"tx {describe_command(Packet(e.wire), handshake=False).line()}")
+        elif isinstance(e, (s.SessionWarning, s.LinkLost)):
+            self._log(f"!! {getattr(e, 'message', None) or getattr(e, 'reason', '')}")
+
+    def _log(self, line: str) -> None:
+        with self._lock:
+            self.log.append(time.strftime("%H:%M:%S ") + line)
+
+    def _take(self, sip: Sip) -> None:
+        now = self.clock()
+        with self._lock:
+            old = self.sip
+            if old is not None:
+                for key in ("x_mm", "y_mm", "th_deg", "vel_mm_s", "rotvel_deg_s", "battery_v", "motors_enabled",
+                            "estop", "left_stall", "right_stall", "front_bumper_bits", "rear_bumper_bits"):
+                    if getattr(old, key) != getattr(sip, key):
+                        self.changed[key] = now
+                if old.raw.digin != sip.raw.digin or old.raw.digout != sip.raw.digout:
+                    self.changed["io"] = now
+            self.sip, self.sip_at = sip, now
+            for index, rng in sip.sonar:
+                self.sonar[index] = (rng, now)
+
+    # ---- rendering -------------------------------------------------------------------------------
+
+    def render(self, width: int = 80) -> RenderableType:
+        with self._lock:
+            view = self.view
+            parts: list[RenderableType] = [self._header()]
+            if self.teleop_line:
+                parts.append(Text(self.teleop_line, style="bold yellow"))
+            if view in ("all", "position"):
+                parts.append(self._position(width))
+            if view in ("all", "flags", "bumpers"):
+                parts.append(self._flags())
+            if view in ("all", "sonar"):
+                parts.append(self._sonar(width, full=view == "sonar"))
+            if view == "io":
+                parts.append(self._io())
+            if view == "config":
+                parts.append(self._config())
+            if view == "log":
+                parts.append(Text("\n".join(list(self.log)[-15:]) or "(no packets yet)"))
+        return Group(*parts)
+
+    def _hl(self, key: str, text: str) -> Text:
+        fresh = self.clock() - self.changed.get(key, -1e9) < HIGHLIGHT_S
+        return Text(text, style="bold reverse" if fresh else "")
+
+    def _header(self) -> Text:
+        st = self.robot.stats()
+        ident = self.robot.identity
+        age = self.clock() - self.sip_at if self.sip else float("nan")
+        name = f"{ident.name} ({self.robot.model.subclass})" if ident else "?"
+        lost = self.robot.lost
+        link = Text(f"LINK LOST: {lost}", style="bold red") if lost else Text("link ok", style="green")
+        head = Text(f"{name}  {self.robot.link.description}  SIP {st.sip_rate_hz:4.1f} Hz, age {age:4.2f} s  "
+                    f"checksum errors {st.checksum_failures}  junk {st.junk_bytes} B  ")
+        head.append_text(link)
+        return head
+
+    def _position(self, width: int) -> Table:
+        sip = self.sip
+        t = Table(show_header=True, header_style="bold", box=None, expand=False, padding=(0, 1))
+        for col in ("x mm", "y mm", "th °", "vel mm/s", "rot °/s", "battery"):
+            t.add_column(col, justify="right")
+        if sip is None:
+            t.add_row(*(["-"] * 6))
+            return t
+        pose = self.robot.pose
+        x = pose.x_mm if pose else sip.x_mm
+        y = pose.y_mm if pose else sip.y_mm
+        battery = f"{sip.battery_real_v:.1f} V" + (f" {sip.state_of_charge_pct}%" if sip.state_of_charge_pct else "")
+        t.add_row(self._hl("x_mm", f"{x:.0f}"), self._hl("y_mm", f"{y:.0f}"), self._hl("th_deg", f"{sip.th_deg:.1f}"),
+                  self._hl("vel_mm_s", f"{sip.vel_mm_s:.0f}"), self._hl("rotvel_deg_s", f"{sip.rotvel_deg_s:.1f}"),
+                  self._hl("battery_v", battery))
+        return t
+
+    def _flags(self) -> Text:
+        sip = self.sip
+        if sip is None:
+            return Text("")
+        out = Text()
+        out.append_text(self._hl("motors_enabled", "MOTORS ON " if sip.motors_enabled else "motors off "))
+        out.append("E-STOP " if sip.estop else "", style="bold red")
+        stall = "".join(x for x, on in (("L", sip.left_stall), ("R", sip.right_stall)) if on)
+        out.append_text(self._hl("left_stall", f"stall {stall} " if stall else "no stall "))
+        out.append_text(self._hl("front_bumper_bits", f"bumpers front {sip.front_bumper_bits:07b} "))
+        out.append_text(self._hl("rear_bumper_bits", f"rear {sip.rear_bumper_bits:07b} "))
+        out.append(f"sonar arrays {sip.sonar_arrays:04b}")
+        return out
+
+    def _sonar(self, width: int, full: bool) -> RenderableType:
+        model = self.robot.model
+        n = model.sonar_num
+        if n == 0:
+            return Text("(no sonar)")
+        now = self.clock()
+        cells = []
+        closest = min(self.sonar.items(), key=lambda kv: kv[1][0], default=None)
+        for i in range(n):
+            pose = model.sonar_pose(i)
+            angle = f"{pose.heading_deg:+.0f}°" if pose else "?"
+            if i in self.sonar:
+                rng, at = self.sonar[i]
+                style = "bold red" if closest and closest[0] == i else ""
+                cells.append((str(i), angle, Text(f"{rng}", style=style), f"{now - at:.1f}"))
+            else:
+                cells.append((str(i), angle, Text("-"), "-"))
+        per_col = 4 if width >= 100 else 2 if width >= 60 else 1
+        rows = math.ceil(n / per_col)
+        t = Table(box=None, padding=(0, 1), show_header=True, header_style="bold")
+        for _ in range(per_col):
+            for col, just in (("#", "right"), ("angle", "right"), ("mm", "right"), ("age s", "right")):
+                t.add_column(col, justify=just)  # type: ignore[arg-type]
+        for r in range(rows):
+            row: list[Any] = []
+            for c in range(per_col):
+                k = c * rows + r
+                row.extend(cells[k] if k < n else ("", "", "", ""))
+            t.add_row(*row)
+        return t
+
+    def _io(self) -> Text:
+        sip = self.sip
+        if sip is None:
+            return Text("")
+        raw = sip.raw
+        return self._hl("io", f"digin {raw.digin if raw.digin is None else f'{raw.digin:08b}'}  "
+                              f"digout {raw.digout if raw.digout is None else f'{raw.digout:08b}'}  "
+                              f"analog port {raw.anport} = {raw.analog}")
+
+    def _config(self) -> RenderableType:
+        cfg = self.robot.config
+        if cfg is None:
+            return Text("(no CONFIG packet)")
+        t = Table(box=None, show_header=False, padding=(0, 1))
+        data = cfg.to_json()
+        items = [(k, v) for k, v in data.items() if k != "type"]
+        half = math.ceil(len(items) / 2)
+        for (k1, v1), right in zip(items[:half], [*items[half:], ("", "")], strict=False):
+            t.add_row(k1, str(v1), right[0], str(right[1]))
+        return t
