@@ -72,10 +72,10 @@ def send(
     packet = build_packet(command, list(args or []), raw_hex=raw_hex, fix_checksum=fix_checksum,
                           aria_string=aria_string)
     view = describe_command(Packet(packet), handshake=(command or "").upper().startswith("SYNC"))
-    _refuse_dangerous(packet, force)
     if dry_run:
         _print_sent(view, packet, json_out)
         return
+    _refuse_dangerous(packet, force)
     from arosctl.cli.session import robot_session
     from arosctl.render import sip_line
 

@@ -44,7 +44,18 @@ def root(
     """Talk to Pioneer-family robots (AROS / P2OS / ARCOS) and their simulators."""
 
 
-from arosctl.cli import cmd_decode, cmd_drive, cmd_send, cmd_sim, cmd_status, cmd_sync  # noqa: E402, F401
+# Registration: each module adds its commands to `app` (import order = order in --help).
+from arosctl.cli import (  # noqa: E402, F401
+    cmd_decode,
+    cmd_drive,
+    cmd_say,
+    cmd_send,
+    cmd_sim,
+    cmd_sniff,
+    cmd_sonar,
+    cmd_status,
+    cmd_sync,
+)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
