@@ -143,7 +143,7 @@ def _spy_row(rest: str) -> bytes:
                 return bytes.fromhex(rest[:width])
             except ValueError:
                 continue
-    tokens = []
+    tokens: list[str] = []
     for tok in rest.split():
         if len(tok) == 2 and all(c in "0123456789ABCDEFabcdef" for c in tok) and len(tokens) < 16:
             tokens.append(tok)

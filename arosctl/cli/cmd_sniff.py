@@ -319,7 +319,7 @@ class _ProxyClient:
         import os
         import select
 
-        fd = self._sock if self._sock is not None else self._master
+        fd: Any = self._sock if self._sock is not None else self._master
         ready, _, _ = select.select([fd], [], [], timeout)
         if not ready:
             return b""

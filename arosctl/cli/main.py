@@ -44,10 +44,12 @@ def root(
     """Talk to Pioneer-family robots (AROS / P2OS / ARCOS) and their simulators."""
 
 
-# Registration: each module adds its commands to `app` (import order = order in --help).
+# Registration: each module adds its commands to `app`.
 from arosctl.cli import (  # noqa: E402, F401
     cmd_decode,
     cmd_drive,
+    cmd_replay,
+    cmd_run,
     cmd_say,
     cmd_send,
     cmd_sim,

@@ -1,0 +1,139 @@
+"""`arosctl replay`: play a capture back — the client side to a robot, or the robot side to a client."""
+
+from __future__ import annotations
+
+import sys
+import time
+from typing import Annotated, Any
+
+import typer
+
+from arosctl.cli.main import app
+from arosctl.cli.options import Connection, JsonOpt, connection_options
+from arosctl.errors import BadArgument
+
+
+@app.command(epilog="Examples: arosctl replay session.aroslog --to sim://   |   arosctl replay session.aroslog "
+             "--serve 127.0.0.1:8101 (then connect a client program)")
+@connection_options
+def replay(
+    conn: Connection,
+    file: Annotated[str, typer.Argument(help="A capture (.aroslog, .aroslog.gz).")],
+    to: Annotated[str | None, typer.Option("--to", help="Send the recorded client packets to this port.")] = None,
+    serve: Annotated[str | None, typer.Option("--serve", help="Play the recorded robot packets to a client that "
+                                              "connects to HOST:PORT.")] = None,
+    speed: Annotated[float, typer.Option("--speed", min=0.01, help="Playback speed (2 = twice as fast).")] = 1.0,
+    json_out: JsonOpt = False,
+) -> None:
+    """Replay a capture at its recorded timing (scaled by --speed), decoding what goes both ways."""
+    from arosctl.capture import capture_events, open_text, read_records
+    from arosctl.protocol.packet import Packet
+
+    if bool(to) == bool(serve):
+        raise BadArgument("choose --to PORT or --serve HOST:PORT")
+    side = "tx" if to else "rx"
+    events = [e for e in capture_events(read_records(open_text(file))) if e.direction == side
+              and isinstance(e.item, Packet)]
+    if not events:
+        raise BadArgument(f"{file} has no {'client' if to else 'robot'} packets to replay")
+    from arosctl.cli.cmd_sniff import _Printer
+    from arosctl.sniffing import SniffDecoder
+
+    printer = _Printer(SniffDecoder(conn.model), set(), None, None, False, json_out, False, None)
+    if to:
+        _to_robot(conn, to, events, speed, printer)
+    else:
+        assert serve is not None
+        _to_client(conn, serve, events, speed, printer)
+
+
+def _to_robot(conn: Connection, port: str, events: list[Any], speed: float, printer: Any) -> None:
+    """The recorded commands, to a real link; whatever happens, the robot is left stopped and closed."""
+    from arosctl.capture import CaptureEvent
+    from arosctl.links.resolve import open_link, parse_baud, parse_port
+    from arosctl.protocol.commands import encode
+    from arosctl.protocol.packet import PacketParser
+    from arosctl.runtime.signals import terminate_on_signals
+
+    link = open_link(parse_port(port), parse_baud(conn.baud) or 9600)
+    conn.say(f"arosctl: replaying {len(events)} packets to {link.description}")
+    parser = PacketParser()
+    enabled = closed = False
+
+    def pump(until: float) -> None:
+        while True:
+            left = until - time.monotonic()
+            data = link.read(65536, max(0.0, min(left, 0.05)))
+            for item in parser.feed(data):
+                printer.handle(CaptureEvent(time.time(), "rx", item))
+            if left <= 0:
+                return
+
+    start, t0 = time.monotonic(), events[0].t
+    try:
+        with terminate_on_signals():
+            for ev in events:
+                pump(start + (ev.t - t0) / speed)
+                link.write(ev.item.wire)
+                printer.handle(CaptureEvent(time.time(), ev.direction, ev.item))
+                number = ev.item.type
+                enabled = enabled or (number == 4 and ev.item.payload[:3] == b"\x3b\x01\x00")
+                closed = number == 2 and printer.decoder.handshake
+            pump(time.monotonic() + 0.3)
+    finally:
+        if not closed:
+            stops = [encode("VEL", 0), encode("RVEL", 0)] + ([encode("ENABLE", 0)] if enabled else [])
+            for wire in [*stops, encode("CLOSE", 1)]:
+                try:
+                    link.write(wire)
+                except Exception:
+                    break
+        link.close()
+
+
+def _to_client(conn: Connection, serve: str, events: list[Any], speed: float, printer: Any) -> None:
+    """Wait for one client, then send it the recorded robot packets at their timing."""
+    import socket
+
+    from arosctl.capture import CaptureEvent
+    from arosctl.links.resolve import parse_listen
+    from arosctl.protocol.packet import PacketParser
+
+    host, port = parse_listen(serve)
+    listener = socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET)
+    listener.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    listener.bind((host, port))
+    listener.listen(1)
+    where = "{}:{}".format(*listener.getsockname()[:2])
+    print(f"tcp://{where}", flush=True)
+    conn.say(f"arosctl: replay: waiting for a client on {where}")
+    try:
+        client, _ = listener.accept()
+    finally:
+        listener.close()
+    parser = PacketParser()
+    start, t0 = time.monotonic(), events[0].t
+    client.setblocking(False)
+    with client:
+        for ev in events:
+            due = start + (ev.t - t0) / speed
+            while (left := due - time.monotonic()) > 0:
+                import select
+
+                ready, _, _ = select.select([client], [], [], left)
+                if ready:
+                    try:
+                        data = client.recv(65536)
+                    except BlockingIOError:
+                        continue
+                    if not data:
+                        conn.say("arosctl: replay: the client left")
+                        return
+                    for item in parser.feed(data):
+                        printer.handle(CaptureEvent(time.time(), "tx", item))
+            try:
+                client.sendall(ev.item.wire)
+            except OSError:
+                return
+            printer.handle(CaptureEvent(time.time(), ev.direction, ev.item))
+    sys.stdout.flush()
