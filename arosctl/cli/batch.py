@@ -60,7 +60,7 @@ def _wait(words: list[str], robot: object) -> int:
 def run_lines(lines: Iterable[str], robot: object, *, keep_going: bool = False,
               echo: Callable[[str], None] | None = None) -> int:
     """Run each line; stop at the first failure unless `keep_going`; the first failure's code."""
-    first_failure = ExitStatus.OK
+    first_failure = 0
     for raw in lines:
         line = raw.strip()
         if not line or line.startswith("#"):
@@ -72,9 +72,9 @@ def run_lines(lines: Iterable[str], robot: object, *, keep_going: bool = False,
         except ExitRequested as req:
             return req.code or first_failure
         if code and not first_failure:
-            first_failure = ExitStatus(code) if code in ExitStatus._value2member_map_ else code
+            first_failure = int(code)
         if code and not keep_going:
             break
         if getattr(robot, "lost", None):
-            return first_failure or ExitStatus.LINK_LOST
-    return int(first_failure)
+            return first_failure or int(ExitStatus.LINK_LOST)
+    return first_failure

@@ -69,6 +69,9 @@ def _to_robot(conn: Connection, port: str, events: list[Any], speed: float, prin
             if left <= 0:
                 return
 
+    from arosctl.errors import LinkLost
+    from arosctl.links.base import LinkClosed
+
     start, t0 = time.monotonic(), events[0].t
     try:
         with terminate_on_signals():
@@ -80,6 +83,9 @@ def _to_robot(conn: Connection, port: str, events: list[Any], speed: float, prin
                 enabled = enabled or (number == 4 and ev.item.payload[:3] == b"\x3b\x01\x00")
                 closed = number == 2 and printer.decoder.handshake
             pump(time.monotonic() + 0.3)
+    except LinkClosed as exc:
+        if not closed:  # after a replayed CLOSE a simulator hangs up: that is the end, not an error
+            raise LinkLost(f"link lost during the replay: {exc}") from None
     finally:
         if not closed:
             stops = [encode("VEL", 0), encode("RVEL", 0)] + ([encode("ENABLE", 0)] if enabled else [])
