@@ -56,7 +56,7 @@ def test_sync_json(sim):
 
 
 def test_sync_no_open_identifies_only(sim):
-    port, robot = sim
+    port, _robot = sim
     r = run("sync", "--port", port, "--no-open", "--json")
     assert r.returncode == 0, r.stderr
     assert objects(r.stdout)[0]["config"] is None
@@ -150,7 +150,7 @@ def test_sonar_poll_sequence_csv(sim):
 
 
 def test_say_json(sim):
-    port, robot = sim
+    port, _robot = sim
     r = run("say", "--port", port, "C5:100", "rest:40", "--json")
     assert r.returncode == 0, r.stderr
     assert objects(r.stdout)[0]["tones"] == 2
@@ -158,7 +158,7 @@ def test_say_json(sim):
 
 
 def test_run_batch_over_one_session(sim):
-    port, robot = sim
+    port, _robot = sim
     script = "sync --json\ndrive --enable --distance 200 --json\nwait 0.2\nstatus --json\n"
     r = run("run", "--port", port, "-", stdin=script)
     assert r.returncode == 0, r.stderr

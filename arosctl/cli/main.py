@@ -52,6 +52,7 @@ from arosctl.cli import (  # noqa: E402, F401
     cmd_run,
     cmd_say,
     cmd_send,
+    cmd_shell,
     cmd_sim,
     cmd_sniff,
     cmd_sonar,

@@ -82,7 +82,9 @@ class Dashboard:
 
     # ---- rendering -------------------------------------------------------------------------------
 
-    def render(self, width: int = 80) -> RenderableType:
+    def render(self, width: int = 80, height: int | None = None) -> RenderableType:
+        """The current view; with a small `height` the sonar ring is drawn compactly."""
+        compact = height is not None and height < 34
         with self._lock:
             view = self.view
             parts: list[RenderableType] = [self._header()]
@@ -92,7 +94,9 @@ class Dashboard:
                 parts.append(self._position(width))
             if view in ("all", "flags", "bumpers"):
                 parts.append(self._flags())
-            if view in ("all", "sonar"):
+            if view == "all" and compact:
+                parts.append(self._sonar_compact())
+            elif view in ("all", "sonar"):
                 parts.append(self._sonar(width, full=view == "sonar"))
             if view == "io":
                 parts.append(self._io())
@@ -179,6 +183,18 @@ class Dashboard:
                 row.extend(cells[k] if k < n else ("", "", "", ""))
             t.add_row(*row)
         return t
+
+    def _sonar_compact(self) -> Text:
+        """One wrapped line of `index:range` for every transducer, the closest highlighted."""
+        if self.robot.model.sonar_num == 0:
+            return Text("(no sonar)")
+        closest = min(self.sonar.items(), key=lambda kv: kv[1][0], default=None)
+        out = Text("sonar ")
+        for i in range(self.robot.model.sonar_num):
+            rng = self.sonar.get(i, (None, 0.0))[0]
+            style = "bold red" if closest and closest[0] == i else ""
+            out.append(f"{i}:{'-' if rng is None else rng} ", style=style)
+        return out
 
     def _io(self) -> Text:
         sip = self.sip

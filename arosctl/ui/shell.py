@@ -1,0 +1,321 @@
+"""`arosctl shell`: the interactive REPL over one robot session.
+
+Every CLI command works at the prompt with the same syntax (lines go through the same Typer app
+as the command line, via `cli.batch`), plus the shell's own words: connect [PORT], disconnect,
+teleop [--ros] [--latched], view NAME, get FIELD, help [COMMAND], exit. The dashboard is the
+prompt's bottom toolbar, redrawn by prompt-toolkit at 10 Hz from state the session's listener
+keeps — no thread ever prints to the terminal. Without a terminal on stdin the shell reads
+lines like `arosctl run -` and never touches prompt-toolkit.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+from collections.abc import Iterable, Iterator
+from pathlib import Path
+from typing import Any
+
+from prompt_toolkit.completion import Completer, Completion
+
+from arosctl.cli.exitcodes import ExitStatus
+
+SHELL_WORDS = ("connect", "disconnect", "teleop", "view", "get", "help", "exit", "quit", "wait")
+CTRL_C_WINDOW_S = 2.0
+
+
+def history_path() -> Path:
+    explicit = os.environ.get("AROSCTL_HISTORY")
+    if explicit:
+        return Path(explicit)
+    base = os.environ.get("XDG_STATE_HOME") or os.path.join(os.path.expanduser("~"), ".local", "state")
+    return Path(base) / "arosctl" / "history"
+
+
+class Shell:
+    def __init__(self, conn: Any, *, max_vel: float | None = None, max_rvel: float | None = None,
+                 deadman_s: float = 0.6, latched: bool = False, ros: bool = False) -> None:
+        self.conn = conn
+        self.robot: Any = None
+        self.board: Any = None
+        self.port: str | None = conn.port
+        self.teleop_options: dict[str, Any] = dict(max_vel=max_vel, max_rvel=max_rvel, deadman_s=deadman_s,
+                                                   latched=latched, ros=ros)
+        self.interactive = False
+
+    # ---- session --------------------------------------------------------------------------------
+
+    def connect(self, port: str | None = None) -> None:
+        from arosctl.runtime.connect import start_robot
+
+        if self.robot is not None:
+            self.disconnect()
+        if port is not None:
+            self.port = port
+        self.robot = start_robot(self.conn.settings(port=self.port), self.conn.say)
+        ident = self.robot.identity
+        self.conn.say(f"arosctl: connected to {ident.name!r} ({ident.subclass}) on {self.robot.link.description}")
+        if self.interactive:
+            from arosctl.ui.dashboard import Dashboard
+
+            self.board = Dashboard(self.robot)
+
+    def disconnect(self) -> None:
+        """The safe close: stop, disable motors we enabled, CLOSE."""
+        if self.board is not None:
+            self.board.close()
+            self.board = None
+        if self.robot is not None:
+            robot, self.robot = self.robot, None
+            robot.close()
+            self.conn.say("arosctl: disconnected (robot stopped, session closed)")
+
+    def check_link(self) -> None:
+        """A lost link ends the session: stop attempts and CLOSE go out, the port is closed."""
+        if self.robot is not None and self.robot.lost:
+            reason = self.robot.lost
+            self.disconnect()
+            print(f"arosctl: link lost: {reason}", file=sys.stderr)
+
+    def prompt_text(self) -> str:
+        r = self.robot
+        if r is None:
+            return "aros[disconnected]> "
+        scheme, _, rest = r.link.description.rpartition("://")
+        where = rest.split(" @")[0] or scheme
+        state = "LOST " if r.lost else ""
+        return f"aros[{state}{r.model.subclass}@{where}]> "
+
+    # ---- commands ---------------------------------------------------------------------------
+
+    def execute(self, line: str) -> int:
+        import shlex
+
+        from arosctl.cli.batch import ExitRequested, run_line
+
+        try:
+            words = shlex.split(line, comments=True)
+        except ValueError as exc:
+            print(f"arosctl: error: {exc}", file=sys.stderr)
+            return ExitStatus.USAGE
+        if not words:
+            return ExitStatus.OK
+        head, rest = words[0].lower(), words[1:]
+        try:
+            if head in ("exit", "quit"):
+                raise ExitRequested(int(rest[0]) if rest and rest[0].isdigit() else 0)
+            if head == "connect":
+                self.connect(rest[0] if rest else None)
+                return ExitStatus.OK
+            if head == "disconnect":
+                self.disconnect()
+                return ExitStatus.OK
+            if head == "help":
+                return self.help(rest)
+            if head == "view":
+                return self.set_view(rest)
+            if head == "get":
+                return self.get(rest)
+            if head == "teleop":
+                return self.teleop(rest)
+        except ExitRequested:
+            raise
+        except Exception as exc:
+            from arosctl.cli.boundary import report
+
+            return report(exc, debug=self.conn.debug)
+        if self.robot is None and head not in ("decode", "ports", "send", "sync", "status", "config", "drive",
+                                               "sonar-poll", "say", "sniff", "replay"):
+            print("arosctl: error: not connected (use 'connect [PORT]')", file=sys.stderr)
+            return ExitStatus.USAGE
+        return run_line(line, self.robot) if self.robot is not None else _run_unshared(words)
+
+    def help(self, rest: list[str]) -> int:
+        if rest:
+            return _run_unshared([rest[0], "--help"])
+        print("shell words: connect [PORT], disconnect, teleop [--ros] [--latched], view "
+              "all|position|sonar|bumpers|io|flags|config|log, get FIELD, wait SECONDS, help [COMMAND], exit")
+        print("commands:    " + " ".join(cli_command_names()))
+        print("keys:        Tab completes, Ctrl-R searches history, Ctrl-C stops the robot (twice: exit), Ctrl-D exits")
+        return ExitStatus.OK
+
+    def set_view(self, rest: list[str]) -> int:
+        from arosctl.ui.dashboard import VIEWS
+
+        if not rest or rest[0] not in VIEWS:
+            print(f"arosctl: error: usage: view {'|'.join(VIEWS)}", file=sys.stderr)
+            return ExitStatus.USAGE
+        if self.board is not None:
+            self.board.view = rest[0]
+        return ExitStatus.OK
+
+    def get(self, rest: list[str]) -> int:
+        sip = self.robot.latest_sip if self.robot is not None else None
+        if sip is None:
+            print("arosctl: error: no SIP yet", file=sys.stderr)
+            return ExitStatus.ERROR
+        data = sip.to_json()
+        fields = rest or sorted(k for k in data if k not in ("raw",))
+        for f in fields:
+            if f not in data and f not in data["raw"]:
+                print(f"arosctl: error: no SIP field {f!r}", file=sys.stderr)
+                return ExitStatus.USAGE
+            print(f"{f} = {data.get(f, data['raw'].get(f))}")
+        return ExitStatus.OK
+
+    def teleop(self, rest: list[str]) -> int:
+        from arosctl.ui.teleop import Limits, TeleopController, run_teleop
+
+        if not self.interactive:
+            print("arosctl: error: teleop needs a terminal", file=sys.stderr)
+            return ExitStatus.USAGE
+        if self.robot is None:
+            print("arosctl: error: not connected (use 'connect [PORT]')", file=sys.stderr)
+            return ExitStatus.USAGE
+        o = dict(self.teleop_options)
+        if "--ros" in rest:
+            o["ros"] = True
+        if "--latched" in rest:
+            o["latched"] = True
+        limits = Limits.for_robot(self.robot, o.pop("max_vel"), o.pop("max_rvel"))
+        controller = TeleopController(self.robot.send, limits, **o)
+        run_teleop(self.robot, self.board, controller)
+        print(controller.message or "left teleop (stopped)")
+        return ExitStatus.OK
+
+    # ---- the two ways of reading commands ----------------------------------------------------
+
+    def run_piped(self, lines: Iterable[str]) -> int:
+        from arosctl.cli.batch import ExitRequested
+
+        first = 0
+        for raw in lines:
+            line = raw.strip()
+            if not line or line.startswith("#"):
+                continue
+            self.conn.say(f"arosctl> {line}")
+            try:
+                code = self.execute(line)
+            except ExitRequested as req:
+                return req.code or first
+            self.check_link()
+            if code and not first:
+                first = code
+            if code:
+                break
+        return first
+
+    def run_interactive(self, initial: list[str]) -> int:
+        from prompt_toolkit import PromptSession
+        from prompt_toolkit.formatted_text import ANSI
+        from prompt_toolkit.history import FileHistory
+        from prompt_toolkit.styles import Style
+
+        from arosctl.cli.batch import ExitRequested
+        from arosctl.ui.render_ansi import render_ansi
+
+        hist = history_path()
+        hist.parent.mkdir(parents=True, exist_ok=True)
+        session: PromptSession[str] = PromptSession(history=FileHistory(str(hist)), completer=ShellCompleter(self),
+                                                    complete_while_typing=False, refresh_interval=0.1,
+                                                    style=Style.from_dict({"bottom-toolbar": "noreverse"}))
+
+        def toolbar() -> Any:
+            if self.board is None:
+                return ""
+            size = session.app.output.get_size()
+            return ANSI(render_ansi(self.board.render(size.columns, size.rows), size.columns))
+
+        try:
+            for line in initial:
+                print(f"{self.prompt_text()}{line}")
+                self.execute(line)
+                self.check_link()
+        except ExitRequested as req:
+            return req.code
+        last_ctrl_c = 0.0
+        while True:
+            self.check_link()
+            try:
+                line = session.prompt(self.prompt_text, bottom_toolbar=toolbar)
+            except KeyboardInterrupt:
+                if self.robot is not None and self.robot.lost is None:
+                    self.robot.stop()
+                now = time.monotonic()
+                if now - last_ctrl_c < CTRL_C_WINDOW_S:
+                    return ExitStatus.OK
+                last_ctrl_c = now
+                print("(robot stopped; Ctrl-C again to exit)")
+                continue
+            except EOFError:
+                return ExitStatus.OK
+            try:
+                self.execute(line)
+            except ExitRequested as req:
+                return req.code
+
+
+def _run_unshared(words: list[str]) -> int:
+    from arosctl.cli.main import main
+
+    return main(words)
+
+
+_COMMAND_CACHE: dict[str, list[str]] = {}
+
+
+def cli_command_names() -> list[str]:
+    if not _COMMAND_CACHE:
+        import typer
+
+        from arosctl.cli.main import app
+
+        group: Any = typer.main.get_command(app)
+        for name, cmd in sorted(group.commands.items()):
+            opts = [o for p in cmd.params for o in getattr(p, "opts", []) if o.startswith("--")]
+            _COMMAND_CACHE[name] = opts
+    return [n for n in _COMMAND_CACHE if n not in ("shell", "run", "sim")]
+
+
+def _sip_fields() -> list[str]:
+    from arosctl.protocol.sip import Sip, SipRaw
+
+    names = [f for f in Sip.__dataclass_fields__ if f not in ("raw", "sonar")] + ["sonar_mm"]
+    return names + [f for f in SipRaw.__dataclass_fields__ if f not in names]
+
+
+class ShellCompleter(Completer):
+    """Commands, their options, protocol command names after `send`, views, SIP field names."""
+
+    def __init__(self, shell: Shell) -> None:
+        super().__init__()
+        self.shell = shell
+
+    def candidates(self, words: list[str], current: str) -> list[str]:
+        from arosctl.protocol.command_table import all_names
+        from arosctl.ui.dashboard import VIEWS
+
+        if not words:
+            return [*SHELL_WORDS, *cli_command_names()]
+        head = words[0]
+        if current.startswith("-"):
+            opts = _COMMAND_CACHE.get(head, []) if cli_command_names() else []
+            return [*opts, *(["--ros", "--latched"] if head == "teleop" else [])]
+        if head == "send" and len(words) == 1:
+            return all_names()
+        if head == "view":
+            return list(VIEWS)
+        if head == "get":
+            return _sip_fields()
+        if head == "help":
+            return cli_command_names()
+        return []
+
+    def get_completions(self, document: Any, complete_event: Any) -> Iterator[Completion]:
+        text = document.text_before_cursor
+        words = text.split()
+        current = "" if text.endswith(" ") or not words else words.pop()
+        for c in self.candidates(words, current):
+            if c.lower().startswith(current.lower()):
+                yield Completion(c, start_position=-len(current))

@@ -1,0 +1,236 @@
+"""Keyboard teleoperation: keys in, VEL/RVEL commands out, with a deadman.
+
+Two layouts. Arrows (default): ↑/↓ add or take a step of speed (below zero is reverse), ←/→ a
+step of turn rate. ROS keyboard teleop (`--ros` or `L` to switch): u i o / j k l / m , . set
+forward/turn directly, k stops, q/z scale the speeds. In both: Space always stops, e enables
+the motors, E disables them, Esc leaves teleop (stopped), ? shows the keys; the dashboard views
+are on 1–8, and in the arrow layout also on the vendor demo's letters (s sonar, p position,
+b bumpers, i I/O, o config, f flags, r packet log, a all).
+
+Terminals send no key-release, so unless `latched` the robot is stopped when no drive key has
+arrived for `deadman_s` (default 0.6 s: longer than the keyboard's auto-repeat delay, so holding
+a key keeps it going). Every command is clamped to the robot's CONFIG limits (and the caller's).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from arosctl.ui.dashboard import VIEWS
+
+DEADMAN_S = 0.6
+VIEW_KEYS = {"s": "sonar", "p": "position", "b": "bumpers", "i": "io", "o": "config", "f": "flags", "r": "log",
+             "a": "all"}
+DIGIT_VIEWS = {str(n + 1): v for n, v in enumerate(("all", "position", "sonar", "bumpers", "io", "flags", "config",
+                                                     "log"))}
+ROS_KEYS = {"u": (1, 1), "i": (1, 0), "o": (1, -1), "j": (0, 1), "k": (0, 0), "l": (0, -1), "m": (-1, -1),
+            ",": (-1, 0), ".": (-1, 1)}
+HELP = ("arrows: ↑/↓ speed ±, ←/→ turn ±   Space: stop   e/E: motors on/off   L: ROS layout   "
+        "views: 1-8 (s p b i o f r a)   Esc: leave")
+HELP_ROS = ("ROS: u i o / j k l / m , .  k: stop   q/z: speeds ±10%   Space: stop   e/E: motors   L: arrows   "
+            "views: 1-8   Esc: leave")
+
+
+@dataclass
+class Limits:
+    max_vel: float
+    max_rvel: float
+
+    @classmethod
+    def for_robot(cls, robot: Any, max_vel: float | None = None, max_rvel: float | None = None) -> Limits:
+        cfg, model = robot.config, robot.model
+        vel = float(model.max_vel_mm_s)
+        rvel = float(model.max_rvel_deg_s)
+        if cfg is not None:
+            vel = min(vel, cfg.transvelmax_mm_s or vel)
+            rvel = min(rvel, cfg.rotvelmax_deg_s or rvel)
+        if max_vel:
+            vel = min(vel, max_vel)
+        if max_rvel:
+            rvel = min(rvel, max_rvel)
+        return cls(vel, rvel)
+
+
+class TeleopController:
+    """What each key does. `send(name, value)` goes to the robot; `now` comes from the caller."""
+
+    def __init__(self, send: Callable[..., Any], limits: Limits, *, step_vel: float = 50.0, step_rvel: float = 10.0,
+                 deadman_s: float = DEADMAN_S, latched: bool = False, ros: bool = False) -> None:
+        self.send = send
+        self.limits = limits
+        self.step_vel, self.step_rvel = step_vel, step_rvel
+        self.deadman_s, self.latched, self.ros = deadman_s, latched, ros
+        self.vel = 0.0
+        self.rvel = 0.0
+        self.ros_speed = min(300.0, limits.max_vel)
+        self.ros_turn = min(30.0, limits.max_rvel)
+        self.last_drive_key = 0.0
+        self.view: str | None = None
+        self.show_help = False
+        self.leave = False
+        self.message = ""
+
+    def key(self, name: str, now: float) -> None:
+        """Handle one key (prompt-toolkit key names: 'up', 'left', 'space', 'escape', or a character)."""
+        if name == "space":
+            self.stop("stopped")
+            return
+        if name == "escape":
+            self.stop("left teleop")
+            self.leave = True
+            return
+        if name == "e":
+            self.send("ENABLE", 1)
+            self.message = "motors enabled"
+            return
+        if name == "E":
+            self.stop("motors disabled")
+            self.send("ENABLE", 0)
+            return
+        if name == "?":
+            self.show_help = not self.show_help
+            return
+        if name == "L":
+            self.ros = not self.ros
+            self.stop("ROS layout" if self.ros else "arrow layout")
+            return
+        if name in DIGIT_VIEWS:
+            self.view = DIGIT_VIEWS[name]
+            return
+        if self.ros:
+            self._ros_key(name, now)
+        else:
+            self._arrow_key(name, now)
+
+    def _arrow_key(self, name: str, now: float) -> None:
+        step = {"up": (self.step_vel, 0.0), "down": (-self.step_vel, 0.0), "left": (0.0, self.step_rvel),
+                "right": (0.0, -self.step_rvel)}.get(name)
+        if step is None:
+            if name in VIEW_KEYS:
+                self.view = VIEW_KEYS[name]
+            return
+        self.vel += step[0]
+        self.rvel += step[1]
+        self._drive(now)
+
+    def _ros_key(self, name: str, now: float) -> None:
+        if name in ("q", "z"):
+            f = 1.1 if name == "q" else 1 / 1.1
+            self.ros_speed = min(self.limits.max_vel, self.ros_speed * f)
+            self.ros_turn = min(self.limits.max_rvel, self.ros_turn * f)
+            self.message = f"speed {self.ros_speed:.0f} mm/s, turn {self.ros_turn:.0f}°/s"
+            return
+        if name not in ROS_KEYS:
+            return
+        lin, ang = ROS_KEYS[name]
+        if (lin, ang) == (0, 0):
+            self.stop("stopped")
+            return
+        self.vel, self.rvel = lin * self.ros_speed, ang * self.ros_turn
+        self._drive(now)
+
+    def _drive(self, now: float) -> None:
+        lim = self.limits
+        self.vel = max(-lim.max_vel, min(lim.max_vel, self.vel))
+        self.rvel = max(-lim.max_rvel, min(lim.max_rvel, self.rvel))
+        self.last_drive_key = now
+        self.send("VEL", round(self.vel))
+        self.send("RVEL", round(self.rvel))
+        self.message = ""
+
+    def stop(self, why: str = "") -> None:
+        self.vel = self.rvel = 0.0
+        self.send("VEL", 0)
+        self.send("RVEL", 0)
+        self.message = why
+
+    def tick(self, now: float) -> None:
+        """The deadman: no drive key for `deadman_s` and not latched → stop."""
+        if self.latched or (self.vel == 0 and self.rvel == 0):
+            return
+        if now - self.last_drive_key >= self.deadman_s:
+            self.stop("deadman: no key, stopped")
+
+    def status_line(self) -> str:
+        mode = "latched" if self.latched else f"deadman {self.deadman_s:.1f} s"
+        layout = "ROS keys" if self.ros else "arrows"
+        base = (f"TELEOP [{layout}, {mode}]  vel {self.vel:+.0f} mm/s  rot {self.rvel:+.0f}°/s  "
+                f"(max {self.limits.max_vel:.0f}, {self.limits.max_rvel:.0f})")
+        if self.message:
+            base += f"  — {self.message}"
+        return base
+
+    def help_line(self) -> str:
+        return HELP_ROS if self.ros else HELP
+
+
+def run_teleop(robot: Any, board: Any, controller: TeleopController, *, input: Any = None, output: Any = None) -> None:
+    """The teleop screen: the dashboard, a status line, and the keys; returns when Esc is pressed."""
+    import asyncio
+    import time
+
+    from prompt_toolkit.application import Application
+    from prompt_toolkit.formatted_text import ANSI
+    from prompt_toolkit.key_binding import KeyBindings
+    from prompt_toolkit.keys import Keys
+    from prompt_toolkit.layout import HSplit, Layout, Window
+    from prompt_toolkit.layout.controls import FormattedTextControl
+
+    from arosctl.ui.render_ansi import render_ansi
+
+    kb = KeyBindings()
+    app_ref: list[Any] = []
+
+    def handle(name: str) -> None:
+        controller.key(name, time.monotonic())
+        if controller.view:
+            board.view = controller.view
+        if controller.leave:
+            app_ref[0].exit()
+
+    for key_name, key in (("up", Keys.Up), ("down", Keys.Down), ("left", Keys.Left), ("right", Keys.Right),
+                          ("space", " "), ("escape", Keys.Escape)):
+        kb.add(key)(lambda _e, n=key_name: handle(n))
+    for ch in dict.fromkeys("eE?L12345678spbiofraujklm,.qz"):
+        kb.add(ch)(lambda _e, c=ch: handle(c))
+
+    @kb.add("c-c")
+    def _ctrl_c(_e: Any) -> None:
+        handle("escape")
+
+    def dashboard_text() -> Any:
+        size = app_ref[0].output.get_size() if app_ref else None
+        width, height = (size.columns, size.rows) if size else (80, 24)
+        board.teleop_line = controller.status_line() + ("\n" + controller.help_line() if controller.show_help else "")
+        return ANSI(render_ansi(board.render(width, height), width))
+
+    body = Window(FormattedTextControl(dashboard_text), wrap_lines=False)
+    app: Application[None] = Application(layout=Layout(HSplit([body])), key_bindings=kb, full_screen=False,
+                                         refresh_interval=0.1, input=input, output=output)
+    app.ttimeoutlen = 0.05  # Esc must act at once, not wait for an escape sequence
+    app_ref.append(app)
+
+    async def deadman() -> None:
+        while True:
+            await asyncio.sleep(0.05)
+            controller.tick(time.monotonic())
+            if robot.lost:
+                controller.message = f"link lost: {robot.lost}"
+                app.exit()
+                return
+
+    def start() -> None:
+        app.create_background_task(deadman())
+
+    try:
+        app.run(pre_run=start)
+    finally:
+        board.teleop_line = ""
+        if robot.lost is None:
+            controller.stop()
+
+
+def views() -> tuple[str, ...]:
+    return VIEWS
