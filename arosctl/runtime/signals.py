@@ -13,13 +13,19 @@ from contextlib import contextmanager
 from types import FrameType
 
 
-class Terminated(BaseException):
-    """SIGTERM or SIGHUP arrived (a BaseException, like KeyboardInterrupt, so `except Exception`
-    blocks do not swallow it)."""
+class Terminated(SystemExit):
+    """SIGTERM or SIGHUP arrived.
+
+    A SystemExit, not an Exception: `except Exception` blocks do not swallow it, and asyncio
+    (under prompt-toolkit) lets SystemExit and KeyboardInterrupt out of its callbacks while it
+    hands every other BaseException to its exception handler."""
 
     def __init__(self, signum: int) -> None:
-        super().__init__(signal.Signals(signum).name)
+        super().__init__(130)
         self.signum = signum
+
+    def __str__(self) -> str:
+        return signal.Signals(self.signum).name
 
 
 def _raise(signum: int, _frame: FrameType | None) -> None:

@@ -151,7 +151,11 @@ class Shell:
         return ExitStatus.OK
 
     def get(self, rest: list[str]) -> int:
-        sip = self.robot.latest_sip if self.robot is not None else None
+        sip = None
+        if self.robot is not None:
+            from arosctl.cli.session import first_sip
+
+            sip = first_sip(self.robot)
         if sip is None:
             print("arosctl: error: no SIP yet", file=sys.stderr)
             return ExitStatus.ERROR
