@@ -46,7 +46,7 @@ def test_signal_stops_the_robot_and_closes(sig, transport):
         assert tail[-4:] == [encode("VEL", 0), encode("RVEL", 0), encode("ENABLE", 0), encode("CLOSE", 1)]
         assert set(tail[:-4]) <= stops, tail  # nothing but stops between the signal and the close
         close_at = peer.received[-1].t
-        assert close_at - stop_at < 0.5
+        assert close_at - stop_at < 0.2  # stop and CLOSE on the wire within 200 ms of the signal
         assert proc.returncode == 130, err
         assert "Traceback" not in err
 

@@ -87,6 +87,8 @@ class SimFirmware:
         self.said: list[bytes] = []
         self.bad_packets = 0
         self.unknown_commands = 0
+        self.sips_sent = 0
+        self.sent_log: list[bytes] | None = None  # set to a list to keep every packet sent (tests)
         self.estop_button = False  # the red STOP button on the robot (tests and --estop press it)
         self._t = now
         self._next_sip = now
@@ -178,6 +180,8 @@ class SimFirmware:
 
     def _send(self, wire: bytes) -> None:
         self._out += wire
+        if self.sent_log is not None:
+            self.sent_log.append(wire)
 
     def _on_packet(self, packet: Packet) -> None:
         number = packet.type
@@ -260,6 +264,7 @@ class SimFirmware:
         if self._simstat_stream:
             self._send(self._simstat())
         self._send(self._sip())
+        self.sips_sent += 1
         if self._encoder_stream:
             self._send(self._encoder())
         if self._io_stream:
