@@ -91,10 +91,8 @@ def test_heading_wrap_counts_turns_without_error():
     model = get_model("p3dx-sh")
     odo = Odometry(model)
     base = decode_sip_raw(0x32, one(SIPS["motor_sips"][0]["hex"]).payload)
-    from dataclasses import replace
-
-    odo.update(replace(base, th_raw=2040))
-    odo.update(replace(base, th_raw=-2040))  # crossed ±180°: +16 units, not −4080
+    odo.update(base._replace(th_raw=2040))
+    odo.update(base._replace(th_raw=-2040))  # crossed ±180°: +16 units, not −4080
     assert math.isclose(odo.pose.turned_deg, 16 * 360 / 4096)
 
 

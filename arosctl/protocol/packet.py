@@ -36,13 +36,20 @@ MAX_RECEIVE_COUNT = 255
 MAX_SEND_COUNT = 200
 
 
+_WORDS = [struct.Struct(f">{n}H") for n in range(128)]  # big-endian 16-bit words, per count
+
+
 def checksum(body: bytes | bytearray | memoryview) -> int:
     """Checksum of `body` (offset 3 up to, not including, the checksum bytes)."""
-    n = len(body)
-    even = n & ~1
-    total = sum(struct.unpack_from(f">{even // 2}H", body)) & 0xFFFF if even else 0
+    return checksum_at(body, 0, len(body))
+
+
+def checksum_at(buf: bytes | bytearray | memoryview, lo: int, hi: int) -> int:
+    """Checksum of `buf[lo:hi]` without copying it."""
+    n = hi - lo
+    total: int = sum(_WORDS[n >> 1].unpack_from(buf, lo)) & 0xFFFF
     if n & 1:
-        total ^= body[n - 1]
+        total ^= buf[hi - 1]
     return total
 
 
@@ -178,8 +185,7 @@ class PacketParser:
             if end > len(buf):
                 pos = start
                 break
-            body = buf[start + 3 : end - 2]
-            if checksum(body) != (buf[end - 2] << 8 | buf[end - 1]):
+            if checksum_at(buf, start + 3, end - 2) != (buf[end - 2] << 8 | buf[end - 1]):
                 self.stats.checksum_failures += 1
                 self._bad_until = max(self._bad_until, end)
                 pos = start + 1

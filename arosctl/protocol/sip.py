@@ -22,12 +22,13 @@ simulator builds its SIPs with `encode_sip`, from the same layout, so the two ca
 from __future__ import annotations
 
 import math
+import struct
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, NamedTuple
 
 from arosctl.protocol.models import RobotModel
 from arosctl.protocol.packet import frame
-from arosctl.protocol.wire import Reader, Writer, dataclass_to_json
+from arosctl.protocol.wire import Truncated, Writer, dataclass_to_json
 
 SIP_TYPES = frozenset(range(0x30, 0x35))
 SIP_STOPPED = 0x32
@@ -62,9 +63,12 @@ _TAIL = (
 _BLOCK = ("grip_state", "anport", "analog", "digin", "digout")
 
 
-@dataclass(frozen=True, slots=True)
-class SipRaw:
-    """A standard SIP's fields as integers (key names as in `vectors/sips.json`)."""
+class SipRaw(NamedTuple):
+    """A standard SIP's fields as integers (key names as in `vectors/sips.json`).
+
+    An immutable NamedTuple rather than a dataclass: it is built for every SIP of every stream
+    (10 Hz per robot live, hundreds of thousands per second offline), and tuple construction is
+    several times cheaper. `Sip`, the converted packet, is the frozen dataclass callers use."""
 
     type: int
     x_raw: int
@@ -96,33 +100,58 @@ class SipRaw:
     trailing_unparsed_bytes: int = 0
 
     def to_json(self) -> dict[str, Any]:
-        out = {k: v for k, v in dataclass_to_json(self).items() if v is not None}
+        out = {k: v for k, v in self._asdict().items() if v is not None}
         out["sonar_raw"] = [list(p) for p in self.sonar_raw]
         return out
 
 
+_HEAD = struct.Struct("<HHhhhBHhHBB")  # XPOS … SONAR COUNT: 19 bytes
+_TAIL_KINDS = [("u8", n) for n in _BLOCK] + [(k, n) for n, k in _TAIL]
+_CODES = {"u8": "B", "s8": "b", "u16": "H", "s16": "h", "u32": "I", "s32": "i"}
+# For each count of optional fields present, its struct and size (fields are read while bytes remain).
+_TAIL_STRUCTS = [struct.Struct("<" + "".join(_CODES[k] for k, _ in _TAIL_KINDS[:i])) for i in range(len(_TAIL_KINDS) + 1)]
+_TAIL_NAMES = [name for _, name in _TAIL_KINDS]
+_PAIRS: dict[int, struct.Struct] = {}
+_NONES = (None,) * len(_TAIL_NAMES)
+
+
+def _tail_count(remaining: int) -> int:
+    """How many optional fields fit in `remaining` bytes (read while bytes remain)."""
+    n = 0
+    while n < len(_TAIL_STRUCTS) - 1 and _TAIL_STRUCTS[n + 1].size <= remaining:
+        n += 1
+    return n
+
+
+_TAIL_COUNT_FOR = {r: _tail_count(r) for r in range(_TAIL_STRUCTS[-1].size + 1)}
+_TAIL_SIZES = [st.size for st in _TAIL_STRUCTS]
+_ALL_TAIL = len(_TAIL_NAMES)
+
+
+def _pairs_struct(n: int) -> struct.Struct:
+    st = _PAIRS.get(n)
+    if st is None:
+        st = _PAIRS[n] = struct.Struct("<" + "BH" * n)
+    return st
+
+
 def decode_sip_raw(ptype: int, payload: bytes) -> SipRaw:
     """Read a SIP's payload (bytes after the type byte, without checksum). Raises `Truncated`."""
-    r = Reader(payload)
-    x, y, th, lvel, rvel = r.u16() & POSITION_MASK, r.u16() & POSITION_MASK, r.s16(), r.s16(), r.s16()
-    battery, stall, control, flags, compass = r.u8(), r.u16(), r.s16(), r.u16(), r.u8()
-    count = r.u8()
-    present = min(count, r.remaining // 3)
-    pairs = tuple((r.u8(), r.u16()) for _ in range(present))
-    optional: dict[str, int] = {}
-    if r.remaining:
-        for name in _BLOCK:
-            if not r.remaining:
-                break
-            optional[name] = r.u8()
-        for name, kind in _TAIL:
-            size = 4 if kind.endswith("32") else 2 if kind.endswith("16") else 1
-            if r.remaining < size:
-                break
-            optional[name] = int(r.read(kind))
-    optional["trailing_unparsed_bytes"] = r.remaining
-    return SipRaw(ptype, x, y, th, lvel, rvel, battery, stall, control, flags, compass, count, pairs,
-                  **optional)
+    size = len(payload)
+    if size < 19:
+        raise Truncated(f"a SIP needs 19 bytes before its sonar list, got {size}")
+    x, y, th, lvel, rvel, battery, stall, control, flags, compass, count = _HEAD.unpack_from(payload)
+    present = (size - 19) // 3
+    if count < present:
+        present = count
+    it = iter(_pairs_struct(present).unpack_from(payload, 19))
+    pairs = tuple(zip(it, it))
+    remaining = size - 19 - 3 * present
+    n = _TAIL_COUNT_FOR.get(remaining, _ALL_TAIL) if remaining else 0
+    tail = _TAIL_STRUCTS[n].unpack_from(payload, size - remaining) if n else ()
+    return tuple.__new__(SipRaw, (ptype, x & POSITION_MASK, y & POSITION_MASK, th, lvel, rvel, battery, stall, control,
+                                  flags, compass, count, pairs, *tail, *_NONES[n:],
+                                  remaining - _TAIL_SIZES[n]))
 
 
 def encode_sip(raw: SipRaw) -> bytes:
