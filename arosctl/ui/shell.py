@@ -286,7 +286,7 @@ def _sip_fields() -> list[str]:
     from arosctl.protocol.sip import Sip, SipRaw
 
     names = [f for f in Sip.__dataclass_fields__ if f not in ("raw", "sonar")] + ["sonar_mm"]
-    return names + [f for f in SipRaw.__dataclass_fields__ if f not in names]
+    return names + [f for f in SipRaw._fields if f not in names]
 
 
 class ShellCompleter(Completer):
