@@ -1,1 +1,1 @@
-"""Benchmarks: `python -m bench` runs them all and prints a table (see README)."""
+"""Benchmarks: `python -m bench` runs them all and prints one table (see README, Benchmarks)."""

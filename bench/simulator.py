@@ -1,0 +1,57 @@
+"""Simulator cost: real-time factor of one robot with sonar on in a large map (≥ 20,000 points),
+and how many robots one process can serve at 10 Hz SIPs in real time."""
+
+from __future__ import annotations
+
+import random
+import time
+from pathlib import Path
+
+from arosctl.protocol.commands import encode
+from arosctl.protocol.models import get_model
+from arosctl.sim.firmware import SimFirmware
+from arosctl.sim.world import Segment, World, load_map
+from bench.common import Row
+
+SHARED_MAP = Path(__file__).resolve().parent.parent.parent / "shared" / "maps" / "AMROffice.map"
+
+
+def big_world() -> tuple[World, tuple[float, float, float], str]:
+    if SHARED_MAP.is_file():
+        return load_map(SHARED_MAP), (-3000.0, 5000.0, 0.0), "AMROffice.map"
+    rng = random.Random(1)  # a synthetic office: walls every 4 m and 24,000 scattered points
+    segs = [Segment(x, -20000, x, 20000) for x in range(-20000, 20001, 4000)]
+    segs += [Segment(-20000, y, 20000, y) for y in range(-20000, 20001, 4000)]
+    pts = [(rng.uniform(-20000, 20000), rng.uniform(-20000, 20000)) for _ in range(24000)]
+    return World(segs, pts, None, "synthetic"), (2000.0, 2000.0, 0.0), "synthetic 24,000-point map"
+
+
+def robot_in(world: World, start: tuple[float, float, float]) -> SimFirmware:
+    fw = SimFirmware(get_model("p3dx-sh"), world, start=start, seed=1)
+    for cmd in ("SYNC0", "SYNC1", "SYNC2"):
+        fw.receive_data(encode(cmd), 0.0)
+    fw.receive_data(encode("OPEN") + encode("ENABLE", 1) + encode("VEL", 150) + encode("RVEL", 15), 0.0)
+    fw.data_to_send()
+    return fw
+
+
+def run(quick: bool = False) -> list[Row]:
+    world, start, name = big_world()
+    fw = robot_in(world, start)
+    sim_seconds = 20.0 if quick else 60.0
+    t0 = time.process_time()
+    t = 0.0
+    while t < sim_seconds:
+        t += 0.1
+        fw.receive_data(encode("PULSE"), t)  # a client's keep-alive, so the watchdog lets it drive
+        fw.data_to_send()
+    cpu = time.process_time() - t0
+    rtf = sim_seconds / cpu
+    share = cpu / sim_seconds
+    points = len(world.points)
+    return [
+        Row(f"simulator real-time factor ({name}, {points:,} points, sonar on)", rtf, "x real time", ">= 50x",
+            "vendor C simulator: ~0.6 % of a core", rtf >= 50),
+        Row("simulator CPU per robot in real time", share * 100, "% of a core", "<= 2 %", "", share <= 0.02),
+        Row("robots one process serves at 10 Hz in real time", int(rtf), "robots", "", "one core, sonar on"),
+    ]
