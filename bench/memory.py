@@ -38,7 +38,7 @@ def _shell_peak_kb(seconds: float) -> int:
                 os.read(fd, 65536)
             except OSError:
                 pass
-        done, status, usage = os.wait4(pid, os.WNOHANG)
+        done, _status, usage = os.wait4(pid, os.WNOHANG)
         if done:
             break
         if time.monotonic() > deadline:

@@ -145,7 +145,7 @@ def decode_sip_raw(ptype: int, payload: bytes) -> SipRaw:
     if count < present:
         present = count
     it = iter(_pairs_struct(present).unpack_from(payload, 19))
-    pairs = tuple(zip(it, it))
+    pairs = tuple(zip(it, it, strict=False))
     remaining = size - 19 - 3 * present
     n = _TAIL_COUNT_FOR.get(remaining, _ALL_TAIL) if remaining else 0
     tail = _TAIL_STRUCTS[n].unpack_from(payload, size - remaining) if n else ()
