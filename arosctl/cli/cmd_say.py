@@ -6,6 +6,7 @@ from typing import Annotated
 
 import typer
 
+from arosctl.cli.complete import tune_names
 from arosctl.cli.main import app
 from arosctl.cli.options import Connection, JsonOpt, connection_options
 from arosctl.cli.output import emit_json, emit_line
@@ -19,7 +20,7 @@ def say(
     tones: Annotated[list[str] | None, typer.Argument(
         metavar="TONE...", help="DURATION_MS:TONE (raw tone byte) or NOTE:DURATION_MS (C5:200, rest:100).")] = None,
     tune: Annotated[str | None, typer.Option("--tune", help="A built-in tune: connect, disconnect, scale, alarm, "
-                                             "charge.")] = None,
+                                             "charge.", autocompletion=tune_names)] = None,
     dry_run: Annotated[bool, typer.Option("--dry-run", "-n", help="Print the packets; open no port.")] = False,
     json_out: JsonOpt = False,
 ) -> None:

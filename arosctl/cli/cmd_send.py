@@ -6,6 +6,7 @@ from typing import Annotated
 
 import typer
 
+from arosctl.cli.complete import command_names
 from arosctl.cli.main import app
 from arosctl.cli.options import Connection, JsonOpt, connection_options
 from arosctl.cli.output import emit_json, emit_line
@@ -49,7 +50,8 @@ def build_packet(command: str | None, args: list[str], *, raw_hex: str | None, f
 @connection_options
 def send(
     conn: Connection,
-    command: Annotated[str | None, typer.Argument(metavar="CMD", help="Command name or number.")] = None,
+    command: Annotated[str | None, typer.Argument(metavar="CMD", help="Command name or number.",
+                                                  autocompletion=command_names)] = None,
     args: Annotated[list[str] | None, typer.Argument(metavar="[ARG...]", help="Argument(s).")] = None,
     dry_run: Annotated[bool, typer.Option("--dry-run", "-n", help="Print the packet; open no port.")] = False,
     raw_hex: Annotated[str | None, typer.Option("--hex", help="Send this raw packet instead.")] = None,

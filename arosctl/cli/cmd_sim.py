@@ -7,6 +7,7 @@ from typing import Annotated
 
 import typer
 
+from arosctl.cli.complete import model_names
 from arosctl.cli.main import app
 from arosctl.cli.output import emit_line
 from arosctl.errors import BadArgument, CannotOpen
@@ -20,7 +21,8 @@ def sim(
     robots: Annotated[int, typer.Option("--robots", min=1, max=200, help="How many robots to serve.")] = 1,
     pty: Annotated[bool, typer.Option("--pty", help="Serve a virtual serial port instead of TCP.")] = False,
     link: Annotated[str | None, typer.Option("--link", help="With --pty: also make this symlink to it.")] = None,
-    model: Annotated[str, typer.Option("--model", "-m", help="Robot model to simulate.")] = "p3dx-sh",
+    model: Annotated[str, typer.Option("--model", "-m", help="Robot model to simulate.",
+                                       autocompletion=model_names)] = "p3dx-sh",
     map_file: Annotated[str | None, typer.Option("--map", help="A MobileSim/Mapper3 .map file.")] = None,
     start: Annotated[str | None, typer.Option("--start", help="Start pose X,Y,TH (mm, mm, deg); "
                                               "default: the map's RobotHome, else the origin.")] = None,

@@ -22,7 +22,7 @@ app = typer.Typer(
     "Connect with --port: a serial device, HOST:PORT, a pyserial URL, or sim:// for the built-in "
     "simulator.",
     no_args_is_help=True,
-    add_completion=False,
+    add_completion=True,
     pretty_exceptions_enable=False,
     rich_markup_mode=None,
     context_settings={"help_option_names": ["-h", "--help"]},

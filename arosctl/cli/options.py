@@ -16,10 +16,13 @@ from typing import Annotated, Any
 
 import typer
 
+from arosctl.cli import complete
+
 JsonOpt = Annotated[bool, typer.Option("--json", help="Machine-readable output: one JSON object per line.")]
 ModelOpt = Annotated[
     str,
-    typer.Option("--model", "-m", envvar="AROSCTL_MODEL", help="Robot model for unit conversion (e.g. p3dx-sh)."),
+    typer.Option("--model", "-m", envvar="AROSCTL_MODEL", help="Robot model for unit conversion (e.g. p3dx-sh).",
+                 autocompletion=complete.model_names),
 ]
 DebugOpt = Annotated[bool, typer.Option("--debug", help="Show tracebacks for errors.")]
 
@@ -68,13 +71,13 @@ class Connection:
 
 _CONNECTION_PARAMS: dict[str, tuple[Any, Any]] = {
     "port": (Annotated[str | None, typer.Option(
-        "--port", "-p", envvar="AROSCTL_PORT", show_envvar=True,
+        "--port", "-p", envvar="AROSCTL_PORT", show_envvar=True, autocompletion=complete.port_names,
         help="Serial device, HOST:PORT, tcp://HOST:PORT, a pyserial URL, or sim://[MODEL]. "
              "Default: localhost:8101, else the only USB serial port.")], None),
     "baud": (Annotated[str | None, typer.Option(
         "--baud", "-b", envvar="AROSCTL_BAUD", help="Serial baud rate (default 9600), or 'auto' to find it.")], None),
     "model": (Annotated[str | None, typer.Option(
-        "--model", "-m", envvar="AROSCTL_MODEL",
+        "--model", "-m", envvar="AROSCTL_MODEL", autocompletion=complete.model_names,
         help="Force a robot model (default: chosen from the robot's subclass).")], None),
     "timeout": (Annotated[float | None, typer.Option(
         "--timeout", envvar="AROSCTL_TIMEOUT", min=0.1,

@@ -1,0 +1,71 @@
+"""Completions and man pages match the app (drift), man pages render, and the README's examples run."""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import subprocess
+import sys
+
+import pytest
+
+from arosctl.docgen import expected_files
+from conftest import ROOT, arosctl_exe
+
+README = (ROOT / "README.md").read_text()
+
+
+def test_completions_and_man_pages_are_up_to_date():
+    os.environ.setdefault("COLUMNS", "100")
+    stale = [str(p.relative_to(ROOT)) for p, text in expected_files(ROOT).items()
+             if not p.exists() or p.read_text() != text]
+    assert not stale, f"regenerate with `python -m arosctl.docgen`: {stale}"
+
+
+@pytest.mark.skipif(shutil.which("groff") is None, reason="groff is not installed here")
+def test_man_pages_render_cleanly_with_groff():
+    pages = sorted((ROOT / "man").glob("*.1"))
+    assert len(pages) >= 15
+    for page in pages:
+        r = subprocess.run(["groff", "-man", "-Tutf8", "-ww", "-z", str(page)], capture_output=True, text=True)
+        assert r.returncode == 0 and r.stderr == "", (page.name, r.stderr)
+
+
+def test_dynamic_completion_of_values():
+    def complete(words: str, cword: int) -> list[str]:
+        env = {**os.environ, "COMP_WORDS": words, "COMP_CWORD": str(cword), "_AROSCTL_COMPLETE": "complete_bash"}
+        return subprocess.run(arosctl_exe(), env=env, capture_output=True, text=True, timeout=30).stdout.split()
+
+    assert {"VEL", "VEL2"} <= set(complete("arosctl send VE", 2))
+    assert "p3at-sh" in complete("arosctl sim --model p3", 3)
+    assert "sim://" in complete("arosctl sync --port ", 3)
+    assert complete("arosctl sonar", 1) == ["sonar-poll"]
+
+
+def readme_blocks() -> list[str]:
+    """The ```console blocks outside the quickstart (that one is run by .ci/run, verbatim)."""
+    text = re.sub(r"<!-- quickstart -->.*?<!-- /quickstart -->", "", README, flags=re.S)
+    return re.findall(r"```console\n(.*?)```", text, flags=re.S)
+
+
+def test_the_readme_has_examples_for_every_command():
+    examples = "\n".join(readme_blocks()) + README
+    for name in ("sync", "status", "config", "drive", "send", "sonar-poll", "say", "sniff", "decode", "replay",
+                 "run", "shell", "sim", "ports"):
+        assert f"arosctl {name}" in examples, name
+
+
+@pytest.mark.parametrize("block", readme_blocks(), ids=lambda b: b.strip().splitlines()[0][2:50])
+def test_readme_example_runs(block, tmp_path):
+    if "jq" in block and shutil.which("jq") is None:
+        pytest.skip("jq is not installed here")
+    commands = [line[2:] for line in block.splitlines() if line.startswith("$ ")]
+    script = ("set -e\ntrap 'rc=$?; jobs -p | xargs -r kill 2>/dev/null; wait; exit $rc' EXIT\n"
+              + "\n".join(commands) + "\n")
+    env = {**os.environ, "PATH": f"{os.path.dirname(arosctl_exe()[0])}:{os.environ['PATH']}",
+           "AROSCTL_HISTORY": str(tmp_path / "history")}
+    if arosctl_exe()[0] == sys.executable:
+        pytest.skip("arosctl is not installed as a command")
+    r = subprocess.run(["bash", "-c", script], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, f"{block}\n--- stdout\n{r.stdout[-2000:]}\n--- stderr\n{r.stderr[-2000:]}"
