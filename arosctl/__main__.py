@@ -1,5 +1,5 @@
 """`python -m arosctl` runs the command-line tool."""
 
-from arosctl.cli.main import run
+from arosctl.cli.entry import run
 
 run()

@@ -42,6 +42,14 @@ def completion_script(shell: str) -> str:
     return out if out.endswith("\n") else out + "\n"
 
 
+def root_help() -> str:
+    """`arosctl --help` as the full app prints it, cached for the fast lane (see cli/fast.py)."""
+    env = {**os.environ, "AROSCTL_NO_FAST": "1", "COLUMNS": "100"}
+    exe = Path(sys.executable).parent / "arosctl"
+    cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "arosctl"]
+    return subprocess.run([*cmd, "--help"], env=env, capture_output=True, text=True, check=True).stdout
+
+
 def _esc(text: str) -> str:
     out = text.replace("\\", "\\e").replace("-", "\\-")
     out = "".join(c if ord(c) < 128 else f"\\[u{ord(c):04X}]" for c in out)  # groff's Unicode escapes
@@ -159,6 +167,7 @@ def expected_files(root: Path) -> dict[Path, str]:
         files[root / "completions" / filename] = completion_script(shell)
     _, commands = _commands()
     files[root / "man" / "arosctl.1"] = man_page("arosctl")
+    files[root / "arosctl" / "cli" / "help.txt"] = root_help()
     for name, cmd in commands.items():
         files[root / "man" / f"arosctl-{name}.1"] = man_page(name, cmd)
     return files

@@ -6,12 +6,13 @@ reads the same everywhere. No colour here: callers add it only on a terminal.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from arosctl.protocol import server_packets as sp
-from arosctl.protocol.config_packet import Config
-from arosctl.protocol.decode import Decoded
 from arosctl.protocol.sip import Sip
+
+if TYPE_CHECKING:
+    from arosctl.protocol.config_packet import Config
+    from arosctl.protocol.decode import Decoded
 
 
 def _flags(sip: Sip) -> str:
@@ -54,6 +55,9 @@ def packet_line(decoded: Decoded) -> str:
     """One line for any decoded robot packet."""
     if isinstance(decoded, Sip):
         return sip_line(decoded)
+    from arosctl.protocol import server_packets as sp  # SIPs, the common case, need neither module
+    from arosctl.protocol.config_packet import Config
+
     if isinstance(decoded, Config):
         return config_line(decoded)
     if isinstance(decoded, sp.Sync2):

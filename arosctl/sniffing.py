@@ -23,8 +23,8 @@ from arosctl.protocol.command_view import describe_command
 from arosctl.protocol.decode import decode_packet
 from arosctl.protocol.models import RobotModel, get_model, model_for_subclass
 from arosctl.protocol.packet import Junk, JunkReason, Packet
+from arosctl.protocol.packet_types import SIP_TYPES
 from arosctl.protocol.server_packets import Sync2
-from arosctl.protocol.sip import SIP_TYPES
 from arosctl.render import packet_line
 
 

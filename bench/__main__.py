@@ -18,6 +18,9 @@ def main() -> int:
     ap.add_argument("--only", nargs="*", choices=SUITES, help="run only these")
     args = ap.parse_args()
     rows: list[Row] = []
+    from bench.common import compile_package
+
+    compile_package()
     for name in args.only or SUITES:
         t0 = time.perf_counter()
         print(f"running {name}…", file=sys.stderr, flush=True)

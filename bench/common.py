@@ -28,9 +28,20 @@ def arosctl_cmd(*args: str) -> list[str]:
     return [AROSCTL, *args] if AROSCTL else [sys.executable, "-m", "arosctl", *args]
 
 
+def compile_package() -> None:
+    """Byte-compile arosctl first, as pip does on install: start-up is measured as users see it
+    (an environment may set PYTHONDONTWRITEBYTECODE, which would make every run compile)."""
+    import compileall
+
+    import arosctl
+
+    compileall.compile_dir(str(Path(arosctl.__file__).parent), quiet=1)
+
+
 def time_command(cmd: list[str], runs: int, stdin: str | None = None) -> list[float]:
     times = []
     env = {**os.environ, "COLUMNS": "100"}
+    subprocess.run(cmd, input=stdin, capture_output=True, text=True, env=env, check=False)  # warm the caches
     for _ in range(runs):
         t0 = time.perf_counter()
         subprocess.run(cmd, input=stdin, capture_output=True, text=True, env=env, check=False)

@@ -10,35 +10,8 @@ from arosctl.cli.complete import command_names
 from arosctl.cli.main import app
 from arosctl.cli.options import Connection, JsonOpt, connection_options
 from arosctl.cli.output import emit_json, emit_line
+from arosctl.cli.sending import build_packet, print_sent
 from arosctl.errors import BadArgument
-
-
-def build_packet(command: str | None, args: list[str], *, raw_hex: str | None, fix_checksum: bool,
-                 aria_string: bool) -> bytes:
-    """The exact bytes `send` would write, validated; raises BadArgument and builds nothing."""
-    from arosctl.protocol.commands import StringForm, encode_text
-    from arosctl.protocol.packet import checksum, frame, packets_in, parse_hex
-
-    if raw_hex is not None:
-        if command:
-            raise BadArgument("give either a command or --hex, not both")
-        try:
-            data = parse_hex(raw_hex)
-        except ValueError as exc:
-            raise BadArgument(f"bad --hex: {exc}") from None
-        if len(data) < 6 or data[:2] != b"\xfa\xfb" or data[2] != len(data) - 3:
-            raise BadArgument("--hex must be one whole packet: FA FB, count, command, argument, checksum")
-        if fix_checksum:
-            return frame(data[3:-2])
-        if not packets_in(data):
-            ck = checksum(data[3:-2])
-            raise BadArgument(f"--hex: bad checksum {data[-2]:02X} {data[-1]:02X}, expected {ck >> 8:02X} {ck & 0xFF:02X}",
-                              "use --fix-checksum to have it computed")
-        return data
-    if not command:
-        raise BadArgument("no command given", "e.g. arosctl send VEL 200; see arosctl send --list")
-    form = StringForm.ARIA if aria_string else StringForm.COUNTED
-    return encode_text(command, args, form)
 
 
 @app.command(
@@ -75,7 +48,7 @@ def send(
                           aria_string=aria_string)
     view = describe_command(Packet(packet), handshake=(command or "").upper().startswith("SYNC"))
     if dry_run:
-        _print_sent(view, packet, json_out)
+        print_sent(view, packet, json_out)
         return
     _refuse_dangerous(packet, force)
     from arosctl.cli.session import robot_session
@@ -84,7 +57,7 @@ def send(
     with robot_session(conn) as robot:
         seen = robot.sip_count
         robot.send_packet(packet)
-        _print_sent(view, packet, json_out)
+        print_sent(view, packet, json_out)
         for _ in range(then_sips):
             try:
                 sip = robot.wait_for_sip(timeout=2.0, newer_than=seen)
@@ -92,15 +65,6 @@ def send(
                 raise BadArgument("no SIP arrived after the command") from None
             seen = robot.sip_count
             emit_json(sip.to_json()) if json_out else emit_line(sip_line(sip))
-
-
-def _print_sent(view: object, packet: bytes, json_out: bool) -> None:
-    from arosctl.protocol.packet import hex_bytes
-
-    if json_out:
-        emit_json({**view.to_json(), "hex": hex_bytes(packet)})  # type: ignore[attr-defined]
-    else:
-        emit_line(hex_bytes(packet))
 
 
 def _refuse_dangerous(packet: bytes, force: bool) -> None:

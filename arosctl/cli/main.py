@@ -91,13 +91,3 @@ def main(argv: Sequence[str] | None = None) -> int:
             return ExitStatus.INTERRUPTED
         raise
     return int(result) if isinstance(result, int) else ExitStatus.OK
-
-
-def run() -> None:
-    """Console-script entry point."""
-    code = main()
-    try:
-        sys.stdout.flush()
-    except BrokenPipeError:
-        pass
-    sys.exit(code)

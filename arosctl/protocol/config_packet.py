@@ -17,9 +17,8 @@ from dataclasses import dataclass, field, fields
 from typing import Any
 
 from arosctl.protocol.packet import frame
+from arosctl.protocol.packet_types import CONFIG_TYPE
 from arosctl.protocol.wire import Reader, Truncated, Writer, dataclass_to_json
-
-CONFIG_TYPE = 0x20
 
 
 def _f(kind: str, key: str | None = None) -> dict[str, str]:

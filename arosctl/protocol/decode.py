@@ -7,17 +7,19 @@ short for its layout, comes back as a `RawPacket` (with `error` saying what was 
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any
+from typing import TYPE_CHECKING, Any, TypeAlias
 
-from arosctl.protocol import server_packets as sp
-from arosctl.protocol.config_packet import CONFIG_TYPE, Config, decode_config
 from arosctl.protocol.models import RobotModel, get_model
 from arosctl.protocol.packet import Packet
-from arosctl.protocol.sip import SIP_TYPES, Sip, convert_sip, decode_sip_raw
+from arosctl.protocol.packet_types import CONFIG_TYPE, RESET, RESET_WITH_DATA, SIP_TYPES
+from arosctl.protocol.sip import Sip, convert_sip, decode_sip_raw
 from arosctl.protocol.wire import Reader, Truncated
 
-RESET = 0xFF
-RESET_WITH_DATA = 0xFE
+if TYPE_CHECKING:
+    from arosctl.protocol import server_packets as sp
+    from arosctl.protocol.config_packet import Config
+
+__all__ = ["PACKET_NAMES", "RESET", "RESET_WITH_DATA", "Decoded", "decode_packet", "decode_payload", "packet_name"]
 
 PACKET_NAMES: dict[int, str] = {
     0x00: "SYNC0",
@@ -55,44 +57,54 @@ PACKET_NAMES: dict[int, str] = {
     RESET: "RESET",
 }
 
-Decoded = (
-    Sip | Config | sp.SyncEcho | sp.Sync2 | sp.Encoder | sp.IoPacket | sp.Gyro | sp.Joystick | sp.BatteryInfo
-    | sp.Gripper | sp.Tcm2 | sp.SerAux | sp.Arm | sp.ArmInfo | sp.SeekurImu | sp.Loops | sp.SimLaser
-    | sp.SimLaserExtended | sp.SimStat | sp.SimInfo | sp.SimMapChanged | sp.Reset | sp.RawPacket
-)
+if TYPE_CHECKING:
+    Decoded: TypeAlias = (
+        Sip | Config | sp.SyncEcho | sp.Sync2 | sp.Encoder | sp.IoPacket | sp.Gyro | sp.Joystick
+        | sp.BatteryInfo | sp.Gripper | sp.Tcm2 | sp.SerAux | sp.Arm | sp.ArmInfo | sp.SeekurImu | sp.Loops
+        | sp.SimLaser | sp.SimLaserExtended | sp.SimStat | sp.SimInfo | sp.SimMapChanged | sp.Reset | sp.RawPacket
+    )
+else:
+    Decoded = object
 
 _SERAUX_PORTS = {0xB0: 1, 0xB8: 2, 0xC8: 3}
-
-_DECODERS: dict[int, Callable[[bytes], Any]] = {
-    0x02: sp.decode_sync2,
-    CONFIG_TYPE: decode_config,
-    0x60: sp.decode_sim_laser,
-    0x61: sp.decode_sim_laser_ext,
-    0x62: sp.decode_simstat,
-    0x63: sp.decode_siminfo,
-    0x66: sp.decode_sim_map_changed,
-    0x90: sp.decode_encoder,
-    0x96: lambda p: sp.Loops(Reader(p).u8()),
-    0x98: sp.decode_gyro,
-    0x9A: sp.decode_imu,
-    0xA0: sp.decode_arm,
-    0xA1: sp.decode_arm_info,
-    0xC0: sp.decode_tcm2,
-    0xE0: sp.decode_gripper,
-    0xF0: sp.decode_io,
-    0xF8: sp.decode_joystick,
-    0xFA: sp.decode_battery_info,
-    RESET_WITH_DATA: lambda p: sp.Reset(p),
-    RESET: lambda p: sp.Reset(p),
-}
+_DECODERS: dict[int, Callable[[bytes], Any]] = {}
 
 
-def _seraux_decoder(port: int) -> Callable[[bytes], sp.SerAux]:
-    return lambda payload: sp.SerAux(port, payload)
+def _decoders() -> dict[int, Callable[[bytes], Any]]:
+    """The table of decoders, built on first use: a SIP stream never needs the other modules
+    (each holds many dataclasses, which cost start-up time to create)."""
+    if _DECODERS:
+        return _DECODERS
+    from arosctl.protocol import server_packets as sp
+    from arosctl.protocol.config_packet import decode_config
 
+    def seraux(port: int) -> Callable[[bytes], sp.SerAux]:
+        return lambda payload: sp.SerAux(port, payload)
 
-for _type, _port in _SERAUX_PORTS.items():
-    _DECODERS[_type] = _seraux_decoder(_port)
+    _DECODERS.update({
+        0x02: sp.decode_sync2,
+        CONFIG_TYPE: decode_config,
+        0x60: sp.decode_sim_laser,
+        0x61: sp.decode_sim_laser_ext,
+        0x62: sp.decode_simstat,
+        0x63: sp.decode_siminfo,
+        0x66: sp.decode_sim_map_changed,
+        0x90: sp.decode_encoder,
+        0x96: lambda p: sp.Loops(Reader(p).u8()),
+        0x98: sp.decode_gyro,
+        0x9A: sp.decode_imu,
+        0xA0: sp.decode_arm,
+        0xA1: sp.decode_arm_info,
+        0xC0: sp.decode_tcm2,
+        0xE0: sp.decode_gripper,
+        0xF0: sp.decode_io,
+        0xF8: sp.decode_joystick,
+        0xFA: sp.decode_battery_info,
+        RESET_WITH_DATA: lambda p: sp.Reset(p),
+        RESET: lambda p: sp.Reset(p),
+        **{t: seraux(port) for t, port in _SERAUX_PORTS.items()},
+    })
+    return _DECODERS
 
 
 def packet_name(ptype: int) -> str:
@@ -104,15 +116,19 @@ def decode_payload(ptype: int, payload: bytes, model: RobotModel | None = None) 
     try:
         if ptype in SIP_TYPES:
             return convert_sip(decode_sip_raw(ptype, payload), model or get_model("p3dx-sh"))
+        from arosctl.protocol import server_packets as sp_  # not needed for SIPs (see _decoders)
+
         if ptype in (0x00, 0x01) and not payload:
-            return sp.SyncEcho(ptype)
-        decoder = _DECODERS.get(ptype)
+            return sp_.SyncEcho(ptype)
+        decoder = _decoders().get(ptype)
         if decoder is not None:
             result: Decoded = decoder(payload)
             return result
     except Truncated as exc:
-        return sp.RawPacket(ptype, packet_name(ptype), payload, f"truncated {packet_name(ptype)}: {exc}")
-    return sp.RawPacket(ptype, packet_name(ptype), payload)
+        from arosctl.protocol import server_packets as sp_
+
+        return sp_.RawPacket(ptype, packet_name(ptype), payload, f"truncated {packet_name(ptype)}: {exc}")
+    return sp_.RawPacket(ptype, packet_name(ptype), payload)
 
 
 def decode_packet(packet: Packet, model: RobotModel | None = None) -> Decoded:
@@ -120,4 +136,6 @@ def decode_packet(packet: Packet, model: RobotModel | None = None) -> Decoded:
 
 
 def is_reset(decoded: object) -> bool:
-    return isinstance(decoded, sp.Reset)
+    from arosctl.protocol import server_packets as sp_
+
+    return isinstance(decoded, sp_.Reset)

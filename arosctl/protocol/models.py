@@ -15,7 +15,6 @@ from __future__ import annotations
 import json
 import math
 from dataclasses import dataclass, fields, replace
-from importlib import resources
 from typing import Any
 
 from arosctl.protocol.errors import UnknownModel
@@ -93,7 +92,10 @@ def _model_from_json(key: str, row: dict[str, Any]) -> RobotModel:
 
 
 def _load_table() -> dict[str, RobotModel]:
-    text = resources.files("arosctl.protocol").joinpath("models.json").read_text(encoding="utf-8")
+    # The package's own loader reads the file that sits beside this module (from a wheel or a zip
+    # alike) without importing importlib.resources, which would double the start-up cost.
+    here = __file__[: -len("models.py")] if __file__.endswith("models.py") else __file__.rpartition("/")[0] + "/"
+    text = __spec__.loader.get_data(here + "models.json").decode("utf-8")  # type: ignore[union-attr]
     data = json.loads(text)
     return {key.lower(): _model_from_json(key.lower(), row) for key, row in data["models"].items()}
 

@@ -36,7 +36,14 @@ MAX_RECEIVE_COUNT = 255
 MAX_SEND_COUNT = 200
 
 
-_WORDS = [struct.Struct(f">{n}H") for n in range(128)]  # big-endian 16-bit words, per count
+_WORDS: dict[int, struct.Struct] = {}  # big-endian 16-bit words, by count (filled as packets arrive)
+
+
+def _words(n: int) -> struct.Struct:
+    st = _WORDS.get(n)
+    if st is None:
+        st = _WORDS[n] = struct.Struct(f">{n}H")
+    return st
 
 
 def checksum(body: bytes | bytearray | memoryview) -> int:
@@ -47,7 +54,7 @@ def checksum(body: bytes | bytearray | memoryview) -> int:
 def checksum_at(buf: bytes | bytearray | memoryview, lo: int, hi: int) -> int:
     """Checksum of `buf[lo:hi]` without copying it."""
     n = hi - lo
-    total: int = sum(_WORDS[n >> 1].unpack_from(buf, lo)) & 0xFFFF
+    total: int = sum(_words(n >> 1).unpack_from(buf, lo)) & 0xFFFF
     if n & 1:
         total ^= buf[hi - 1]
     return total

@@ -31,12 +31,13 @@ from enum import Enum
 
 from arosctl.protocol.command_table import lookup
 from arosctl.protocol.commands import decode_argument, encode
-from arosctl.protocol.config_packet import CONFIG_TYPE, Config
-from arosctl.protocol.decode import RESET, RESET_WITH_DATA, Decoded, decode_packet
+from arosctl.protocol.config_packet import Config
+from arosctl.protocol.decode import Decoded, decode_packet
 from arosctl.protocol.models import DEFAULT_MODEL, RobotModel, get_model, model_for_subclass
 from arosctl.protocol.packet import Junk, Packet, PacketParser
+from arosctl.protocol.packet_types import CONFIG_TYPE, RESET, RESET_WITH_DATA, SIP_TYPES
 from arosctl.protocol.server_packets import Sync2
-from arosctl.protocol.sip import SIP_TYPES, Sip
+from arosctl.protocol.sip import Sip
 
 SYNC0, SYNC1, SYNC2 = 0, 1, 2
 ENABLE = lookup("ENABLE").number

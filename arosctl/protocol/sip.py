@@ -30,7 +30,6 @@ from arosctl.protocol.models import RobotModel
 from arosctl.protocol.packet import frame
 from arosctl.protocol.wire import Truncated, Writer, dataclass_to_json
 
-SIP_TYPES = frozenset(range(0x30, 0x35))
 SIP_STOPPED = 0x32
 SIP_MOVING = 0x33
 POSITION_MASK = 0x7FFF
