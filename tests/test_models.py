@@ -23,7 +23,7 @@ def test_every_vector_model_is_shipped_with_its_factors_and_poses(name):
         v["DiffConvFactor"], v["Vel2Divisor"])
     assert (m.max_vel_mm_s, m.max_rvel_deg_s, m.sonar_num) == (v["MaxVelocity"], v["MaxRVelocity"], v["SonarNum"])
     assert (m.radius_mm, m.width_mm, m.length_mm) == (v["RobotRadius"], v["RobotWidth"], v["RobotLength"])
-    poses = [(p.index, p.x_mm, p.y_mm, p.heading_deg) for p in m.sonar_poses]
+    poses = [(p.number, p.x_mm, p.y_mm, p.heading_deg) for p in m.sonar_poses]
     assert poses == [(p["index"], p["x_mm"], p["y_mm"], p["heading_deg"]) for p in v["sonar_poses"]]
 
 

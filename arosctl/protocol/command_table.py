@@ -17,8 +17,8 @@ from __future__ import annotations
 
 import difflib
 from collections.abc import Callable
-from dataclasses import dataclass
 from enum import Enum
+from typing import NamedTuple
 
 from arosctl.protocol.errors import UnknownCommand
 
@@ -53,8 +53,9 @@ class Support(Enum):
 Validator = Callable[[bytes], str | None]
 
 
-@dataclass(frozen=True)
-class CommandSpec:
+class CommandSpec(NamedTuple):
+    """One row of the table (an immutable NamedTuple: cheap to build at import, as start-up matters)."""
+
     number: int
     name: str
     arg: ArgKind

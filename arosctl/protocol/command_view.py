@@ -2,8 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 from arosctl.protocol.command_table import lookup_number
 from arosctl.protocol.commands import decode_argument
@@ -11,8 +10,7 @@ from arosctl.protocol.errors import UnknownCommand
 from arosctl.protocol.packet import Packet
 
 
-@dataclass(frozen=True, slots=True)
-class CommandView:
+class CommandView(NamedTuple):
     name: str
     number: int
     arg: Any

@@ -14,24 +14,23 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import dataclass, fields, replace
-from typing import Any
+from typing import Any, NamedTuple
 
 from arosctl.protocol.errors import UnknownModel
 
 DEFAULT_MODEL = "p3dx-sh"
 
 
-@dataclass(frozen=True, slots=True)
-class SonarPose:
-    index: int
+class SonarPose(NamedTuple):
+    number: int  # the transducer's index, 0-based as in SIPs
     x_mm: float
     y_mm: float
     heading_deg: float
 
 
-@dataclass(frozen=True)
-class RobotModel:
+class RobotModel(NamedTuple):
+    """One robot's parameters (an immutable NamedTuple: 21 of them are built at start-up)."""
+
     subclass: str
     robot_class: str
     dist_conv: float  # mm per XPOS/YPOS unit
@@ -77,11 +76,10 @@ class RobotModel:
 
     def with_overrides(self, **changes: Any) -> RobotModel:
         """A copy with some parameters changed (e.g. a robot whose factors were recalibrated)."""
-        known = {f.name for f in fields(self)}
-        unknown = set(changes) - known
+        unknown = set(changes) - set(self._fields)
         if unknown:
             raise UnknownModel(f"unknown model parameter(s): {', '.join(sorted(unknown))}")
-        return replace(self, **changes)
+        return self._replace(**changes)
 
 
 def _model_from_json(key: str, row: dict[str, Any]) -> RobotModel:

@@ -24,8 +24,8 @@ from __future__ import annotations
 
 import struct
 from collections.abc import Iterator
-from dataclasses import dataclass
 from enum import Enum
+from typing import NamedTuple
 
 HEADER = b"\xfa\xfb"
 HEADER1 = 0xFA
@@ -69,9 +69,11 @@ def frame(body: bytes) -> bytes:
     return HEADER + bytes((count,)) + body + bytes((ck >> 8, ck & 0xFF))
 
 
-@dataclass(frozen=True, slots=True)
-class Packet:
-    """A complete, checksum-valid packet as it was on the wire."""
+class Packet(NamedTuple):
+    """A complete, checksum-valid packet as it was on the wire.
+
+    (Parser results are NamedTuples, not dataclasses: they are made for every packet, and
+    keeping `dataclasses` out of the import chain halves a one-shot command's start-up.)"""
 
     wire: bytes
 
@@ -96,8 +98,7 @@ class JunkReason(Enum):
     TRUNCATED = "truncated"  # an unfinished packet left when the stream ended
 
 
-@dataclass(frozen=True, slots=True)
-class Junk:
+class Junk(NamedTuple):
     """Bytes that were not part of any valid packet."""
 
     data: bytes
@@ -107,12 +108,18 @@ class Junk:
 ParseEvent = Packet | Junk
 
 
-@dataclass(slots=True)
 class ParserStats:
-    packets: int = 0
-    junk_bytes: int = 0
-    checksum_failures: int = 0
-    resyncs: int = 0  # times the parser had to hunt past junk to find the next packet
+    __slots__ = ("checksum_failures", "junk_bytes", "packets", "resyncs")
+
+    def __init__(self) -> None:
+        self.packets = 0
+        self.junk_bytes = 0
+        self.checksum_failures = 0
+        self.resyncs = 0  # times the parser had to hunt past junk to find the next packet
+
+    def __repr__(self) -> str:
+        return (f"ParserStats(packets={self.packets}, junk_bytes={self.junk_bytes}, "
+                f"checksum_failures={self.checksum_failures}, resyncs={self.resyncs})")
 
 
 class PacketParser:

@@ -173,7 +173,7 @@ class SimFirmware:
         for pose in self.model.sonar_poses[: self.model.sonar_num]:
             if (pose.x_mm, pose.y_mm, pose.heading_deg) == (0.0, 0.0, -180.0):
                 continue  # a placeholder in the parameter file, not a transducer
-            arrays[min(pose.index // 8, 3)].append(pose.index)
+            arrays[min(pose.number // 8, 3)].append(pose.number)
         return arrays
 
     # ---- packets --------------------------------------------------------------------------------
