@@ -253,7 +253,8 @@ class Terminal:
 def test_pty_shell_screen_teleop_and_sighup_stops_the_robot(tmp_path):
     os.environ["AROSCTL_TEST_HISTORY"] = str(tmp_path / "history")
     with ScriptedRobot() as peer:
-        term = Terminal("shell", "--port", peer.port)
+        # Latched, so that a loaded machine's slow redraw cannot race the deadman (tested headless above).
+        term = Terminal("shell", "--port", peer.port, "--latched")
         try:
             assert term.wait_for(f"aros[p3dx-sh@{peer.port}]>"), term.text()
             assert term.wait_for("SIP"), term.text()  # the dashboard is drawn under the prompt
@@ -335,3 +336,36 @@ def test_completion_offers_commands_protocol_names_views_and_fields():
     assert complete("view so") == ["sonar"]
     assert "battery_v" in complete("get batt")
     assert "--enable" in complete("drive --en")
+
+
+def test_pty_shell_ctrl_c_stops_then_twice_exits(tmp_path):
+    os.environ["AROSCTL_TEST_HISTORY"] = str(tmp_path / "history")
+    with ScriptedRobot() as peer:
+        term = Terminal("shell", "--port", peer.port)
+        try:
+            assert term.wait_for("aros["), term.text()
+            term.type("\x03")
+            assert term.wait_for("Ctrl-C again to exit"), term.text()
+            assert peer.wait_until(lambda p: vel_packets(p)[-2:] == [encode("VEL", 0), encode("RVEL", 0)], timeout=5)
+            term.type("\x03")
+            assert peer.wait_until(lambda p: p.received and p.received[-1].type == 2, timeout=5)
+        finally:
+            code = term.close()
+        assert code == 0
+
+
+def test_pty_shell_link_loss_closes_the_session(tmp_path):
+    os.environ["AROSCTL_TEST_HISTORY"] = str(tmp_path / "history")
+    with ScriptedRobot() as peer:
+        term = Terminal("shell", "--port", peer.port)
+        try:
+            assert term.wait_for("aros["), term.text()
+            peer.mute = True  # the robot falls silent
+            assert term.wait_for("LINK LOST", timeout=10), term.text()
+            term.type("\r")
+            assert term.wait_for("aros[disconnected]>", timeout=10), term.text()
+            assert peer.wait_until(lambda p: p.received and p.received[-1].type == 2, timeout=5)  # CLOSE went out
+            term.type("exit\r")
+        finally:
+            code = term.close()
+        assert code == 0

@@ -211,3 +211,16 @@ def test_estop_stops_fast_and_ignores_motion_until_still():
     fw.advance(2.4)
     assert fw.drive.v == 0
     assert math.isfinite(fw.drive.x)
+
+
+@pytest.mark.parametrize("model", ["p3dx", "powerbot", "amigo", "p2dx"])
+def test_raw_units_on_the_wire_are_the_models_own(model):
+    fw = opened(model)
+    fw.receive_data(encode("ENABLE", 1) + encode("MOVE", 1000), 0.0)
+    for k in range(1, 80):
+        fw.receive_data(encode("PULSE"), k * 0.1)
+    fw.advance(8.0)
+    last = sips(fw, model)[-1]
+    m = get_model(model)
+    assert last.x_mm == pytest.approx(1000, abs=2)
+    assert last.raw.x_raw == pytest.approx(1000 / m.dist_conv, abs=2)

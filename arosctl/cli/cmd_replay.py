@@ -99,6 +99,7 @@ def _to_robot(conn: Connection, port: str, events: list[Any], speed: float, prin
 
 def _to_client(conn: Connection, serve: str, events: list[Any], speed: float, printer: Any) -> None:
     """Wait for one client, then send it the recorded robot packets at their timing."""
+    import select
     import socket
 
     from arosctl.capture import CaptureEvent
@@ -118,14 +119,21 @@ def _to_client(conn: Connection, serve: str, events: list[Any], speed: float, pr
     finally:
         listener.close()
     parser = PacketParser()
-    start, t0 = time.monotonic(), events[0].t
-    client.setblocking(False)
     with client:
+        # A robot speaks only when spoken to: the recording's clock starts with the client's first bytes.
+        ready, _, _ = select.select([client], [], [], 10.0)
+        if ready:
+            first = client.recv(65536)
+            if not first:
+                conn.say("arosctl: replay: the client left")
+                return
+            for item in parser.feed(first):
+                printer.handle(CaptureEvent(time.time(), "tx", item))
+        start, t0 = time.monotonic(), events[0].t
+        client.setblocking(False)
         for ev in events:
             due = start + (ev.t - t0) / speed
             while (left := due - time.monotonic()) > 0:
-                import select
-
                 ready, _, _ = select.select([client], [], [], left)
                 if ready:
                     try:

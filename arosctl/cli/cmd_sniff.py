@@ -232,8 +232,8 @@ def _proxy(conn: Connection, printer: _Printer, listen: str, duration: float | N
                     if data is None:
                         break
                     if data:
+                        chunks.put((time.time(), "tx", data))  # queued first: a reply must not overtake it
                         upstream.write(data)  # byte for byte, untouched
-                        chunks.put((time.time(), "tx", data))
             except (OSError, LinkClosed):
                 pass
             finally:
@@ -245,8 +245,8 @@ def _proxy(conn: Connection, printer: _Printer, listen: str, duration: float | N
                 while not stop.is_set():
                     data = upstream.read(65536, 0.1)
                     if data:
-                        client.write(data)
                         chunks.put((time.time(), "rx", data))
+                        client.write(data)
             except (OSError, LinkClosed):
                 pass
             finally:

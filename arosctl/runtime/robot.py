@@ -226,10 +226,10 @@ class Robot:
         seen = self.sip_count if newer_than is None else newer_than
         with self._changed:
             while True:
-                self._check_alive()
-                sip = self.session.last_sip
+                sip = self.session.last_sip  # a SIP that arrived just before the link went still counts
                 if sip is not None and self.sip_count > seen and (predicate is None or predicate(sip)):
                     return sip
+                self._check_alive()
                 left = deadline - self._clock()
                 if left <= 0:
                     raise TimeoutError("no matching SIP in time")
