@@ -21,23 +21,35 @@ class ExitRequested(Exception):
         self.code = code
 
 
+def split_line(line: str) -> list[str] | None:
+    """A line's words as the shell would split them; None (reported) if it cannot be parsed."""
+    try:
+        return shlex.split(line, comments=True)
+    except ValueError as exc:
+        print(f"arosctl: error: cannot parse the line: {exc}", file=sys.stderr)
+        return None
+
+
+def check_exit(words: list[str]) -> None:
+    """`exit [CODE]` / `quit` end the batch (or the shell)."""
+    if words and words[0].lower() in ("exit", "quit"):
+        raise ExitRequested(int(words[1]) if len(words) > 1 and words[1].isdigit() else 0)
+
+
 def run_line(line: str, robot: object) -> int:
     """One command line over the shared session; returns its exit status."""
     from arosctl.cli.main import main
     from arosctl.cli.session import shared_session
 
-    try:
-        words = shlex.split(line, comments=True)
-    except ValueError as exc:
-        print(f"arosctl: error: cannot parse the line: {exc}", file=sys.stderr)
+    words = split_line(line)
+    if words is None:
         return ExitStatus.USAGE
     if not words:
         return ExitStatus.OK
+    check_exit(words)
     head = words[0].lower()
     if head == "wait":
         return _wait(words, robot)
-    if head in ("exit", "quit"):
-        raise ExitRequested(int(words[1]) if len(words) > 1 and words[1].isdigit() else 0)
     if head in NOT_IN_BATCH:
         print(f"arosctl: error: '{head}' cannot run inside a batch or the shell", file=sys.stderr)
         return ExitStatus.USAGE
@@ -57,9 +69,10 @@ def _wait(words: list[str], robot: object) -> int:
     return ExitStatus.OK
 
 
-def run_lines(lines: Iterable[str], robot: object, *, keep_going: bool = False,
-              echo: Callable[[str], None] | None = None) -> int:
-    """Run each line; stop at the first failure unless `keep_going`; the first failure's code."""
+def run_lines(lines: Iterable[str], execute: Callable[[str], int], *, keep_going: bool = False,
+              echo: Callable[[str], None] | None = None, lost: Callable[[], bool] = lambda: False) -> int:
+    """Run each line with `execute`; stop at the first failure unless `keep_going` (or when
+    `lost()` says the link went); the first failure's code."""
     first_failure = 0
     for raw in lines:
         line = raw.strip()
@@ -68,13 +81,13 @@ def run_lines(lines: Iterable[str], robot: object, *, keep_going: bool = False,
         if echo:
             echo(line)
         try:
-            code = run_line(line, robot)
+            code = execute(line)
         except ExitRequested as req:
             return req.code or first_failure
         if code and not first_failure:
             first_failure = int(code)
         if code and not keep_going:
             break
-        if getattr(robot, "lost", None):
+        if lost():
             return first_failure or int(ExitStatus.LINK_LOST)
     return first_failure

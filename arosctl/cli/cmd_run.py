@@ -21,7 +21,7 @@ def run(
     keep_going: Annotated[bool, typer.Option("--keep-going", "-k", help="Go on after a failing line.")] = False,
 ) -> None:
     """Run commands (same syntax as the CLI; `wait SECONDS` pauses) over one session."""
-    from arosctl.cli.batch import run_lines
+    from arosctl.cli.batch import run_line, run_lines
     from arosctl.cli.session import robot_session
 
     if script == "-":
@@ -33,6 +33,7 @@ def run(
         except OSError as exc:
             raise BadFile(f"cannot read {script}: {exc.strerror or exc}") from None
     with robot_session(conn) as robot:
-        code = run_lines(lines, robot, keep_going=keep_going, echo=lambda line: conn.say(f"arosctl> {line}"))
+        code = run_lines(lines, lambda line: run_line(line, robot), keep_going=keep_going,
+                         echo=lambda line: conn.say(f"arosctl> {line}"), lost=lambda: robot.lost is not None)
     if code:
         raise typer.Exit(code)

@@ -90,21 +90,16 @@ class Shell:
     # ---- commands ---------------------------------------------------------------------------
 
     def execute(self, line: str) -> int:
-        import shlex
+        from arosctl.cli.batch import ExitRequested, check_exit, run_line, split_line
 
-        from arosctl.cli.batch import ExitRequested, run_line
-
-        try:
-            words = shlex.split(line, comments=True)
-        except ValueError as exc:
-            print(f"arosctl: error: {exc}", file=sys.stderr)
+        words = split_line(line)
+        if words is None:
             return ExitStatus.USAGE
         if not words:
             return ExitStatus.OK
         head, rest = words[0].lower(), words[1:]
         try:
-            if head in ("exit", "quit"):
-                raise ExitRequested(int(rest[0]) if rest and rest[0].isdigit() else 0)
+            check_exit(words)
             if head == "connect":
                 self.connect(rest[0] if rest else None)
                 return ExitStatus.OK
@@ -191,24 +186,15 @@ class Shell:
     # ---- the two ways of reading commands ----------------------------------------------------
 
     def run_piped(self, lines: Iterable[str]) -> int:
-        from arosctl.cli.batch import ExitRequested
+        """Lines without a terminal: as `arosctl run -`, with the shell's own words too."""
+        from arosctl.cli.batch import run_lines
 
-        first = 0
-        for raw in lines:
-            line = raw.strip()
-            if not line or line.startswith("#"):
-                continue
-            self.conn.say(f"arosctl> {line}")
-            try:
-                code = self.execute(line)
-            except ExitRequested as req:
-                return req.code or first
+        def execute(line: str) -> int:
+            code = self.execute(line)
             self.check_link()
-            if code and not first:
-                first = code
-            if code:
-                break
-        return first
+            return code
+
+        return run_lines(lines, execute, echo=lambda line: self.conn.say(f"arosctl> {line}"))
 
     def run_interactive(self, initial: list[str]) -> int:
         from prompt_toolkit import PromptSession
