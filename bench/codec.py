@@ -10,7 +10,7 @@ from arosctl.protocol.commands import encode
 from arosctl.protocol.decode import decode_packet
 from arosctl.protocol.models import get_model
 from arosctl.protocol.packet import Packet, PacketParser
-from arosctl.protocol.sip import decode_sip_raw
+from arosctl.protocol.sip import decode_sip_wire
 from arosctl.sim.firmware import SimFirmware
 from arosctl.sim.world import builtin_world
 from bench.common import Row
@@ -71,7 +71,7 @@ def run(quick: bool = False) -> list[Row]:
 
     t0 = time.perf_counter()
     for p in packets:
-        decode_sip_raw(p.type, p.payload)
+        decode_sip_wire(p.wire)
     raw_s = time.perf_counter() - t0
 
     model = get_model("p3dx-sh")

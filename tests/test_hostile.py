@@ -231,3 +231,12 @@ def test_sniff_reports_bad_lines_with_their_numbers(tmp_path, capsys):
     out = capsys.readouterr()
     assert "line 2" in out.err and "line 3" in out.err
     assert out.out.count('"dir":"tx"') == 2
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.sampled_from([0x30, 0x31, 0x32, 0x33, 0x34]), st.binary(max_size=250))
+def test_sip_packets_of_any_length_decode_without_raising(ptype, body):
+    from arosctl.protocol.decode import decode_packet
+    from arosctl.protocol.packet import frame
+
+    decode_packet(Packet(frame(bytes([ptype]) + body))).to_json()

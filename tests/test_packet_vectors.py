@@ -164,3 +164,11 @@ def test_simulator_builders_rebuild_the_vectors():
     assert sp.encode_sync2(d.name, d.robot_class, d.subclass) == s2.wire
     info = sp.SimInfo("arosctl-sim", "0.1", 0, (sp.SimDevice("sonar", "sonar", 0, 1),))
     assert decode_packet(Packet(sp.encode_siminfo(info))) == info
+
+
+@pytest.mark.parametrize("v", SIPS["motor_sips"], ids=lambda v: v["name"])
+def test_in_place_sip_reader_agrees_with_the_payload_reader(v):
+    from arosctl.protocol.sip import decode_sip_wire
+
+    p = one(v["hex"])
+    assert decode_sip_wire(p.wire) == decode_sip_raw(p.type, p.payload)

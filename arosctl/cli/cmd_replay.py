@@ -36,15 +36,21 @@ def replay(
               and isinstance(e.item, Packet)]
     if not events:
         raise BadArgument(f"{file} has no {'client' if to else 'robot'} packets to replay")
+    from arosctl.capture import CaptureWriter
     from arosctl.cli.cmd_sniff import _Printer
     from arosctl.sniffing import SniffDecoder
 
-    printer = _Printer(SniffDecoder(conn.model), set(), None, None, False, json_out, False, None)
-    if to:
-        _to_robot(conn, to, events, speed, printer)
-    else:
-        assert serve is not None
-        _to_client(conn, serve, events, speed, printer)
+    capture = CaptureWriter(conn.capture) if conn.capture else None
+    printer = _Printer(SniffDecoder(conn.model), set(), None, None, False, json_out, False, capture)
+    try:
+        if to:
+            _to_robot(conn, to, events, speed, printer)
+        else:
+            assert serve is not None
+            _to_client(conn, serve, events, speed, printer)
+    finally:
+        if capture:
+            capture.close()
 
 
 def _to_robot(conn: Connection, port: str, events: list[Any], speed: float, printer: Any) -> None:

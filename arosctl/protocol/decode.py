@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING, Any, TypeAlias
 from arosctl.protocol.models import RobotModel, get_model
 from arosctl.protocol.packet import Packet
 from arosctl.protocol.packet_types import CONFIG_TYPE, RESET, RESET_WITH_DATA, SIP_TYPES
-from arosctl.protocol.sip import Sip, convert_sip, decode_sip_raw
+from arosctl.protocol.sip import Sip, convert_sip, decode_sip_raw, decode_sip_wire
 from arosctl.protocol.wire import Reader, Truncated
 
 if TYPE_CHECKING:
@@ -132,7 +132,10 @@ def decode_payload(ptype: int, payload: bytes, model: RobotModel | None = None) 
 
 
 def decode_packet(packet: Packet, model: RobotModel | None = None) -> Decoded:
-    return decode_payload(packet.type, packet.payload, model)
+    wire = packet.wire
+    if wire[3] in SIP_TYPES and len(wire) >= 25:  # the common case, read in place
+        return convert_sip(decode_sip_wire(wire), model or get_model("p3dx-sh"))
+    return decode_payload(wire[3], wire[4:-2], model)
 
 
 def is_reset(decoded: object) -> bool:

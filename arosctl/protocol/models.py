@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Iterator, MutableMapping
 from typing import Any, NamedTuple
 
 from arosctl.protocol.errors import UnknownModel
@@ -89,16 +90,46 @@ def _model_from_json(key: str, row: dict[str, Any]) -> RobotModel:
     return RobotModel(sonar_poses=poses, **values)
 
 
-def _load_table() -> dict[str, RobotModel]:
+def _load_rows() -> dict[str, dict[str, Any]]:
     # The package's own loader reads the file that sits beside this module (from a wheel or a zip
     # alike) without importing importlib.resources, which would double the start-up cost.
     here = __file__[: -len("models.py")] if __file__.endswith("models.py") else __file__.rpartition("/")[0] + "/"
     text = __spec__.loader.get_data(here + "models.json").decode("utf-8")  # type: ignore[union-attr]
-    data = json.loads(text)
-    return {key.lower(): _model_from_json(key.lower(), row) for key, row in data["models"].items()}
+    return {key.lower(): row for key, row in json.loads(text)["models"].items()}
 
 
-MODELS: dict[str, RobotModel] = _load_table()
+class _ModelTable(MutableMapping[str, RobotModel]):
+    """The models by subclass; each is built from its row when first asked for (start-up time)."""
+
+    def __init__(self, rows: dict[str, dict[str, Any]]) -> None:
+        self._rows = rows
+        self._built: dict[str, RobotModel] = {}
+
+    def __getitem__(self, key: str) -> RobotModel:
+        model = self._built.get(key)
+        if model is None:
+            model = self._built[key] = _model_from_json(key, self._rows[key])
+        return model
+
+    def __setitem__(self, key: str, model: RobotModel) -> None:
+        self._rows.setdefault(key, {})
+        self._built[key] = model
+
+    def __delitem__(self, key: str) -> None:
+        del self._rows[key]
+        self._built.pop(key, None)
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._rows)
+
+    def __len__(self) -> int:
+        return len(self._rows)
+
+    def __contains__(self, key: object) -> bool:
+        return key in self._rows
+
+
+MODELS: MutableMapping[str, RobotModel] = _ModelTable(_load_rows())
 
 
 def model_names() -> list[str]:

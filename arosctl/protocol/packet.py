@@ -23,7 +23,6 @@ accounting and captures are exact, and nothing a peer sends can raise.
 from __future__ import annotations
 
 import struct
-from collections.abc import Iterator
 from enum import Enum
 from typing import NamedTuple
 
@@ -134,7 +133,7 @@ class PacketParser:
     def feed(self, data: bytes | bytearray | memoryview) -> list[ParseEvent]:
         """Add bytes; return the events they complete, in stream order."""
         self._buf += data
-        return list(self._drain())
+        return self._drain()
 
     def flush(self) -> list[ParseEvent]:
         """End of stream: nothing buffered can grow into a packet any more.
@@ -172,60 +171,67 @@ class PacketParser:
         """Bytes held back waiting for the rest of a packet."""
         return len(self._buf)
 
-    def _drain(self) -> Iterator[ParseEvent]:
+    def _drain(self) -> list[ParseEvent]:
+        """Scan the buffer; the hot path of every live link and offline file, so kept flat."""
         buf = self._buf
+        size = len(buf)
+        out: list[ParseEvent] = []
+        stats = self.stats
         pos = 0
         junk_start = 0
+        new_packet = tuple.__new__
         while True:
             start = buf.find(HEADER1, pos)
             if start < 0:
-                # Everything scanned is junk, except a trailing partial header (none: no FA).
-                pos = len(buf)
+                pos = size  # everything scanned is junk
                 break
-            if start + 1 >= len(buf):
-                pos = start
+            if start + 2 >= size:
+                if start + 1 < size and buf[start + 1] != HEADER2:
+                    pos = start + 1
+                    continue
+                pos = start  # a partial header: wait for more
                 break
             if buf[start + 1] != HEADER2:
                 pos = start + 1  # re-test the very next byte
                 continue
-            if start + 2 >= len(buf):
-                pos = start
-                break
             count = buf[start + 2]
             if count < MIN_COUNT:
                 pos = start + 1
                 continue
             end = start + 3 + count
-            if end > len(buf):
+            if end > size:
                 pos = start
                 break
             if checksum_at(buf, start + 3, end - 2) != (buf[end - 2] << 8 | buf[end - 1]):
-                self.stats.checksum_failures += 1
-                self._bad_until = max(self._bad_until, end)
+                stats.checksum_failures += 1
+                if end > self._bad_until:
+                    self._bad_until = end
                 pos = start + 1
                 continue
-            yield from self._junk_runs(junk_start, start)
-            if junk_start < start or self._in_junk:
-                self.stats.resyncs += 1
+            if junk_start < start:
+                self._junk_runs(out, junk_start, start)
+                stats.resyncs += 1
                 self._in_junk = False
-            self.stats.packets += 1
-            yield Packet(bytes(buf[start:end]))
+            elif self._in_junk:
+                stats.resyncs += 1
+                self._in_junk = False
+            stats.packets += 1
+            out.append(new_packet(Packet, (bytes(buf[start:end]),)))
             pos = junk_start = end
-        yield from self._junk_runs(junk_start, pos)
         if junk_start < pos:
+            self._junk_runs(out, junk_start, pos)
             self._in_junk = True
         del buf[:pos]
         self._bad_until = max(0, self._bad_until - pos)
+        return out
 
-    def _junk_runs(self, start: int, stop: int) -> Iterator[Junk]:
+    def _junk_runs(self, out: list[ParseEvent], start: int, stop: int) -> None:
         """Split discarded bytes [start, stop) into bad-candidate and plain-noise runs."""
-        if start >= stop:
-            return
         split = min(max(self._bad_until, start), stop)
         if split > start:
-            yield self._junk(start, split, JunkReason.BAD_CHECKSUM)
+            out.append(self._junk(start, split, JunkReason.BAD_CHECKSUM))
         if stop > split:
-            yield self._junk(split, stop, JunkReason.NOISE)
+            out.append(self._junk(split, stop, JunkReason.NOISE))
 
     def _junk(self, start: int, stop: int, reason: JunkReason) -> Junk:
         self.stats.junk_bytes += stop - start

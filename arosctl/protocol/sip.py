@@ -136,18 +136,27 @@ def _pairs_struct(n: int) -> struct.Struct:
 
 def decode_sip_raw(ptype: int, payload: bytes) -> SipRaw:
     """Read a SIP's payload (bytes after the type byte, without checksum). Raises `Truncated`."""
-    size = len(payload)
+    return _decode(ptype, payload, 0, len(payload))
+
+
+def decode_sip_wire(wire: bytes) -> SipRaw:
+    """Read a whole SIP packet as it came off the wire (no copy of its payload)."""
+    return _decode(wire[3], wire, 4, len(wire) - 2)
+
+
+def _decode(ptype: int, buf: bytes, lo: int, hi: int) -> SipRaw:
+    size = hi - lo
     if size < 19:
         raise Truncated(f"a SIP needs 19 bytes before its sonar list, got {size}")
-    x, y, th, lvel, rvel, battery, stall, control, flags, compass, count = _HEAD.unpack_from(payload)
+    x, y, th, lvel, rvel, battery, stall, control, flags, compass, count = _HEAD.unpack_from(buf, lo)
     present = (size - 19) // 3
     if count < present:
         present = count
-    it = iter(_pairs_struct(present).unpack_from(payload, 19))
-    pairs = tuple(zip(it, it, strict=False))
+    it = iter(_pairs_struct(present).unpack_from(buf, lo + 19))
+    pairs = tuple(zip(it, it))  # noqa: B905 (one iterator over an even number of values)
     remaining = size - 19 - 3 * present
     n = _TAIL_COUNT_FOR.get(remaining, _ALL_TAIL) if remaining else 0
-    tail = _TAIL_STRUCTS[n].unpack_from(payload, size - remaining) if n else ()
+    tail = _TAIL_STRUCTS[n].unpack_from(buf, hi - remaining) if n else ()
     return tuple.__new__(SipRaw, (ptype, x & POSITION_MASK, y & POSITION_MASK, th, lvel, rvel, battery, stall, control,
                                   flags, compass, count, pairs, *tail, *_NONES[n:],
                                   remaining - _TAIL_SIZES[n]))
