@@ -49,9 +49,29 @@ def run(quick: bool = False) -> list[Row]:
     rtf = sim_seconds / cpu
     share = cpu / sim_seconds
     points = len(world.points)
+    n, kept, busy = _many_in_real_time(world, start, max(1, int(rtf * 0.8)), 3.0 if quick else 8.0)
     return [
         Row(f"simulator real-time factor ({name}, {points:,} points, sonar on)", rtf, "x real time", ">= 50x",
             "vendor C simulator: ~0.6 % of a core", rtf >= 50),
         Row("simulator CPU per robot in real time", share * 100, "% of a core", "<= 2 %", "", share <= 0.02),
-        Row("robots one process serves at 10 Hz in real time", int(rtf), "robots", "", "one core, sonar on"),
+        Row("robots one process serves at 10 Hz in real time", n, "robots", "",
+            f"measured: {kept:.0%} of SIPs made, one core {busy:.0%} busy (estimate from the factor: {int(rtf)})",
+            kept >= 0.99 and busy < 1.0),
     ]
+
+
+def _many_in_real_time(world: World, start: tuple[float, float, float], n: int,
+                       seconds: float) -> tuple[int, float, float]:
+    """Advance `n` driving robots against the wall clock; the share of the SIPs due that were made."""
+    robots = [robot_in(world, (start[0], start[1] + 300.0 * (k % 5), start[2])) for k in range(n)]
+    before = sum(fw.sips_sent for fw in robots)
+    cpu0 = time.process_time()
+    t0 = time.monotonic()
+    while (now := time.monotonic() - t0) < seconds:
+        for fw in robots:
+            fw.receive_data(encode("PULSE"), now)  # the firmware advances to `now`: physics, sonar, SIPs
+            fw.data_to_send()
+        time.sleep(0.02)  # a server would wait in select() here
+    made = sum(fw.sips_sent for fw in robots) - before
+    busy = (time.process_time() - cpu0) / seconds
+    return n, made / (n * seconds * 10), busy
