@@ -369,3 +369,23 @@ def test_pty_shell_link_loss_closes_the_session(tmp_path):
         finally:
             code = term.close()
         assert code == 0
+
+
+def test_a_profile_sets_teleop_limits(tmp_path, monkeypatch):
+    cfg = tmp_path / "config.toml"
+    cfg.write_text('[profiles.gentle]\nmax_vel = 250\nmax_rvel = 20\n')
+    monkeypatch.setenv("AROSCTL_CONFIG", str(cfg))
+    from arosctl.cli.options import Connection
+
+    conn = Connection(port=None, baud=None, model=None, timeout=None, capture=None, verbose=0, quiet=True,
+                      debug=False, profile="gentle")
+    assert conn.limits == {"max_vel": 250.0, "max_rvel": 20.0}
+
+    class FakeRobot:
+        config = None
+
+        class model:  # noqa: N801
+            max_vel_mm_s, max_rvel_deg_s = 2200, 500
+
+    lim = Limits.for_robot(FakeRobot, conn.limits["max_vel"], conn.limits["max_rvel"])
+    assert (lim.max_vel, lim.max_rvel) == (250, 20)

@@ -34,7 +34,9 @@ def shell(
     from arosctl.ui.shell import Shell
 
     interactive = stdin_is_terminal() and sys.stdout.isatty()  # piped: no prompt session, no escape codes
-    sh = Shell(conn, max_vel=max_vel, max_rvel=max_rvel, deadman_s=deadman, latched=latched, ros=ros)
+    sh = Shell(conn, max_vel=max_vel if max_vel is not None else conn.limits.get("max_vel"),
+               max_rvel=max_rvel if max_rvel is not None else conn.limits.get("max_rvel"),
+               deadman_s=deadman, latched=latched, ros=ros)
     sh.interactive = interactive
     initial = [c.strip() for c in (cmd or "").split(";") if c.strip()]
     code = 0

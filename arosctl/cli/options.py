@@ -11,7 +11,7 @@ import functools
 import inspect
 import typing
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Annotated, Any
 
 import typer
@@ -38,15 +38,18 @@ class Connection:
     quiet: bool
     debug: bool
     profile: str | None = None
+    limits: dict[str, float] = field(default_factory=dict)  # teleop limits a profile may set
 
     def __post_init__(self) -> None:
         """Fill what the command line and environment left unset from the config file."""
-        from arosctl.cli.profiles import config_path, load_settings
+        from arosctl.cli.profiles import LIMIT_KEYS, config_path, load_settings
 
         if self.profile is None and not config_path().is_file():
             return
         for key, value in load_settings(self.profile).items():
-            if getattr(self, key) is None:
+            if key in LIMIT_KEYS:
+                self.limits[key] = float(value)
+            elif getattr(self, key) is None:
                 setattr(self, key, None if value is None else (str(value) if key != "timeout" else float(value)))
 
     def say(self, message: str) -> None:

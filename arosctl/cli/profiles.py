@@ -8,6 +8,8 @@
     port = "/dev/ttyUSB0"
     baud = 9600
     model = "p3dx-sh"
+    max_vel = 400      # teleop limits in the shell, mm/s and deg/s
+    max_rvel = 45
 
 Precedence: command line > environment (AROSCTL_*) > the chosen profile (--profile or
 $AROSCTL_PROFILE) > [defaults] > built-in defaults.
@@ -22,7 +24,8 @@ from typing import Any
 
 from arosctl.errors import BadArgument, BadFile
 
-KEYS = {"port", "baud", "model", "timeout", "capture"}
+LIMIT_KEYS = {"max_vel", "max_rvel"}  # the shell's teleop limits, mm/s and deg/s
+KEYS = {"port", "baud", "model", "timeout", "capture"} | LIMIT_KEYS
 
 
 def config_path() -> Path:
