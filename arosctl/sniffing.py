@@ -2,10 +2,9 @@
 
 `SniffDecoder` takes stream events (time, direction, packet or junk) and turns each into a
 `SniffRecord`: its JSON object (robot packets exactly as `decode --json` prints them, commands
-with `name`, `number` and `arg`) and its text line. Names follow the session: command numbers
-0, 1, 2 are SYNC0/1/2 until the handshake completes and PULSE/OPEN/CLOSE after it (a 0–2 with
-an argument is always OPEN/CLOSE: SYNCs carry none). The robot model for SIPs comes from the
-SYNC2 reply seen, unless one is forced. It also keeps the end-of-run summary.
+with `name`, `number` and `arg`) and its text line. Names follow the session's context
+(`protocol.command_view.CommandNamer`). The robot model for SIPs comes from the SYNC2 reply seen,
+unless one is forced. It also keeps the end-of-run summary.
 
 Also here: readers for pyserial `spy://` hexdump logs and raw binary dumps.
 """
@@ -19,11 +18,10 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from arosctl.capture import CaptureEvent, Record
-from arosctl.protocol.command_view import describe_command
+from arosctl.protocol.command_view import CommandNamer
 from arosctl.protocol.decode import decode_packet
 from arosctl.protocol.models import RobotModel, get_model, model_for_subclass
 from arosctl.protocol.packet import Junk, JunkReason, Packet
-from arosctl.protocol.packet_types import SIP_TYPES
 from arosctl.protocol.server_packets import Sync2
 from arosctl.render import packet_line
 
@@ -69,7 +67,7 @@ class SniffDecoder:
     def __init__(self, model: str | None = None) -> None:
         self.forced: RobotModel | None = get_model(model) if model else None
         self.model: RobotModel = self.forced or get_model("p3dx-sh")
-        self.handshake = True
+        self.names = CommandNamer()
         self.summary = SniffSummary()
 
     def record(self, ev: CaptureEvent) -> SniffRecord:
@@ -93,24 +91,22 @@ class SniffDecoder:
         obj = {"t": ev.t, "dir": ev.direction, "type": "junk", "reason": kind, "hex": junk.data.hex(" ").upper()}
         return SniffRecord(ev.t, ev.direction, "JUNK", obj, f"{len(junk.data)} junk byte(s) ({kind})", junk.data)
 
+    @property
+    def handshake(self) -> bool:
+        return self.names.handshake
+
     def _command(self, ev: CaptureEvent, packet: Packet) -> SniffRecord:
-        handshake = self.handshake and not (packet.type <= 2 and packet.payload)
-        view = describe_command(packet, handshake=handshake)
-        if view.name == "CLOSE":
-            self.handshake = True  # the next session starts with SYNC0 again
+        view = self.names.command(packet)
         self.summary.counts["tx"][view.name] += 1
         obj = {"t": ev.t, "dir": "tx", **view.to_json()}
         return SniffRecord(ev.t, "tx", view.name, obj, view.line(), packet.wire)
 
     def _robot(self, ev: CaptureEvent, packet: Packet) -> SniffRecord:
         decoded = decode_packet(packet, self.model)
-        if isinstance(decoded, Sync2):
-            self.handshake = False
-            if self.forced is None:
-                self.model, _ = model_for_subclass(decoded.subclass)
-                decoded = decode_packet(packet, self.model)
-        elif packet.type in SIP_TYPES:
-            self.handshake = False
+        self.names.robot_packet(packet.type)
+        if isinstance(decoded, Sync2) and self.forced is None:
+            self.model, _ = model_for_subclass(decoded.subclass)
+            decoded = decode_packet(packet, self.model)
         obj = {"t": ev.t, "dir": "rx", **decoded.to_json()}
         name = str(obj.get("type", "raw")).upper()
         self.summary.counts["rx"][name] += 1

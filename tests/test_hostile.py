@@ -158,7 +158,7 @@ def test_a_disconnect_is_link_lost_exit_5_and_the_watchdog_stops_the_robot(monke
         assert code == 5
         assert "link lost" in capsys.readouterr().err
         assert peer.wait_until(lambda p: not p.firmware.drive.moving, timeout=5)
-        assert any("watchdog" in line for line in peer.firmware.log) or not peer.firmware.drive.moving
+        assert peer.firmware.watchdog_tripped  # stopped by its watchdog: nothing arrives on a cut cable
 
 
 # ---- bad input everywhere ------------------------------------------------------------------------------

@@ -68,5 +68,6 @@ def test_sigkill_leaves_the_robot_to_its_watchdog():
         # decelerate from 100 mm/s at 300 mm/s² (a third of a second) to a stop.
         assert peer.wait_until(lambda p: not p.firmware.drive.moving, timeout=5)
         stopped_at = peer.now()
+        assert peer.firmware.watchdog_tripped
         last_command = peer.received[-1].t
         assert 2.0 <= stopped_at - last_command <= 2.0 + 100 / 300 + 0.25

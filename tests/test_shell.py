@@ -384,7 +384,7 @@ def test_a_profile_sets_teleop_limits(tmp_path, monkeypatch):
     class FakeRobot:
         config = None
 
-        class model:  # noqa: N801
+        class model:
             max_vel_mm_s, max_rvel_deg_s = 2200, 500
 
     lim = Limits.for_robot(FakeRobot, conn.limits["max_vel"], conn.limits["max_rvel"])

@@ -57,6 +57,7 @@ def _to_robot(conn: Connection, port: str, events: list[Any], speed: float, prin
     """The recorded commands, to a real link; whatever happens, the robot is left stopped and closed."""
     from arosctl.capture import CaptureEvent
     from arosctl.links.resolve import open_link, parse_baud, parse_port
+    from arosctl.protocol.command_view import describe_command
     from arosctl.protocol.commands import encode
     from arosctl.protocol.packet import PacketParser
     from arosctl.runtime.signals import terminate_on_signals
@@ -85,9 +86,9 @@ def _to_robot(conn: Connection, port: str, events: list[Any], speed: float, prin
                 pump(start + (ev.t - t0) / speed)
                 link.write(ev.item.wire)
                 printer.handle(CaptureEvent(time.time(), ev.direction, ev.item))
-                number = ev.item.type
-                enabled = enabled or (number == 4 and ev.item.payload[:3] == b"\x3b\x01\x00")
-                closed = number == 2 and printer.decoder.handshake
+                view = describe_command(ev.item, handshake=False)
+                enabled = enabled or (view.name == "ENABLE" and view.arg == 1)
+                closed = view.name == "CLOSE" and printer.decoder.handshake  # a CLOSE, not a SYNC2
             pump(time.monotonic() + 0.3)
     except LinkClosed as exc:
         if not closed:  # after a replayed CLOSE a simulator hangs up: that is the end, not an error

@@ -12,7 +12,7 @@ def build_packet(command: str | None, args: list[str], *, raw_hex: str | None, f
                  aria_string: bool) -> bytes:
     """The exact bytes `send` would write, validated; raises BadArgument and builds nothing."""
     from arosctl.protocol.commands import StringForm, encode_text
-    from arosctl.protocol.packet import checksum, frame, packets_in, parse_hex
+    from arosctl.protocol.packet import frame, parse_hex, whole_packet_problem
 
     if raw_hex is not None:
         if command:
@@ -21,15 +21,11 @@ def build_packet(command: str | None, args: list[str], *, raw_hex: str | None, f
             data = parse_hex(raw_hex)
         except ValueError as exc:
             raise BadArgument(f"bad --hex: {exc}") from None
-        if len(data) < 6 or data[:2] != b"\xfa\xfb" or data[2] != len(data) - 3:
-            raise BadArgument("--hex must be one whole packet: FA FB, count, command, argument, checksum")
-        if fix_checksum:
-            return frame(data[3:-2])
-        if not packets_in(data):
-            ck = checksum(data[3:-2])
-            raise BadArgument(f"--hex: bad checksum {data[-2]:02X} {data[-1]:02X}, expected {ck >> 8:02X} {ck & 0xFF:02X}",
-                              "use --fix-checksum to have it computed")
-        return data
+        problem = whole_packet_problem(data)
+        checksum_only = bool(problem and problem.startswith("bad checksum"))
+        if problem and not (fix_checksum and checksum_only):
+            raise BadArgument(f"--hex: {problem}", "use --fix-checksum to have it computed" if checksum_only else None)
+        return frame(data[3:-2]) if fix_checksum else data
     if not command:
         raise BadArgument("no command given", "e.g. arosctl send VEL 200; see arosctl send --list")
     form = StringForm.ARIA if aria_string else StringForm.COUNTED

@@ -8,6 +8,7 @@ from arosctl.protocol.command_table import lookup_number
 from arosctl.protocol.commands import decode_argument
 from arosctl.protocol.errors import UnknownCommand
 from arosctl.protocol.packet import Packet
+from arosctl.protocol.packet_types import SIP_TYPES, SYNC2_REPLY
 
 
 class CommandView(NamedTuple):
@@ -31,3 +32,23 @@ def describe_command(packet: Packet, *, handshake: bool) -> CommandView:
         payload = packet.payload
         return CommandView(f"CMD{packet.type}", packet.type, payload.hex(" ").upper() if payload else None, False)
     return CommandView(spec.name, spec.number, decode_argument(spec, packet.payload), True)
+
+
+class CommandNamer:
+    """Names commands as a session's context makes them: 0, 1, 2 are SYNC0/1/2 until the robot's
+    SYNC2 reply (or a SIP) shows the handshake done, PULSE/OPEN/CLOSE after it, and SYNCs again
+    after a CLOSE. A 0–2 that carries an argument is always OPEN/CLOSE: SYNCs carry none."""
+
+    def __init__(self) -> None:
+        self.handshake = True
+
+    def command(self, packet: Packet) -> CommandView:
+        view = describe_command(packet, handshake=self.handshake and not (packet.type <= 2 and packet.payload))
+        if view.name == "CLOSE":
+            self.handshake = True
+        return view
+
+    def robot_packet(self, ptype: int) -> None:
+        """Note a packet from the robot: a SYNC2 reply or a SIP means the session is up."""
+        if ptype == SYNC2_REPLY or ptype in SIP_TYPES:
+            self.handshake = False

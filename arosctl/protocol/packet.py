@@ -238,6 +238,18 @@ class PacketParser:
         return Junk(bytes(self._buf[start:stop]), reason)
 
 
+def whole_packet_problem(data: bytes) -> str | None:
+    """Why `data` is not exactly one valid packet (None if it is); for raw packets users type."""
+    if len(data) < 3 + MIN_COUNT or data[:2] != HEADER:
+        return "a packet is FA FB, a byte count, the command and argument, and a 2-byte checksum"
+    if data[2] != len(data) - 3:
+        return f"the byte count says {data[2]} but {len(data) - 3} bytes follow it"
+    want = checksum_at(data, 3, len(data) - 2)
+    if want != (data[-2] << 8 | data[-1]):
+        return f"bad checksum {data[-2]:02X} {data[-1]:02X}, expected {want >> 8:02X} {want & 0xFF:02X}"
+    return None
+
+
 def parse_all(data: bytes) -> list[ParseEvent]:
     """Parse a complete byte string (for tests, offline decoding and tools)."""
     parser = PacketParser()

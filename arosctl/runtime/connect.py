@@ -11,7 +11,8 @@ from arosctl.links.base import Link, LinkClosed
 from arosctl.links.resolve import BAUD_RATES, PortSpec, open_link, parse_baud, parse_port
 from arosctl.protocol.commands import encode
 from arosctl.protocol.packet import Packet, PacketParser
-from arosctl.protocol.session import SessionOptions
+from arosctl.protocol.packet_types import SYNC0_ECHO
+from arosctl.protocol.session import STILL_OPEN_TYPES, SessionOptions
 from arosctl.runtime.robot import Robot
 
 
@@ -60,7 +61,7 @@ def find_baud(link: Link, per_rate: float = 0.3) -> int | None:
             except LinkClosed:
                 return None
             for item in parser.feed(data):
-                if isinstance(item, Packet) and (item.type == 0 or 0x30 <= item.type <= 0x3F):
+                if isinstance(item, Packet) and (item.type == SYNC0_ECHO or item.type in STILL_OPEN_TYPES):
                     return rate
     return None
 

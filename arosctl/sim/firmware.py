@@ -143,6 +143,11 @@ class SimFirmware:
         return self._phase == "open"
 
     @property
+    def watchdog_tripped(self) -> bool:
+        """True while the wheels are held because no command came for the watchdog time."""
+        return self._watchdog_tripped
+
+    @property
     def pose(self) -> tuple[float, float, float]:
         """True pose: x mm, y mm, th deg."""
         return self.drive.x, self.drive.y, math.degrees(self.drive.th)
