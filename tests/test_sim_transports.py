@@ -10,7 +10,7 @@ import pytest
 
 from arosctl.errors import BadFile
 from arosctl.links.resolve import open_link, parse_port
-from arosctl.protocol.models import get_model
+from arosctl.protocol.models import MODELS, get_model
 from arosctl.protocol.session import SessionOptions
 from arosctl.runtime.robot import Robot
 from arosctl.sim.factory import SimSpec, make_robot
@@ -209,3 +209,13 @@ def test_arosctl_sim_pty_prints_a_path_and_makes_the_link(tmp_path):
         proc.terminate()
         proc.wait(timeout=10)
     assert not link.exists()
+
+
+@pytest.mark.parametrize("model", sorted(MODELS))
+def test_every_model_over_sim_url_has_its_identity_and_units(model):
+    with connect(f"sim://{model}?speed={SPEED}") as robot:
+        assert robot.identity.subclass == model and robot.model.subclass == model
+        assert robot.identity.robot_class == get_model(model).robot_class
+        sip = robot.wait_for_sip(timeout=2.0)
+        assert sip.model == model
+        assert robot.config.transvelmax_mm_s <= get_model(model).max_vel_mm_s
