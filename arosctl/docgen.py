@@ -57,12 +57,10 @@ def _esc(text: str) -> str:
 
 
 def _commands() -> tuple[Any, dict[str, Any]]:
-    import typer
+    from arosctl.cli.main import all_commands
 
-    from arosctl.cli.main import app
-
-    group = typer.main.get_command(app)
-    return group, dict(sorted(group.commands.items()))  # type: ignore[attr-defined]
+    group = all_commands()
+    return group, dict(sorted(group.commands.items()))
 
 
 def _options(cmd: Any, only: set[str] | None = None, skip: set[str] | None = None) -> list[str]:

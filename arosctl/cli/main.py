@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import sys
 from collections.abc import Sequence
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 
@@ -44,21 +44,46 @@ def root(
     """Talk to Pioneer-family robots (AROS / P2OS / ARCOS) and their simulators."""
 
 
-# Registration: each module adds its commands to `app`.
-from arosctl.cli import (  # noqa: E402, F401
-    cmd_decode,
-    cmd_drive,
-    cmd_replay,
-    cmd_run,
-    cmd_say,
-    cmd_send,
-    cmd_shell,
-    cmd_sim,
-    cmd_sniff,
-    cmd_sonar,
-    cmd_status,
-    cmd_sync,
-)
+# Each module adds its commands to `app` when imported. Typer builds every parameter of every
+# registered command on each invocation (through Pydantic, some milliseconds apiece), so a run
+# registers only the command it was asked for; --help, completion and errors load them all.
+COMMAND_MODULES = {
+    "sync": "cmd_sync", "status": "cmd_status", "config": "cmd_status", "ports": "cmd_status",
+    "drive": "cmd_drive", "send": "cmd_send", "sonar-poll": "cmd_sonar", "say": "cmd_say", "sniff": "cmd_sniff",
+    "decode": "cmd_decode", "replay": "cmd_replay", "run": "cmd_run", "shell": "cmd_shell", "sim": "cmd_sim",
+}
+_built: dict[int, Any] = {}
+
+
+def load_commands(names: Sequence[str] | None = None) -> None:
+    """Register the commands `names` (all of them when None)."""
+    import importlib
+
+    for module in sorted({COMMAND_MODULES[n] for n in (names or COMMAND_MODULES)}):
+        importlib.import_module(f"arosctl.cli.{module}")
+
+
+def all_commands() -> Any:
+    """The click command group with every command registered (docs, completion, the shell)."""
+    load_commands()
+    return _click_app()
+
+
+def _click_app() -> Any:
+    key = len(app.registered_commands)
+    if key not in _built:
+        _built[key] = typer.main.get_command(app)
+    return _built[key]
+
+
+def _register_for(args: Sequence[str]) -> None:
+    wanted = args[0] if args else None
+    import os
+
+    if wanted in COMMAND_MODULES and not any(k.endswith("_COMPLETE") for k in os.environ):
+        load_commands([wanted])
+    else:
+        load_commands()
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -67,7 +92,8 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     args = list(sys.argv[1:] if argv is None else argv)
     debug = "--debug" in args
-    command = typer.main.get_command(app)
+    _register_for(args)
+    command = _click_app()
     try:
         result = command.main(args=args, prog_name="arosctl", standalone_mode=False)
     except typer.TyperException as exc:  # usage errors and the like

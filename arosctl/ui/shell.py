@@ -257,11 +257,9 @@ _COMMAND_CACHE: dict[str, list[str]] = {}
 
 def cli_command_names() -> list[str]:
     if not _COMMAND_CACHE:
-        import typer
+        from arosctl.cli.main import all_commands
 
-        from arosctl.cli.main import app
-
-        group: Any = typer.main.get_command(app)
+        group: Any = all_commands()
         for name, cmd in sorted(group.commands.items()):
             opts = [o for p in cmd.params for o in getattr(p, "opts", []) if o.startswith("--")]
             _COMMAND_CACHE[name] = opts
