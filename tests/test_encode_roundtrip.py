@@ -88,3 +88,11 @@ def test_oversized_strings_are_refused_before_building():
         encode("ENABLE")
     with pytest.raises(BadArgument):
         encode("SETO", 5)
+
+
+def test_the_two_byte_pattern_0x8000_is_sent_as_aria_sends_it():
+    from arosctl.protocol.packet import parse_hex
+
+    wire = encode("DIGOUT", 0x80, 0x00)  # mask bit 7, value 0: the pattern 0x8000 (int16 −32768)
+    assert wire[4:7] == parse_hex("1B 00 80")
+    assert describe_command(packets_in(wire)[0], handshake=False).arg == [0x80, 0x00]

@@ -57,6 +57,16 @@ def encode_int(value: int) -> bytes:
     return bytes((kind,)) + abs(value).to_bytes(2, "little")
 
 
+def encode_two_byte_pattern(hi: int, lo: int) -> bytes:
+    """hi<<8|lo as ARIA's com2Bytes sends it (§4.3). The one pattern −32768 (hi 0x80, lo 0) has no
+    sign/magnitude spelling; ARIA's 16-bit negation sends it as `1B 00 80`, and firmware that
+    negates in 16 bits gets 0x8000 back, so that is what is sent."""
+    value = two_byte_value(hi, lo)
+    if value == -0x8000:
+        return bytes((ARGNINT, 0x00, 0x80))
+    return encode_int(value)
+
+
 def two_byte_value(hi: int, lo: int) -> int:
     """ARIA's com2Bytes: the pattern hi<<8|lo read as a signed 16-bit integer."""
     pattern = (hi & 0xFF) << 8 | (lo & 0xFF)
@@ -109,7 +119,7 @@ def encode_argument(spec: CommandSpec, args: Sequence[ArgValue], form: StringFor
         return encode_int(_checked_int(spec, value, spec.range))
     if kind is ArgKind.TWO_BYTES:
         hi, lo = _pair(spec, args)
-        return encode_int(two_byte_value(hi, lo))
+        return encode_two_byte_pattern(hi, lo)
     if kind in (ArgKind.STRING, ArgKind.BYTES):
         data = _as_bytes(spec, args)
         if spec.validate is not None:
