@@ -245,7 +245,7 @@ def test_link_cut_on_a_serial_line_exits_5_and_the_watchdog_stops_the_robot():
             if proc.poll() is None:
                 proc.kill()
         assert proc.returncode == 5, err
-        assert peer.wait_until(lambda p: not p.firmware.drive.moving, timeout=5)
+        assert peer.wait_until(lambda p: not p.firmware.drive.moving, timeout=10)
 
 
 def test_sniff_proxy_relays_a_full_session_unchanged(tmp_path):

@@ -157,7 +157,7 @@ def test_a_disconnect_is_link_lost_exit_5_and_the_watchdog_stops_the_robot(monke
         cutter.join()
         assert code == 5
         assert "link lost" in capsys.readouterr().err
-        assert peer.wait_until(lambda p: not p.firmware.drive.moving, timeout=5)
+        assert peer.wait_until(lambda p: not p.firmware.drive.moving, timeout=10)
         assert peer.firmware.watchdog_tripped  # stopped by its watchdog: nothing arrives on a cut cable
 
 

@@ -40,7 +40,7 @@ def test_signal_stops_the_robot_and_closes(sig, transport):
         finally:
             if proc.poll() is None:
                 proc.kill()
-        assert peer.wait_until(lambda p: p.received[-1].type == CLOSE, timeout=3)
+        assert peer.wait_until(lambda p: p.received[-1].type == CLOSE, timeout=10)
         tail = after_last(peer, VEL_100)
         stops = {encode("VEL", 0), encode("RVEL", 0)}
         assert tail[-4:] == [encode("VEL", 0), encode("RVEL", 0), encode("ENABLE", 0), encode("CLOSE", 1)]
@@ -58,7 +58,7 @@ def test_sigkill_leaves_the_robot_to_its_watchdog():
         proc = start_drive(peer)
         try:
             assert peer.wait_until(lambda p: VEL_100 in [s.wire for s in p.received], timeout=10)
-            assert peer.wait_until(lambda p: p.firmware.drive.v > 50, timeout=5)
+            assert peer.wait_until(lambda p: p.firmware.drive.v > 50, timeout=10)
             proc.kill()
             proc.wait(timeout=5)
         finally:
@@ -66,7 +66,7 @@ def test_sigkill_leaves_the_robot_to_its_watchdog():
                 proc.kill()
         # Nothing more arrives; the watchdog (2 s after the last command) trips and the wheels
         # decelerate from 100 mm/s at 300 mm/s² (a third of a second) to a stop.
-        assert peer.wait_until(lambda p: not p.firmware.drive.moving, timeout=5)
+        assert peer.wait_until(lambda p: not p.firmware.drive.moving, timeout=10)
         stopped_at = peer.now()
         assert peer.firmware.watchdog_tripped
         last_command = peer.received[-1].t

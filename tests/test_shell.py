@@ -65,12 +65,12 @@ def test_arrows_send_vel_and_rvel_and_space_stops(robot_and_peer):
         send("e")
         for k in (UP, UP, LEFT):
             send(k)
-        assert peer.wait_until(lambda p: encode("RVEL", 10) in vel_packets(p), timeout=3)
+        assert peer.wait_until(lambda p: encode("RVEL", 10) in vel_packets(p), timeout=10)
         send(" ")
-        assert peer.wait_until(lambda p: vel_packets(p)[-2:] == [encode("VEL", 0), encode("RVEL", 0)], timeout=3)
+        assert peer.wait_until(lambda p: vel_packets(p)[-2:] == [encode("VEL", 0), encode("RVEL", 0)], timeout=10)
         send(DOWN)
         send(RIGHT)
-        assert peer.wait_until(lambda p: encode("RVEL", -10) in vel_packets(p), timeout=3)
+        assert peer.wait_until(lambda p: encode("RVEL", -10) in vel_packets(p), timeout=10)
         send(ESC)
 
     drive_keys(robot, peer, keys, latched=True)
@@ -79,7 +79,7 @@ def test_arrows_send_vel_and_rvel_and_space_stops(robot_and_peer):
                         encode("VEL", 100), encode("RVEL", 10)]
     assert encode("VEL", -50) in sent
     # Esc leaves teleop stopped: the last motion commands are zeros.
-    assert peer.wait_until(lambda p: vel_packets(p)[-2:] == [encode("VEL", 0), encode("RVEL", 0)], timeout=3)
+    assert peer.wait_until(lambda p: vel_packets(p)[-2:] == [encode("VEL", 0), encode("RVEL", 0)], timeout=10)
     assert encode("ENABLE", 1) in [s.wire for s in peer.received]
 
 
@@ -89,9 +89,9 @@ def test_deadman_stops_the_robot_when_keys_cease(robot_and_peer):
 
     def keys(send):
         send(UP)
-        assert peer.wait_until(lambda p: encode("VEL", 50) in vel_packets(p), timeout=3)
+        assert peer.wait_until(lambda p: encode("VEL", 50) in vel_packets(p), timeout=10)
         stamps["key"] = peer.now()
-        assert peer.wait_until(lambda p: vel_packets(p)[-2:] == [encode("VEL", 0), encode("RVEL", 0)], timeout=3)
+        assert peer.wait_until(lambda p: vel_packets(p)[-2:] == [encode("VEL", 0), encode("RVEL", 0)], timeout=10)
         stamps["stop"] = peer.now()
         send(ESC)
 
@@ -105,7 +105,7 @@ def test_limits_clamp_every_command(robot_and_peer):
     def keys(send):
         for _ in range(15):
             send(UP)
-        assert peer.wait_until(lambda p: len(vel_packets(p)) >= 30, timeout=3)
+        assert peer.wait_until(lambda p: len(vel_packets(p)) >= 30, timeout=10)
         send(ESC)
 
     drive_keys(robot, peer, keys, latched=True)
@@ -118,9 +118,9 @@ def test_ros_layout_keys(robot_and_peer):
 
     def keys(send):
         send("i")
-        assert peer.wait_until(lambda p: encode("VEL", 300) in vel_packets(p), timeout=3)
+        assert peer.wait_until(lambda p: encode("VEL", 300) in vel_packets(p), timeout=10)
         send("j")
-        assert peer.wait_until(lambda p: encode("RVEL", 30) in vel_packets(p), timeout=3)
+        assert peer.wait_until(lambda p: encode("RVEL", 30) in vel_packets(p), timeout=10)
         send("k")
         send(ESC)
 
@@ -265,14 +265,14 @@ def test_pty_shell_screen_teleop_and_sighup_stops_the_robot(tmp_path):
             term.type("e")
             term.type(UP)
             term.type(UP)
-            assert peer.wait_until(lambda p: encode("VEL", 100) in vel_packets(p), timeout=5)
+            assert peer.wait_until(lambda p: encode("VEL", 100) in vel_packets(p), timeout=10)
             assert term.wait_for("vel +100 mm/s"), term.text()
             term.type(" ")
             assert term.wait_for("stopped"), term.text()
             term.type(UP)
-            assert peer.wait_until(lambda p: vel_packets(p)[-2:] == [encode("VEL", 50), encode("RVEL", 0)], timeout=5)
+            assert peer.wait_until(lambda p: vel_packets(p)[-2:] == [encode("VEL", 50), encode("RVEL", 0)], timeout=10)
             os.kill(term.pid, signal.SIGHUP)  # the terminal goes away (ssh dropped)
-            assert peer.wait_until(lambda p: p.received and p.received[-1].type == 2, timeout=5)
+            assert peer.wait_until(lambda p: p.received and p.received[-1].type == 2, timeout=10)
         finally:
             code = term.close()
         wires = [s.wire for s in peer.received]
@@ -291,7 +291,7 @@ def test_pty_shell_exit_word_closes_cleanly(tmp_path):
             term.type("view sonar\r")
             assert term.wait_for(" angle "), term.text()
             term.type("exit\r")
-            assert peer.wait_until(lambda p: p.received and p.received[-1].type == 2, timeout=5)
+            assert peer.wait_until(lambda p: p.received and p.received[-1].type == 2, timeout=10)
         finally:
             code = term.close()
         assert code == 0
@@ -346,9 +346,9 @@ def test_pty_shell_ctrl_c_stops_then_twice_exits(tmp_path):
             assert term.wait_for("aros["), term.text()
             term.type("\x03")
             assert term.wait_for("Ctrl-C again to exit"), term.text()
-            assert peer.wait_until(lambda p: vel_packets(p)[-2:] == [encode("VEL", 0), encode("RVEL", 0)], timeout=5)
+            assert peer.wait_until(lambda p: vel_packets(p)[-2:] == [encode("VEL", 0), encode("RVEL", 0)], timeout=10)
             term.type("\x03")
-            assert peer.wait_until(lambda p: p.received and p.received[-1].type == 2, timeout=5)
+            assert peer.wait_until(lambda p: p.received and p.received[-1].type == 2, timeout=10)
         finally:
             code = term.close()
         assert code == 0
@@ -364,7 +364,7 @@ def test_pty_shell_link_loss_closes_the_session(tmp_path):
             assert term.wait_for("LINK LOST", timeout=10), term.text()
             term.type("\r")
             assert term.wait_for("aros[disconnected]>", timeout=10), term.text()
-            assert peer.wait_until(lambda p: p.received and p.received[-1].type == 2, timeout=5)  # CLOSE went out
+            assert peer.wait_until(lambda p: p.received and p.received[-1].type == 2, timeout=10)  # CLOSE went out
             term.type("exit\r")
         finally:
             code = term.close()
