@@ -331,3 +331,10 @@ def test_help_does_not_import_prompt_toolkit_or_serial():
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60,
                        env={**os.environ, "COLUMNS": "100"})
     assert "MODULES False False False" in r.stdout, r.stdout + r.stderr
+
+
+def test_drive_to_where_the_robot_already_is_ends_done_not_timeout():
+    r = run("drive", "--port", "sim://?speed=3", "--enable", "--distance", "0", "--json")
+    assert r.returncode == 0, r.stderr
+    obj = objects(r.stdout)[0]
+    assert obj["stopped_by"] == "done" and obj["distance_mm"] == 0

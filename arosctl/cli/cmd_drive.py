@@ -137,6 +137,7 @@ def _estimate(robot: Any, name: str, value: int) -> float:
 def _wait_position(robot: Any, seen: int, deadline: float, progress: _Progress) -> str:
     """Until the robot has moved and come to rest again (or stalls, or time runs out)."""
     started = False
+    first = seen
     while True:
         left = deadline - time.monotonic()
         if left <= 0:
@@ -154,8 +155,8 @@ def _wait_position(robot: Any, seen: int, deadline: float, progress: _Progress) 
             started = True
         elif started:
             return "done"
-        elif robot.sip_count - seen > 20:
-            return "done"  # never moved: already there
+        elif robot.sip_count - first > 20:
+            return "done"  # 20 SIPs (2 s) without moving: it was already there
 
 
 class _Progress:
