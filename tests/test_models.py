@@ -49,3 +49,18 @@ def test_overrides_make_a_changed_copy():
     assert m.dist_conv == 0.5 and get_model("p3dx-sh").dist_conv == 1.0
     with pytest.raises(UnknownModel):
         get_model("p3dx-sh").with_overrides(warp_factor=9)
+
+
+def test_placeholder_poses_are_not_transducers():
+    powerbot = get_model("powerbot-sh")
+    assert 7 not in powerbot.transducers and 15 not in powerbot.transducers
+    assert len(powerbot.transducers) == 28
+    assert get_model("p3dx-sh").transducers == tuple(range(16))
+
+
+def test_polling_numbers_sonar_from_one():
+    from arosctl.protocol.commands import polling
+    from arosctl.protocol.packet import parse_hex
+
+    vectors = {v["name"]: v for v in load_vectors("commands.json")["vectors"]}
+    assert polling([0, 7, 3, 4]) == parse_hex(vectors["POLLING 1,8,4,5 (comStrN)"]["hex"])

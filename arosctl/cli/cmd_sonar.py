@@ -45,6 +45,7 @@ def sonar_poll(
 ) -> None:
     """Sonar readings: a live table on a terminal, lines, CSV or JSON Lines otherwise."""
     from arosctl.cli.session import first_sip, robot_session
+    from arosctl.protocol.commands import polling
 
     with robot_session(conn) as robot:
         model = robot.model
@@ -54,7 +55,7 @@ def sonar_poll(
         sip = first_sip(robot)
         was_on = sip.sonar_arrays != 0
         if seq is not None:
-            robot.send("POLLING", bytes(n + 1 for n in seq))
+            robot.send_packet(polling(seq))
         if not was_on or seq is not None:
             robot.send("SONAR", 1)
         try:
@@ -67,7 +68,7 @@ def sonar_poll(
         finally:
             if robot.lost is None:
                 if seq is not None:  # back to the default order: every transducer of each array
-                    robot.send("POLLING", bytes(range(1, model.sonar_num + 1)))
+                    robot.send_packet(polling(range(model.sonar_num)))
                 if not was_on:
                     robot.send("SONAR", 0)
 
@@ -75,8 +76,7 @@ def sonar_poll(
 def _stream(robot: Any, seq: list[int] | None, count: int | None, duration: float | None, once: bool, csv: bool,
             json_out: bool) -> None:
     model = robot.model
-    wanted = set(seq if seq is not None else range(model.sonar_num))
-    wanted = {i for i in wanted if model.sonar_pose(i) and model.sonar_pose(i).heading_deg != -180}
+    wanted = set(seq if seq is not None else model.transducers) & set(model.transducers)
     t0 = time.time()
     end = None if duration is None else time.monotonic() + duration
     ring: dict[int, int] = {}

@@ -262,6 +262,12 @@ def decode_argument(spec: CommandSpec, payload: bytes) -> ArgValue | list[int] |
     return payload.hex(" ").upper()
 
 
+def polling(indices: Sequence[int]) -> bytes:
+    """POLLING for a firing order of 0-based transducer indices (as SIPs number them); the
+    command itself numbers sonar from 1 (§6.2)."""
+    return encode("POLLING", bytes(i + 1 for i in indices))
+
+
 def sim_ctrl_load_map(path: str, *, master: bool = False) -> bytes:
     """SIM_CTRL 1 (or 2, "master") loading a map: AMRISim's code layout (§4.4 DISAGREE with its
     README): type byte, int16 op, uint16 length, then the NUL-terminated path."""

@@ -28,6 +28,11 @@ class SonarPose(NamedTuple):
     y_mm: float
     heading_deg: float
 
+    @property
+    def is_transducer(self) -> bool:
+        """False for the parameter files' placeholder rows (0, 0, −180): no sonar there."""
+        return (self.x_mm, self.y_mm, self.heading_deg) != (0.0, 0.0, -180.0)
+
 
 class RobotModel(NamedTuple):
     """One robot's parameters (an immutable NamedTuple: 21 of them are built at start-up)."""
@@ -71,6 +76,11 @@ class RobotModel(NamedTuple):
     @property
     def heading_deg_per_unit(self) -> float:
         return 360.0 / self.angle_units_per_rev
+
+    @property
+    def transducers(self) -> tuple[int, ...]:
+        """The indices of the real transducers, 0-based."""
+        return tuple(p.number for p in self.sonar_poses[: self.sonar_num] if p.is_transducer)
 
     def sonar_pose(self, index: int) -> SonarPose | None:
         return self.sonar_poses[index] if 0 <= index < len(self.sonar_poses) else None

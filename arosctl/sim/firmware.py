@@ -175,10 +175,8 @@ class SimFirmware:
 
     def _default_sequences(self) -> list[list[int]]:
         arrays: list[list[int]] = [[], [], [], []]
-        for pose in self.model.sonar_poses[: self.model.sonar_num]:
-            if (pose.x_mm, pose.y_mm, pose.heading_deg) == (0.0, 0.0, -180.0):
-                continue  # a placeholder in the parameter file, not a transducer
-            arrays[min(pose.number // 8, 3)].append(pose.number)
+        for index in self.model.transducers:
+            arrays[min(index // 8, 3)].append(index)
         return arrays
 
     # ---- packets --------------------------------------------------------------------------------
