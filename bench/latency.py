@@ -57,6 +57,19 @@ class _TimedRobot:
         conn.close()
 
 
+def _delays(starts: list[tuple[float, bytes]], ends: list[tuple[float, bytes]]) -> list[float]:
+    """Pair each packet's start with its next arrival of the same bytes; the delays in seconds."""
+    arrivals: dict[bytes, list[float]] = {}
+    for t, wire in ends:
+        arrivals.setdefault(wire, []).append(t)
+    out = []
+    for t, wire in starts:
+        times = arrivals.get(wire)
+        if times:
+            out.append(times.pop(0) - t)
+    return out
+
+
 def run(quick: bool = False) -> list[Row]:
     from arosctl.links.resolve import open_link, parse_port
     from arosctl.protocol import session as s
@@ -80,22 +93,8 @@ def run(quick: bool = False) -> list[Row]:
     robot.close()
     peer.stop.set()
     peer.thread.join(timeout=2)
-    arrivals = {}
-    for t, wire in peer.received:
-        arrivals.setdefault(wire, []).append(t)
-    cmd_lat = []
-    for t, wire in calls:
-        times = arrivals.get(wire)
-        if times:
-            cmd_lat.append(times.pop(0) - t)
-    sent_at: dict[bytes, list[float]] = {}
-    for t, wire in peer.sip_sent:
-        sent_at.setdefault(wire, []).append(t)
-    sip_lat = []
-    for t, wire in heard:
-        times = sent_at.get(wire)
-        if times:
-            sip_lat.append(t - times.pop(0))
+    cmd_lat = _delays(calls, peer.received)
+    sip_lat = _delays(peer.sip_sent, heard)
     rows = []
     for label, values in (("command-to-wire", cmd_lat), ("SIP-to-listener", sip_lat)):
         if not values:

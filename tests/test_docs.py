@@ -49,8 +49,8 @@ def readme_blocks() -> list[str]:
     return re.findall(r"```console\n(.*?)```", text, flags=re.S)
 
 
-def test_the_readme_has_examples_for_every_command():
-    examples = "\n".join(readme_blocks()) + README
+def test_the_readme_has_a_run_example_for_every_command():
+    examples = "\n".join(readme_blocks())  # only the blocks that test_readme_example_runs runs
     for name in ("sync", "status", "config", "drive", "send", "sonar-poll", "say", "sniff", "decode", "replay",
                  "run", "shell", "sim", "ports"):
         assert f"arosctl {name}" in examples, name

@@ -323,9 +323,6 @@ def test_completion_offers_commands_protocol_names_views_and_fields():
 
     from arosctl.ui.shell import Shell, ShellCompleter
 
-    class Conn:
-        port = None
-
     comp = ShellCompleter(Shell.__new__(Shell))
 
     def complete(text):
