@@ -11,7 +11,9 @@ bytes that were not part of a valid packet (line noise, failed checksums), so a 
 what the wire really carried. The writer flushes every line, so nothing is lost if the process
 dies. The reader also takes raw chunk logs (a line holding part of a packet, or several) and
 `.gz` files; readers must therefore re-join each direction and parse it as a stream, which
-`capture_events` does. Bad lines are reported with their line number and skipped.
+`capture_events` does. Bad lines are reported with their line number and skipped; a file that
+cannot be read on (a truncated or corrupt `.gz`, a read error) ends the stream with `BadFile`,
+naming the file and how many packets came before the damage, which were already yielded.
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ from __future__ import annotations
 import gzip
 import io
 import re
+import zlib
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -70,22 +73,50 @@ def parse_line(text: str, number: int = 0) -> Record | LineProblem | None:
     return Record(float(m.group("t")), m.group("dir"), bytes.fromhex(digits), number)
 
 
-def open_text(path: str | Path) -> IO[str]:
-    """A capture for reading: `-` is stdin, `.gz` is decompressed on the fly."""
+class DamagedFile(BadFile):
+    """The file stopped making sense part-way (a truncated or corrupt `.gz`, a read error)."""
+
+    def __init__(self, name: str, reason: str) -> None:
+        super().__init__(f"cannot read {name}: {reason}")
+        self.name, self.reason = name, reason
+
+
+class _Lines:
+    """A capture's lines; the ways a file can fail while being read become one `DamagedFile`."""
+
+    def __init__(self, name: str, text: IO[str]) -> None:
+        self.name, self._text = name, text
+
+    def __iter__(self) -> Iterator[str]:
+        try:
+            yield from self._text
+        except EOFError:  # gzip's word for a stream cut short (click would take it for Ctrl-D)
+            raise DamagedFile(self.name, "truncated gzip stream") from None
+        except (gzip.BadGzipFile, zlib.error) as exc:
+            raise DamagedFile(self.name, f"corrupt gzip stream ({exc})") from None
+        except OSError as exc:
+            raise DamagedFile(self.name, exc.strerror or str(exc)) from None
+
+    def close(self) -> None:
+        self._text.close()
+
+
+def open_text(path: str | Path) -> Iterable[str]:
+    """A capture's lines for reading: `-` is stdin, `.gz` is decompressed on the fly."""
     import sys
 
     if str(path) == "-":
-        return sys.stdin
+        return _Lines("stdin", sys.stdin)
     p = Path(path)
     try:
         raw = p.open("rb")
+        head = raw.read(2)
+        raw.seek(0)
     except OSError as exc:
         raise BadFile(f"cannot read {path}: {exc.strerror or exc}") from None
-    head = raw.read(2)
-    raw.seek(0)
     if head == b"\x1f\x8b":
-        return io.TextIOWrapper(gzip.GzipFile(fileobj=raw), encoding="latin-1", errors="replace")
-    return io.TextIOWrapper(raw, encoding="latin-1", errors="replace")
+        return _Lines(str(path), io.TextIOWrapper(gzip.GzipFile(fileobj=raw), encoding="latin-1", errors="replace"))
+    return _Lines(str(path), io.TextIOWrapper(raw, encoding="latin-1", errors="replace"))
 
 
 def read_records(lines: Iterable[str], on_problem: Callable[[LineProblem], None] | None = None) -> Iterator[Record]:
@@ -115,11 +146,16 @@ def capture_events(records: Iterable[Record]) -> Iterator[CaptureEvent]:
     """Re-join each direction's chunks and parse them as a stream (packets and junk, in order)."""
     parsers = {"tx": PacketParser(), "rx": PacketParser()}
     last_t = {"tx": 0.0, "rx": 0.0}
-    for rec in records:
-        side = rec.direction.split("-")[0]
-        last_t[side] = rec.t
-        for item in parsers[side].feed(rec.data):
-            yield CaptureEvent(rec.t, side, item)
+    packets = 0
+    try:
+        for rec in records:
+            side = rec.direction.split("-")[0]
+            last_t[side] = rec.t
+            for item in parsers[side].feed(rec.data):
+                packets += isinstance(item, Packet)
+                yield CaptureEvent(rec.t, side, item)
+    except DamagedFile as exc:
+        raise BadFile(f"{exc} (after {packets} packets)") from None
     for side, parser in parsers.items():
         for item in parser.flush():
             yield CaptureEvent(last_t[side], side, item)

@@ -21,11 +21,15 @@ from arosctl import __version__
 COMPLETIONS = {"bash": "arosctl.bash", "zsh": "_arosctl", "fish": "arosctl.fish"}
 DATE = "2026-12-13"  # fixed, so regenerating gives the same bytes; bump with releases
 
-EXIT_CODES = [(0, "success"), (1, "other error"), (2, "usage: bad command line, argument or value; nothing was sent"),
+EXIT_CODES = [(0, "success"), (1, "other error"),
+              (2, "usage: bad command line, argument or value — nothing was sent"),
               (3, "cannot open the port (no such device, permission, busy, refused)"),
               (4, "no sync: no robot answered the handshake"), (5, "link lost during the session"),
-              (6, "robot refused: motors disabled or e-stop pressed"), (7, "bad file: capture, map or config"),
-              (130, "interrupted (Ctrl-C, SIGTERM, SIGHUP); the robot was stopped and the session closed")]
+              (6, "robot refused: motors disabled or e-stop pressed"),
+              (7, "bad file: a capture, map or config file could not be read"),
+              (130, "interrupted (Ctrl-C, SIGTERM, SIGHUP) — the robot was stopped and the session closed"),
+              (141, "the reader of stdout left early (arosctl status --watch --json | head -2) — arosctl stops "
+                    "quietly, as SIGPIPE ends coreutils; the robot was stopped and the session closed")]
 ENVIRONMENT = [("AROSCTL_PORT", "default for --port"), ("AROSCTL_BAUD", "default for --baud"),
                ("AROSCTL_MODEL", "default for --model"), ("AROSCTL_TIMEOUT", "default for --timeout"),
                ("AROSCTL_CAPTURE", "default for --capture"), ("AROSCTL_PROFILE", "default for --profile"),

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import sys
 import traceback
 
@@ -38,3 +39,19 @@ def report(exc: BaseException, *, debug: bool = False) -> ExitStatus:
     if hint:
         print(f"  hint: {hint}", file=sys.stderr)
     return status
+
+
+def stdout_closed() -> ExitStatus:
+    """The reader of stdout left (`arosctl … | head -1`): normal in a pipeline, so no message.
+
+    Whatever is still buffered can never be delivered; stdout is pointed at /dev/null so that
+    nothing else (the interpreter's flush at exit included) trips over the closed pipe again.
+    The robot was already stopped and its session closed by the `with` blocks unwound on the way
+    here."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+    except (OSError, ValueError, AttributeError):
+        pass
+    return ExitStatus.PIPE_CLOSED

@@ -10,7 +10,7 @@ import typer
 
 from arosctl.cli.main import app
 from arosctl.cli.options import Connection, JsonOpt, connection_options
-from arosctl.errors import BadArgument
+from arosctl.errors import BadArgument, BadFile
 
 
 @app.command(epilog="Examples: arosctl replay session.aroslog --to sim://   |   arosctl replay session.aroslog "
@@ -32,10 +32,13 @@ def replay(
     if bool(to) == bool(serve):
         raise BadArgument("choose --to PORT or --serve HOST:PORT")
     side = "tx" if to else "rx"
-    events = [e for e in capture_events(read_records(open_text(file))) if e.direction == side
-              and isinstance(e.item, Packet)]
+    problems: list[Any] = []
+    every = list(capture_events(read_records(open_text(file), problems.append)))
+    events = [e for e in every if e.direction == side and isinstance(e.item, Packet)]
+    if not every and problems:
+        raise BadFile(f"{file} is not an .aroslog capture ({problems[0]})")
     if not events:
-        raise BadArgument(f"{file} has no {'client' if to else 'robot'} packets to replay")
+        raise BadFile(f"{file} has no {'client' if to else 'robot'} packets to replay")
     from arosctl.capture import CaptureWriter
     from arosctl.cli.cmd_sniff import _Printer
     from arosctl.sniffing import SniffDecoder

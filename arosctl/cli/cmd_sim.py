@@ -42,6 +42,11 @@ def sim(
     spec = SimSpec(model=model, map_file=map_file, start=parse_start(start), seed=seed, name=name)
     if link and not pty:
         raise BadArgument("--link goes with --pty")
+    if not pty:  # every robot's address is checked before the first is served
+        _host, first_port = parse_listen(listen)
+        if first_port and first_port + robots - 1 > 65535:
+            raise BadArgument(f"--robots {robots} from port {first_port} needs ports up to {first_port + robots - 1}, "
+                              "past 65535", "choose a lower --listen port, or fewer robots")
     world = load_world(map_file)
 
     def log(message: str) -> None:

@@ -51,7 +51,7 @@ def sniff(
     if len(modes) > 1:
         raise BadArgument(f"choose one of {', '.join(modes)}")
     decoder = SniffDecoder(conn.model)
-    wanted = {t.strip().upper() for spec in (types or []) for t in spec.split(",") if t.strip()}
+    wanted = packet_names([t for spec in (types or []) for t in spec.split(",") if t.strip()])
     capture = CaptureWriter(conn.capture) if conn.capture else None
     printer = _Printer(decoder, wanted, direction, count, raw, json_out, junk, capture)
     try:
@@ -62,12 +62,50 @@ def sniff(
         else:
             _passive(conn, printer, rx_port, tx_port, direction, duration)
     except KeyboardInterrupt:
-        pass
+        if input_file is not None:
+            raise  # reading a file has an end of its own: Ctrl-C there is an interruption (130)
     finally:
         if capture:
             capture.close()
         if not conn.quiet:
             print(f"arosctl: sniff: {decoder.summary.text()}", file=sys.stderr)
+
+
+def robot_packet_names() -> list[str]:
+    """The names robot packets are shown under (SIP, CONFIG, SYNC2, ENCODER, …), upper case."""
+    from arosctl.protocol import server_packets
+
+    names = {"SIP", "CONFIG", "SYNC0", "SYNC1", "RAW"}
+    for cls in vars(server_packets).values():
+        if isinstance(cls, type) and isinstance(cls.__dict__.get("type_name"), str):
+            names.add(cls.__dict__["type_name"].upper())
+    return sorted(names)
+
+
+def packet_names(given: list[str]) -> set[str]:
+    """`--type` words as the names records carry (aliases to their command's name); BadArgument
+    listing the names for a word that is none of them, since such a filter would show nothing."""
+    import re
+
+    from arosctl.protocol.command_table import all_names, lookup_name
+
+    robot = set(robot_packet_names())
+    commands = set(all_names())
+    wanted: set[str] = set()
+    for word in given:
+        name = word.strip().upper()
+        if name in robot or name == "JUNK" or re.fullmatch(r"CMD\d+", name):
+            wanted.add(name)
+        elif name.replace("-", "_") in commands:
+            wanted.add(name if name in robot else lookup_name(name).name)
+        else:
+            import difflib
+
+            close = difflib.get_close_matches(name, [*robot, *commands, "JUNK"], n=3, cutoff=0.6)
+            raise BadArgument(f"--type: no packet is named {word.strip()!r}",
+                              (f"did you mean: {', '.join(close)}? " if close else "")
+                              + f"robot packets: {', '.join(sorted(robot))}, JUNK; commands: see 'arosctl send --list'")
+    return wanted
 
 
 class _Printer:

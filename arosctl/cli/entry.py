@@ -17,5 +17,7 @@ def run() -> None:
     try:
         sys.stdout.flush()
     except BrokenPipeError:
-        pass
+        from arosctl.cli.boundary import stdout_closed
+
+        code = code or stdout_closed()
     sys.exit(code)

@@ -15,3 +15,4 @@ class ExitStatus(IntEnum):
     ROBOT_REFUSED = 6  # motors disabled, e-stop pressed
     BAD_FILE = 7  # a capture, map or config file could not be read
     INTERRUPTED = 130  # Ctrl-C, SIGTERM, SIGHUP
+    PIPE_CLOSED = 141  # stdout's reader left early (`| head -1`), as SIGPIPE ends coreutils: 128 + 13

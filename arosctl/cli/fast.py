@@ -43,7 +43,9 @@ def _guarded(action: Callable[[], None], debug: bool = False) -> int:
 
         return report(exc, debug=debug)
     except BrokenPipeError:
-        return 1
+        from arosctl.cli.boundary import stdout_closed
+
+        return stdout_closed()
     return 0
 
 

@@ -102,15 +102,24 @@ def main(argv: Sequence[str] | None = None) -> int:
         if code == ExitStatus.USAGE:
             print("  hint: see 'arosctl --help' or 'arosctl COMMAND --help'", file=sys.stderr)
         return code
-    except typer.Abort:
+    except typer.Abort as exc:
+        if isinstance(exc.__context__, EOFError):  # click's Abort also stands for an EOFError: not a Ctrl-C
+            print(f"arosctl: error: unexpected end of input: {exc.__context__}", file=sys.stderr)
+            return ExitStatus.ERROR
         return ExitStatus.INTERRUPTED
     except BrokenPipeError:
-        return ExitStatus.ERROR
+        from arosctl.cli.boundary import stdout_closed
+
+        return stdout_closed()
     except Exception as exc:
         return report(exc, debug=debug)
     except BaseException as exc:
         from arosctl.runtime.signals import Terminated
 
+        if type(exc) is SystemExit and isinstance(exc.__context__, BrokenPipeError):
+            from arosctl.cli.boundary import stdout_closed  # click's own answer to EPIPE is exit 1
+
+            return stdout_closed()
         if isinstance(exc, Terminated | KeyboardInterrupt):
             print(f"arosctl: interrupted ({exc}); the robot was stopped and the session closed"
                   if str(exc) else "arosctl: interrupted", file=sys.stderr)

@@ -42,9 +42,9 @@ class Connection:
 
     def __post_init__(self) -> None:
         """Fill what the command line and environment left unset from the config file."""
-        from arosctl.cli.profiles import LIMIT_KEYS, config_path, load_settings
+        from arosctl.cli.profiles import LIMIT_KEYS, config_is_explicit, config_path, load_settings
 
-        if self.profile is None and not config_path().is_file():
+        if self.profile is None and not config_is_explicit() and not config_path().is_file():
             return
         for key, value in load_settings(self.profile).items():
             if key in LIMIT_KEYS:

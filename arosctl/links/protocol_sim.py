@@ -22,7 +22,7 @@ from typing import Any
 import serial
 from serial.serialutil import PortNotOpenError, SerialBase, SerialException
 
-from arosctl.errors import ArosError
+from arosctl.errors import BadArgument
 
 
 class Serial(SerialBase):  # type: ignore[misc]
@@ -31,10 +31,9 @@ class Serial(SerialBase):  # type: ignore[misc]
             raise SerialException("sim:// needs a URL")
         if self._is_open_flag():
             raise SerialException("port already open")
-        try:
-            self._firmware, self._speed = _build(str(self._port))
-        except ArosError as exc:
-            raise SerialException(str(exc)) from exc
+        # A mistake in the URL raises arosctl's own error (a bad model or value: usage; an unreadable
+        # map: a bad file), so sim://… fails as the same mistake does given to `arosctl sim`.
+        self._firmware, self._speed = _build(str(self._port))
         self._t0 = time.monotonic()
         self._buf = bytearray()
         self._cond = threading.Condition()
@@ -126,14 +125,15 @@ def _build(url: str) -> tuple[Any, float]:
     known = {"map", "start", "seed", "speed", "name"}
     unknown = set(query) - known
     if unknown:
-        raise SerialException(f"unknown sim:// option(s): {', '.join(sorted(unknown))} (known: {', '.join(sorted(known))})")
+        raise BadArgument(f"unknown sim:// option(s): {', '.join(sorted(unknown))}",
+                          f"known: {', '.join(sorted(known))}")
     try:
         speed = float(query.get("speed", "1"))
         seed = int(query["seed"]) if "seed" in query else None
     except ValueError as exc:
-        raise SerialException(f"bad sim:// option: {exc}") from None
-    if speed <= 0:
-        raise SerialException("sim:// speed must be positive")
+        raise BadArgument(f"bad sim:// option: {exc}") from None
+    if not speed > 0 or speed == float("inf"):
+        raise BadArgument("sim:// speed must be a positive number")
     spec = SimSpec(model=model, map_file=query.get("map"), start=parse_start(query.get("start")), seed=seed,
                    name=query.get("name"))
     return make_robot(spec, now=0.0), speed

@@ -7,13 +7,14 @@ import re
 import socket
 from dataclasses import dataclass
 
-from arosctl.errors import BadArgument, CannotOpen
+from arosctl.errors import ArosError, BadArgument, CannotOpen
 from arosctl.links.base import Link
 
 DEFAULT_TCP_PORT = 8101
 AUTO_TCP = ("localhost", DEFAULT_TCP_PORT)
 BAUD_RATES = (9600, 19200, 38400, 57600, 115200)  # PROTOCOL.md §1.1
 _HOST_PORT = re.compile(r"^(?P<host>\[[0-9a-fA-F:]+\]|[A-Za-z0-9_.\-]+):(?P<port>\d{1,5})$")
+_HOST_COLON = re.compile(r"^(\[[0-9a-fA-F:]+\]|[A-Za-z0-9_.\-]+):[^:/]*$")
 
 
 @dataclass(frozen=True)
@@ -30,8 +31,10 @@ class PortSpec:
 
 def parse_port(text: str | None) -> PortSpec:
     """Classify a `--port` value without opening anything."""
-    if text is None or not text.strip() or text.strip().lower() == "auto":
+    if text is None or text.strip().lower() == "auto":
         return PortSpec("auto", "")
+    if not text.strip():
+        raise BadArgument("--port is empty", "give a port (e.g. /dev/ttyUSB0, HOST:PORT, sim://), or auto")
     t = text.strip()
     low = t.lower()
     if low.startswith("sim://") or low == "sim":
@@ -46,6 +49,9 @@ def parse_port(text: str | None) -> PortSpec:
     m = _HOST_PORT.match(t)
     if m and not re.match(r"^(COM\d+|/)", t, re.IGNORECASE):
         return _tcp(m)
+    if _HOST_COLON.match(t) and not re.match(r"^(COM\d+|/)", t, re.IGNORECASE):
+        # HOST:something is meant as a TCP address, with a port that is not a number: not a device name
+        raise BadArgument(f"bad TCP port in {t!r}", "use HOST:PORT with PORT 1…65535, e.g. localhost:8101")
     return PortSpec("serial", t)
 
 
@@ -119,7 +125,7 @@ def _open_url(url: str, baud: int) -> Link:
         raise CannotOpen(f"cannot open {url}: {exc}",
                          "pyserial URLs: socket://, rfc2217://, loop://, spy://…; or sim://MODEL") from None
     except Exception as exc:
-        if isinstance(exc, CannotOpen | BadArgument):
+        if isinstance(exc, ArosError):  # sim:// says what was wrong: a bad value, a bad map file
             raise
         raise CannotOpen(f"cannot open {url}: {exc}", "check the URL in --port") from None
 
