@@ -25,6 +25,7 @@ EXIT_CODES = [(0, "success"), (1, "other error"), (2, "usage: bad command line, 
               (3, "cannot open the port (no such device, permission, busy, refused)"),
               (4, "no sync: no robot answered the handshake"), (5, "link lost during the session"),
               (6, "robot refused: motors disabled or e-stop pressed"), (7, "bad file: capture, map or config"),
+              (8, "the motion did not complete (stall, bumper, or timeout before the goal); the robot was stopped"),
               (130, "interrupted (Ctrl-C, SIGTERM, SIGHUP); the robot was stopped and the session closed")]
 ENVIRONMENT = [("AROSCTL_PORT", "default for --port"), ("AROSCTL_BAUD", "default for --baud"),
                ("AROSCTL_MODEL", "default for --model"), ("AROSCTL_TIMEOUT", "default for --timeout"),

@@ -5,6 +5,8 @@ The CLI maps each class to one exit code in `arosctl.cli.boundary`; everything e
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 from arosctl.protocol.errors import (
     ArosError,
     BadArgument,
@@ -12,7 +14,11 @@ from arosctl.protocol.errors import (
     RemoteProtocolError,
     UnknownCommand,
     UnknownModel,
+    UsageError,
 )
+
+if TYPE_CHECKING:
+    from arosctl.runtime.motion import Motion
 
 __all__ = [
     "ArosError",
@@ -22,16 +28,22 @@ __all__ = [
     "Interrupted",
     "LinkLost",
     "LocalProtocolError",
+    "MotionIncomplete",
     "NoSync",
+    "PortError",
     "RemoteProtocolError",
     "RobotRefused",
     "UnknownCommand",
     "UnknownModel",
+    "UsageError",
 ]
 
 
-class CannotOpen(ArosError):
+class PortError(ArosError):
     """The port could not be opened (no such device, permission, busy, refused)."""
+
+
+CannotOpen = PortError  # the name the CLI's modules have always used
 
 
 class NoSync(ArosError):
@@ -44,6 +56,19 @@ class LinkLost(ArosError):
 
 class RobotRefused(ArosError):
     """The robot will not do what was asked (motors disabled, e-stop pressed)."""
+
+
+class MotionIncomplete(ArosError):
+    """A motion ended before its goal: a stall, a bumper, or a timeout. The robot was stopped.
+
+    `motion` is the `Motion` that says where the robot is and what stopped it. Reported as a
+    warning, not an error: the command did what it could and says exactly how far it got."""
+
+    report_as = "warning"
+
+    def __init__(self, message: str, hint: str | None = None, *, motion: Motion | None = None) -> None:
+        super().__init__(message, hint)
+        self.motion = motion
 
 
 class BadFile(ArosError):

@@ -9,12 +9,13 @@ from arosctl import errors
 from arosctl.cli.exitcodes import ExitStatus
 
 EXIT_FOR: tuple[tuple[type[BaseException], ExitStatus], ...] = (
-    (errors.BadArgument, ExitStatus.USAGE),
-    (errors.CannotOpen, ExitStatus.CANNOT_OPEN),
+    (errors.UsageError, ExitStatus.USAGE),
+    (errors.PortError, ExitStatus.CANNOT_OPEN),
     (errors.NoSync, ExitStatus.NO_SYNC),
     (errors.LinkLost, ExitStatus.LINK_LOST),
     (errors.RobotRefused, ExitStatus.ROBOT_REFUSED),
     (errors.BadFile, ExitStatus.BAD_FILE),
+    (errors.MotionIncomplete, ExitStatus.MOTION_INCOMPLETE),
     (errors.Interrupted, ExitStatus.INTERRUPTED),
     (errors.ArosError, ExitStatus.ERROR),
 )
@@ -33,7 +34,7 @@ def report(exc: BaseException, *, debug: bool = False) -> ExitStatus:
     if debug:
         traceback.print_exception(exc, file=sys.stderr)
     message = str(exc) or type(exc).__name__
-    print(f"arosctl: error: {message}", file=sys.stderr)
+    print(f"arosctl: {getattr(exc, 'report_as', 'error')}: {message}", file=sys.stderr)
     hint = getattr(exc, "hint", None)
     if hint:
         print(f"  hint: {hint}", file=sys.stderr)

@@ -14,4 +14,5 @@ class ExitStatus(IntEnum):
     LINK_LOST = 5  # the robot stopped answering mid-session
     ROBOT_REFUSED = 6  # motors disabled, e-stop pressed
     BAD_FILE = 7  # a capture, map or config file could not be read
+    MOTION_INCOMPLETE = 8  # the motion did not complete (stall, bumper, timeout); the robot was stopped
     INTERRUPTED = 130  # Ctrl-C, SIGTERM, SIGHUP

@@ -21,11 +21,15 @@ class ArosError(Exception):
         return self.message
 
 
+class UsageError(ArosError):
+    """The caller asked for something invalid (a bad option, argument or value); nothing was sent."""
+
+
 class LocalProtocolError(ArosError):
     """We were asked to build something the protocol does not allow; nothing was built."""
 
 
-class BadArgument(LocalProtocolError):
+class BadArgument(LocalProtocolError, UsageError):
     """A command name, argument kind or value is not valid for that command."""
 
 

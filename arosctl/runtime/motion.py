@@ -1,0 +1,299 @@
+"""Motions that block until they end: velocities for a time, a distance, a turn, a heading.
+
+One implementation for every front end (the `drive` command, `run`, the shell and the Python
+API). `perform(robot, goal)` sends the goal, resends velocity set-points before the firmware's
+watchdog could trip, watches every SIP for a stall or a bumper in the direction of travel (the
+motion stops at once then), always stops the robot at the end, and returns a `Motion` saying how
+it ended. Whether the goal was reached is `Motion.completed`; callers that must not carry on
+after a blocked motion raise `MotionIncomplete` (exit code 8 in the CLI).
+
+Bumpers stop a motion only on the side it is driving towards: a robot backing away from the
+wall it touched is not blocked by its front bumper.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, Literal
+
+from arosctl.errors import BadArgument, LinkLost, MotionIncomplete, RobotRefused
+from arosctl.protocol.odometry import Pose
+from arosctl.protocol.sip import Sip
+
+if TYPE_CHECKING:
+    from arosctl.protocol.config_packet import Config
+    from arosctl.protocol.models import RobotModel
+    from arosctl.runtime.robot import Robot
+
+__all__ = ["Goal", "Motion", "StopReason", "perform"]
+
+StopReason = Literal["done", "time", "stall", "bumper", "timeout"]
+COMPLETED: frozenset[str] = frozenset({"done", "time"})  # the goal was reached
+STOP_WAIT_S = 5.0  # how long the robot may take to report standing still after the stop
+RESEND_S = 0.5  # ARIA resends motion commands at least every 500 ms
+ALREADY_THERE_SIPS = 20  # a position goal that never moves the robot is done after 2 s of SIPs
+POSITION_COMMANDS = {"distance": "MOVE", "turn": "DHEAD", "heading": "HEAD"}
+
+
+@dataclass(frozen=True)
+class Goal:
+    """What to do: set-points held for `duration_s`, or one position command (MOVE, DHEAD, HEAD).
+
+    Build one with `Goal.velocity`, `Goal.distance`, `Goal.turn` or `Goal.heading`; each checks
+    its values against the protocol's ranges before anything is sent (`BadArgument`)."""
+
+    kind: Literal["velocity", "distance", "turn", "heading"]
+    commands: tuple[tuple[str, int], ...]
+    duration_s: float | None = None
+
+    @classmethod
+    def velocity(cls, vel: float = 0.0, rvel: float = 0.0, *, duration: float) -> Goal:
+        """Drive at `vel` mm/s (+ forward) and `rvel` deg/s (+ left) for `duration` seconds."""
+        if not _finite(duration) or duration <= 0:
+            raise BadArgument(f"the duration must be a positive number of seconds, not {duration!r}")
+        return cls._checked("velocity", (("VEL", _whole(vel, "vel")), ("RVEL", _whole(rvel, "rvel"))), duration)
+
+    @classmethod
+    def distance(cls, mm: float) -> Goal:
+        """Drive `mm` millimetres straight (+ forward) in position mode (MOVE)."""
+        return cls._checked("distance", (("MOVE", _whole(mm, "distance")),))
+
+    @classmethod
+    def turn(cls, degrees: float) -> Goal:
+        """Turn by `degrees` relative to the current heading (+ left, DHEAD)."""
+        return cls._checked("turn", (("DHEAD", _whole(degrees, "turn")),))
+
+    @classmethod
+    def heading(cls, degrees: float) -> Goal:
+        """Turn to the absolute heading `degrees` in the odometry frame (HEAD)."""
+        return cls._checked("heading", (("HEAD", _whole(degrees, "heading")),))
+
+    @classmethod
+    def _checked(cls, kind: Any, commands: tuple[tuple[str, int], ...], duration: float | None = None) -> Goal:
+        from arosctl.protocol.commands import encode
+
+        for name, value in commands:
+            encode(name, value)  # the range check, before any port is opened
+        return cls(kind, commands, duration)
+
+    def describe(self) -> str:
+        """The goal in words, for messages: `drive 1500 mm`, `300 mm/s for 3 s`."""
+        if self.kind == "velocity":
+            v = dict(self.commands)
+            speeds = [f"{v['VEL']} mm/s"] * bool(v["VEL"] or not v["RVEL"]) + [f"{v['RVEL']} deg/s"] * bool(v["RVEL"])
+            return f"{' and '.join(speeds)} for {self.duration_s:g} s"
+        (_name, value), = self.commands
+        return {"distance": f"drive {value} mm", "turn": f"turn {value}°", "heading": f"turn to {value}°"}[self.kind]
+
+
+@dataclass(frozen=True)
+class Motion:
+    """How a motion ended.
+
+    `pose` is the odometry pose after the robot stopped; `distance_mm` the path driven during the
+    motion; `stopped_by` one of `done` (position goal reached), `time` (velocity goal held for its
+    duration), `stall`, `bumper` or `timeout`; `stalled` whether a wheel stall was seen at all;
+    `bumpers` the bumpers that were pressed (`front1`…, `rear1`…, numbered from bit 0)."""
+
+    pose: Pose
+    distance_mm: float
+    duration_s: float
+    stopped_by: StopReason
+    stalled: bool
+    bumpers: tuple[str, ...]
+    goal: Goal | None = None
+
+    @property
+    def completed(self) -> bool:
+        """True when the goal was reached (`stopped_by` is `done` or `time`)."""
+        return self.stopped_by in COMPLETED
+
+    def why(self) -> str:
+        """Why it ended early, in words (for `MotionIncomplete`)."""
+        how = {"stall": "the wheels stalled", "bumper": "a bumper was hit", "timeout": "it timed out"}.get(
+            self.stopped_by, self.stopped_by)
+        hit = f" (bumpers: {', '.join(self.bumpers)})" if self.bumpers else ""
+        goal = f" (goal: {self.goal.describe()})" if self.goal else ""
+        return f"{how} after {self.distance_mm:.0f} mm and {self.duration_s:.1f} s{goal}{hit}"
+
+    def check(self) -> Motion:
+        """Return self if the goal was reached; raise `MotionIncomplete` otherwise."""
+        if not self.completed:
+            raise MotionIncomplete(f"the motion did not complete: {self.why()}", motion=self)
+        return self
+
+    def to_json(self) -> dict[str, Any]:
+        return {"x_mm": round(self.pose.x_mm, 1), "y_mm": round(self.pose.y_mm, 1),
+                "th_deg": round(self.pose.th_deg, 2), "distance_mm": round(self.distance_mm, 1),
+                "duration_s": round(self.duration_s, 3), "stopped_by": self.stopped_by,
+                "stalled": self.stalled, "bumpers": list(self.bumpers)}
+
+
+def limited(goal: Goal, config: Config | None) -> tuple[Goal, list[str]]:
+    """`goal` with velocities above the robot's CONFIG maxima brought down to them, and a note each."""
+    if goal.kind != "velocity" or config is None:
+        return goal, []
+    caps = {"VEL": (config.transvelmax_mm_s, "mm/s"), "RVEL": (config.rotvelmax_deg_s, "deg/s")}
+    notes: list[str] = []
+    out = []
+    for name, value in goal.commands:
+        cap, unit = caps[name]
+        if cap and abs(value) > cap:
+            new = int(math.copysign(cap, value))
+            notes.append(f"{name.lower()} {value} {unit} is above the robot's maximum (CONFIG {cap} {unit}): "
+                         f"limited to {new} {unit}")
+            value = new
+        out.append((name, value))
+    return Goal(goal.kind, tuple(out), goal.duration_s), notes
+
+
+def perform(robot: Robot, goal: Goal, *, timeout: float | None = None,
+            on_sip: Callable[[Sip], None] | None = None, warn: Callable[[str], None] | None = None) -> Motion:
+    """Run `goal` on a connected `robot`, stop it, and say how it ended.
+
+    `timeout` bounds a position goal (default: estimated from its size); `on_sip` sees every SIP
+    during the motion (progress displays); `warn` receives notes (velocity limited, no stop seen).
+    Raises `RobotRefused` (motors off, e-stop) before sending anything and `LinkLost` if the link
+    goes. Ctrl-C (or any exception) inside stops the robot before it propagates."""
+    say = warn or (lambda _m: None)
+    goal, notes = limited(goal, robot.config)
+    for note in notes:
+        say(note)
+    sip = robot.latest_sip or robot.wait_for_sip(timeout=2.0, newer_than=0)
+    if sip.estop:
+        raise RobotRefused("the robot's e-stop is pressed", "release the STOP button, then try again")
+    if not sip.motors_enabled:
+        raise RobotRefused("the motors are disabled", "enable the motors first")
+    start = robot.pose
+    assert start is not None  # a SIP has arrived, so odometry has a pose
+    t0 = time.monotonic()
+    watch = _Watch(robot, goal, on_sip)
+    try:
+        if goal.kind == "velocity":
+            stopped_by = watch.hold(goal, t0)
+        else:
+            (name, value), = goal.commands
+            watch.send(name, value)
+            limit = timeout if timeout is not None else estimate_s(goal, robot.config)
+            stopped_by = watch.until_still(t0 + limit)
+    except LinkLost:
+        raise LinkLost(f"link lost while driving: {robot.lost or 'the session closed'}",
+                       "the robot's watchdog stops it within 2 s") from None
+    finally:
+        if robot.lost is None:
+            try:
+                robot.stop()
+            except LinkLost:
+                pass
+    if robot.lost is not None:
+        raise LinkLost(f"link lost while driving: {robot.lost}", "the robot's watchdog stops it within 2 s")
+    try:
+        robot.wait_for_sip(lambda s: s.vel_mm_s == 0 and abs(s.rotvel_deg_s) < 0.05, STOP_WAIT_S)
+    except TimeoutError:
+        say(f"the robot did not report a stop within {STOP_WAIT_S:g} s")
+    pose = robot.pose
+    assert pose is not None
+    return Motion(pose, pose.distance_mm - start.distance_mm, time.monotonic() - t0, stopped_by,
+                  watch.stalled, tuple(sorted(watch.bumpers)), goal)
+
+
+def estimate_s(goal: Goal, config: Config | None) -> float:
+    """A generous time limit for a position goal: three times its length at a moderate speed."""
+    (_name, value), = goal.commands
+    if goal.kind == "distance":
+        speed = max(100.0, float(config.transvelmax_mm_s if config and config.transvelmax_mm_s else 400))
+        return 5.0 + 3.0 * abs(value) / min(speed, 500.0)
+    return 5.0 + 3.0 * abs(value) / 30.0
+
+
+def bumper_names(sip: Sip, model: RobotModel) -> set[str]:
+    """The bumpers a SIP shows pressed, as `front1`… and `rear1`… (bit 0 first)."""
+    names = set()
+    for side, bits, count in (("front", sip.front_bumper_bits, model.num_front_bumpers),
+                              ("rear", sip.rear_bumper_bits, model.num_rear_bumpers)):
+        for i in range(max(count, bits.bit_length())):
+            if bits >> i & 1:
+                names.add(f"{side}{i + 1}")
+    return names
+
+
+class _Watch:
+    """Sends the goal's commands and reads each new SIP for the end of the motion."""
+
+    def __init__(self, robot: Robot, goal: Goal, on_sip: Callable[[Sip], None] | None) -> None:
+        self.robot, self.on_sip = robot, on_sip
+        self.seen = self.sent_at = robot.sip_count  # SIPs counted from the start of the motion
+        self.stalled = False
+        self.bumpers: set[str] = set()
+        moves = dict(goal.commands).get("VEL", dict(goal.commands).get("MOVE", 0))
+        self.ahead = "front" if moves > 0 else "rear" if moves < 0 else None  # turns stop on stalls only
+
+    def send(self, name: str, value: int) -> None:
+        self.robot.send(name, value)
+
+    def next_sip(self, until: float) -> Sip | None:
+        """The next SIP before the monotonic time `until`, or None."""
+        left = until - time.monotonic()
+        if left <= 0:
+            return None
+        try:
+            sip = self.robot.wait_for_sip(timeout=left, newer_than=self.seen)
+        except TimeoutError:
+            return None
+        self.seen = self.robot.sip_count
+        if self.on_sip is not None:
+            self.on_sip(sip)
+        return sip
+
+    def blocked(self, sip: Sip) -> StopReason | None:
+        """`stall` or `bumper` when this SIP shows the robot blocked."""
+        hit = bumper_names(sip, self.robot.model)
+        self.bumpers |= hit
+        if sip.left_stall or sip.right_stall:
+            self.stalled = True
+            return "stall"
+        if self.ahead is not None and any(b.startswith(self.ahead) for b in hit):
+            return "bumper"
+        return None
+
+    def hold(self, goal: Goal, t0: float) -> StopReason:
+        """Velocity goal: resend the set-points every RESEND_S until the time is up or blocked."""
+        end = t0 + (goal.duration_s or 0.0)
+        resend = 0.0
+        while (now := time.monotonic()) < end:
+            if now >= resend:
+                for name, value in goal.commands:
+                    self.send(name, value)
+                resend = now + RESEND_S
+            sip = self.next_sip(min(end, resend))
+            if sip is not None and (reason := self.blocked(sip)):
+                return reason
+        return "time"
+
+    def until_still(self, deadline: float) -> StopReason:
+        """Position goal: until the robot has moved and come to rest again, is blocked, or time is up."""
+        started = False
+        while time.monotonic() < deadline:
+            sip = self.next_sip(min(deadline, time.monotonic() + 0.5))
+            if sip is None:
+                continue
+            if reason := self.blocked(sip):
+                return reason
+            if abs(sip.vel_mm_s) > 0 or abs(sip.rotvel_deg_s) > 0.05:
+                started = True
+            elif started or self.seen - self.sent_at > ALREADY_THERE_SIPS:
+                return "done"
+        return "timeout"
+
+
+def _finite(x: float) -> bool:
+    return isinstance(x, int | float) and math.isfinite(x)
+
+
+def _whole(x: float, what: str) -> int:
+    if not _finite(x):
+        raise BadArgument(f"{what} must be a finite number, not {x!r}")
+    return round(x)
