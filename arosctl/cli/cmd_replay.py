@@ -157,4 +157,17 @@ def _to_client(conn: Connection, serve: str, events: list[Any], speed: float, pr
             except OSError:
                 return
             printer.handle(CaptureEvent(time.time(), ev.direction, ev.item))
+        # The recording ends with the robot's last packet, but a client running slower than the
+        # recording is still closing: hang up only once it has (or has gone quiet for a while).
+        while select.select([client], [], [], 5.0)[0]:
+            try:
+                data = client.recv(65536)
+            except BlockingIOError:
+                continue
+            except OSError:
+                break
+            if not data:
+                break
+            for item in parser.feed(data):
+                printer.handle(CaptureEvent(time.time(), "tx", item))
     sys.stdout.flush()
