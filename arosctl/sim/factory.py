@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from arosctl.errors import BadArgument
+from arosctl.maps import parse_pose
 from arosctl.protocol.models import get_model
 from arosctl.sim.firmware import SimFirmware, SimOptions
 from arosctl.sim.world import World, builtin_world, load_map
@@ -20,18 +20,7 @@ class SimSpec:
 
 
 def parse_start(text: str | None) -> tuple[float, float, float] | None:
-    if text is None or not text.strip():
-        return None
-    parts = text.replace(";", ",").split(",")
-    try:
-        values = [float(p) for p in parts]
-    except ValueError:
-        raise BadArgument(f"bad start pose {text!r}", "use X,Y,TH (mm, mm, degrees), e.g. 1000,500,90") from None
-    if len(values) == 2:
-        values.append(0.0)
-    if len(values) != 3:
-        raise BadArgument(f"bad start pose {text!r}", "use X,Y,TH (mm, mm, degrees)")
-    return (values[0], values[1], values[2])
+    return parse_pose(text)
 
 
 def load_world(map_file: str | None) -> World:

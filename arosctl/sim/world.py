@@ -1,15 +1,6 @@
-"""The simulated world: MobileSim/Mapper3 `.map` files, a built-in room, and geometry queries.
+"""The simulated world: a `.map` file (read by `arosctl.maps`), a built-in room, and geometry queries.
 
-A `.map` file (text)::
-
-    2D-Map                                  first line
-    MinPos: X Y / MaxPos: / NumPoints: / LineMinPos: / LineMaxPos: / NumLines: / Resolution:
-    Cairn: RobotHome X Y TH "" ICON "Home"  the start pose (other Cairn:, MapInfo: lines ignored)
-    LINES                                   then "X1 Y1 X2 Y2" per wall segment (mm)
-    DATA                                    then "X Y" per range-sensor point (mm)
-
-Unknown header lines are tolerated; a malformed number in LINES or DATA is an error naming the
-line. Maps hold tens of thousands of points, so every primitive is filed in a uniform grid and
+Maps hold tens of thousands of points, so every primitive is filed in a uniform grid and
 queries (sonar cones, the robot's footprint) only visit the cells they cross.
 """
 
@@ -20,7 +11,7 @@ from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from arosctl.errors import BadFile
+from arosctl import maps
 
 CELL_MM = 400.0
 SONAR_HALF_CONE = math.radians(15.0)
@@ -199,51 +190,12 @@ def builtin_world() -> World:
 
 def load_map(path: str | Path) -> World:
     """Read a `.map` file; raises `BadFile` naming the line on malformed content."""
-    p = Path(path)
-    try:
-        text = p.read_text(encoding="latin-1")
-    except OSError as exc:
-        raise BadFile(f"cannot read map {path}: {exc.strerror or exc}") from None
-    return parse_map(text.splitlines(), str(path))
+    return _world(maps.load_map(path))
 
 
 def parse_map(lines: list[str], name: str = "<map>") -> World:
-    if not lines or not lines[0].strip().startswith("2D-Map"):
-        raise BadFile(f"{name}: line 1: not a map file (expected '2D-Map')")
-    segments: list[Segment] = []
-    points: list[tuple[float, float]] = []
-    home: tuple[float, float, float] | None = None
-    section = "header"
-    for number, raw in enumerate(lines[1:], 2):
-        line = raw.strip()
-        if not line or line.startswith(";"):
-            continue
-        if line == "LINES":
-            section = "lines"
-            continue
-        if line == "DATA":
-            section = "data"
-            continue
-        if section == "header" or ":" in line.split(" ", 1)[0]:
-            if line.startswith("Cairn:"):
-                parts = line.split()
-                if len(parts) >= 5 and parts[1] == "RobotHome" and home is None:
-                    try:
-                        home = (float(parts[2]), float(parts[3]), float(parts[4]))
-                    except ValueError:
-                        raise BadFile(f"{name}: line {number}: bad RobotHome pose: {line[:60]}") from None
-            continue
-        try:
-            values = [float(v) for v in line.split()]
-        except ValueError:
-            raise BadFile(f"{name}: line {number}: expected numbers in the {section.upper()} section, "
-                          f"got {line[:60]!r}") from None
-        if section == "lines":
-            if len(values) != 4:
-                raise BadFile(f"{name}: line {number}: a LINES entry needs 4 numbers (X1 Y1 X2 Y2)")
-            segments.append(Segment(*values))
-        else:
-            if len(values) != 2:
-                raise BadFile(f"{name}: line {number}: a DATA entry needs 2 numbers (X Y)")
-            points.append((values[0], values[1]))
-    return World(segments, points, home, name)
+    return _world(maps.parse_map(lines, name))
+
+
+def _world(m: maps.MapFile) -> World:
+    return World([Segment(*ln) for ln in m.lines], m.points, m.home, m.name)

@@ -1,0 +1,122 @@
+"""MobileSim/Mapper3 `.map` files read into plain data, for the simulator, the map view and plots.
+
+A `.map` file (text)::
+
+    2D-Map                                  first line
+    MinPos: X Y / MaxPos: / NumPoints: / LineMinPos: / LineMaxPos: / NumLines: / Resolution:
+    Cairn: RobotHome X Y TH "" ICON "Home"  a start pose; `Cairn: Dock X Y TH …` a docking station
+    LINES                                   then "X1 Y1 X2 Y2" per wall segment (mm)
+    DATA                                    then "X Y" per range-sensor point (mm)
+
+Unknown header lines (other Cairn: kinds, MapInfo:) are tolerated; a malformed number in LINES or
+DATA is an error naming the line. Nothing here builds an index or imports the simulator, so the
+shell and `plot` can read a map cheaply.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from arosctl.errors import BadArgument, BadFile
+
+Pose = tuple[float, float, float]  # x mm, y mm, heading degrees
+
+
+@dataclass
+class MapFile:
+    lines: list[tuple[float, float, float, float]] = field(default_factory=list)  # x1, y1, x2, y2 (mm)
+    points: list[tuple[float, float]] = field(default_factory=list)
+    home: Pose | None = None  # the first RobotHome cairn
+    dock: Pose | None = None  # the first Dock cairn
+    name: str = "<map>"
+
+    @property
+    def start(self) -> Pose | None:
+        """Where a robot starts on this map: its RobotHome, else its Dock."""
+        return self.home or self.dock
+
+    @property
+    def bounds(self) -> tuple[float, float, float, float]:
+        xs = [v for ln in self.lines for v in (ln[0], ln[2])] + [p[0] for p in self.points]
+        ys = [v for ln in self.lines for v in (ln[1], ln[3])] + [p[1] for p in self.points]
+        if not xs:
+            return (0.0, 0.0, 0.0, 0.0)
+        return (min(xs), min(ys), max(xs), max(ys))
+
+
+def load_map(path: str | Path) -> MapFile:
+    """Read a `.map` file; raises `BadFile` naming the line on malformed content."""
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="latin-1")
+    except OSError as exc:
+        raise BadFile(f"cannot read map {path}: {exc.strerror or exc}") from None
+    return parse_map(text.splitlines(), str(path))
+
+
+def parse_map(lines: list[str], name: str = "<map>") -> MapFile:
+    if not lines or not lines[0].strip().startswith("2D-Map"):
+        raise BadFile(f"{name}: line 1: not a map file (expected '2D-Map')")
+    out = MapFile(name=name)
+    section = "header"
+    for number, raw in enumerate(lines[1:], 2):
+        line = raw.strip()
+        if not line or line.startswith(";"):
+            continue
+        if line == "LINES":
+            section = "lines"
+            continue
+        if line == "DATA":
+            section = "data"
+            continue
+        if section == "header" or ":" in line.split(" ", 1)[0]:
+            if line.startswith("Cairn:"):
+                _cairn(out, line, name, number)
+            continue
+        try:
+            values = [float(v) for v in line.split()]
+        except ValueError:
+            raise BadFile(f"{name}: line {number}: expected numbers in the {section.upper()} section, "
+                          f"got {line[:60]!r}") from None
+        if section == "lines":
+            if len(values) != 4:
+                raise BadFile(f"{name}: line {number}: a LINES entry needs 4 numbers (X1 Y1 X2 Y2)")
+            out.lines.append((values[0], values[1], values[2], values[3]))
+        else:
+            if len(values) != 2:
+                raise BadFile(f"{name}: line {number}: a DATA entry needs 2 numbers (X Y)")
+            out.points.append((values[0], values[1]))
+    return out
+
+
+def _cairn(out: MapFile, line: str, name: str, number: int) -> None:
+    parts = line.split()
+    if len(parts) < 5 or parts[1] not in ("RobotHome", "Dock"):
+        return
+    try:
+        pose = (float(parts[2]), float(parts[3]), float(parts[4]))
+    except ValueError:
+        if parts[1] == "Dock":  # only the start pose must be readable
+            return
+        raise BadFile(f"{name}: line {number}: bad {parts[1]} pose: {line[:60]}") from None
+    if parts[1] == "RobotHome" and out.home is None:
+        out.home = pose
+    elif parts[1] == "Dock" and out.dock is None:
+        out.dock = pose
+
+
+def parse_pose(text: str | None) -> Pose | None:
+    """`X,Y[,TH]` (mm, mm, degrees) as the command line gives it; None for nothing given."""
+    if text is None or not text.strip():
+        return None
+    parts = text.replace(";", ",").split(",")
+    try:
+        values = [float(p) for p in parts]
+    except ValueError:
+        raise BadArgument(f"bad start pose {text!r}", "use X,Y,TH (mm, mm, degrees), e.g. 1000,500,90") from None
+    if len(values) == 2:
+        values.append(0.0)
+    if len(values) != 3:
+        raise BadArgument(f"bad start pose {text!r}", "use X,Y,TH (mm, mm, degrees)")
+    return (values[0], values[1], values[2])
