@@ -321,7 +321,7 @@ def test_piped_input_exit_code_is_the_first_failure():
 def test_completion_offers_commands_protocol_names_views_and_fields():
     from prompt_toolkit.document import Document
 
-    from arosctl.ui.shell import Shell, ShellCompleter
+    from arosctl.cli.shell import Shell, ShellCompleter
 
     comp = ShellCompleter(Shell.__new__(Shell))
 

@@ -13,8 +13,6 @@ from collections.abc import Callable, Iterable
 
 from arosctl.cli.exitcodes import ExitStatus
 
-NOT_IN_BATCH = {"run", "shell", "sim"}
-
 
 class ExitRequested(Exception):
     def __init__(self, code: int) -> None:
@@ -38,7 +36,7 @@ def check_exit(words: list[str]) -> None:
 
 def run_line(line: str, robot: object) -> int:
     """One command line over the shared session; returns its exit status."""
-    from arosctl.cli.main import main
+    from arosctl.cli.main import main, runs_in_batch
     from arosctl.cli.session import shared_session
 
     words = split_line(line)
@@ -50,7 +48,7 @@ def run_line(line: str, robot: object) -> int:
     head = words[0].lower()
     if head == "wait":
         return _wait(words, robot)
-    if head in NOT_IN_BATCH:
+    if not runs_in_batch(head):
         print(f"arosctl: error: '{head}' cannot run inside a batch or the shell", file=sys.stderr)
         return ExitStatus.USAGE
     with shared_session(robot):  # type: ignore[arg-type]

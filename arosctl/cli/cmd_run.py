@@ -7,11 +7,12 @@ from typing import Annotated
 
 import typer
 
-from arosctl.cli.main import app
+from arosctl.cli.main import app, standalone
 from arosctl.cli.options import Connection, connection_options
 from arosctl.errors import BadFile
 
 
+@standalone
 @app.command(epilog="Example: printf 'drive --enable --distance 500\\nwait 1\\nstatus --json\\n' | "
              "arosctl run --port sim:// -")
 @connection_options

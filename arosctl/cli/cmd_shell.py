@@ -6,11 +6,12 @@ from typing import Annotated
 
 import typer
 
-from arosctl.cli.main import app
+from arosctl.cli.main import app, standalone
 from arosctl.cli.options import Connection, connection_options
 from arosctl.cli.output import stdin_is_terminal
 
 
+@standalone
 @app.command(epilog="Examples: arosctl shell --port sim://   |   arosctl shell --cmd 'drive --enable --turn 90; "
              "status'   |   echo 'status --json' | arosctl shell --port sim://")
 @connection_options
@@ -30,8 +31,8 @@ def shell(
     """An interactive shell: every command, a live dashboard, and keyboard teleop."""
     import sys
 
+    from arosctl.cli.shell import Shell
     from arosctl.runtime.signals import terminate_on_signals
-    from arosctl.ui.shell import Shell
 
     interactive = stdin_is_terminal() and sys.stdout.isatty()  # piped: no prompt session, no escape codes
     sh = Shell(conn, max_vel=max_vel if max_vel is not None else conn.limits.get("max_vel"),

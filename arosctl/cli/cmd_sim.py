@@ -8,11 +8,12 @@ from typing import Annotated
 import typer
 
 from arosctl.cli.complete import model_names
-from arosctl.cli.main import app
+from arosctl.cli.main import app, standalone
 from arosctl.cli.output import emit_line
 from arosctl.errors import BadArgument, CannotOpen
 
 
+@standalone
 @app.command(epilog="Examples: arosctl sim   |   arosctl sim --model p3at-sh --map office.map --robots 3   |   "
              "arosctl sim --pty --link /tmp/robot")
 def sim(

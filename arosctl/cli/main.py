@@ -8,8 +8,8 @@ Subcommand modules are imported here only to register themselves; each keeps its
 from __future__ import annotations
 
 import sys
-from collections.abc import Sequence
-from typing import Annotated, Any
+from collections.abc import Callable, Sequence
+from typing import Annotated, Any, TypeVar
 
 import typer
 
@@ -53,6 +53,26 @@ COMMAND_MODULES = {
     "decode": "cmd_decode", "replay": "cmd_replay", "run": "cmd_run", "shell": "cmd_shell", "sim": "cmd_sim",
 }
 _built: dict[int, Any] = {}
+F = TypeVar("F", bound=Callable[..., Any])
+
+
+def standalone(command: F) -> F:
+    """Mark a command that is itself a session loop or a server (`run`, `shell`, `sim`): it is not
+    one line of a batch or the shell. Put it above `@app.command(...)`."""
+    command.in_batch = False  # type: ignore[attr-defined]
+    return command
+
+
+def runs_in_batch(name: str) -> bool:
+    """Whether `name` can be one line of `run`, piped input or the shell (unknown names: Typer says)."""
+    if name not in COMMAND_MODULES:
+        return True
+    load_commands([name])
+    for info in app.registered_commands:
+        callback = info.callback
+        if callback is not None and (info.name or callback.__name__.replace("_", "-")) == name:
+            return bool(getattr(callback, "in_batch", True))
+    return True
 
 
 def load_commands(names: Sequence[str] | None = None) -> None:

@@ -1,4 +1,4 @@
-"""`arosctl shell`: the interactive REPL over one robot session.
+"""The interactive shell (`arosctl shell`): a front end beside the command line, over one robot session.
 
 Every CLI command works at the prompt with the same syntax (lines go through the same Typer app
 as the command line, via `cli.batch`), plus the shell's own words: connect [PORT], disconnect,
@@ -120,11 +120,14 @@ class Shell:
             from arosctl.cli.boundary import report
 
             return report(exc, debug=self.conn.debug)
-        if self.robot is None and head not in ("decode", "ports", "send", "sync", "status", "config", "drive",
-                                               "sonar-poll", "say", "sniff", "replay"):
+        if self.robot is not None:
+            return run_line(line, self.robot)
+        from arosctl.cli.main import COMMAND_MODULES, runs_in_batch
+
+        if head not in COMMAND_MODULES or not runs_in_batch(head):
             print("arosctl: error: not connected (use 'connect [PORT]')", file=sys.stderr)
             return ExitStatus.USAGE
-        return run_line(line, self.robot) if self.robot is not None else _run_unshared(words)
+        return _run_unshared(words)  # disconnected: the command opens its own --port
 
     def help(self, rest: list[str]) -> int:
         if rest:
@@ -256,14 +259,14 @@ _COMMAND_CACHE: dict[str, list[str]] = {}
 
 
 def cli_command_names() -> list[str]:
-    if not _COMMAND_CACHE:
-        from arosctl.cli.main import all_commands
+    from arosctl.cli.main import all_commands, runs_in_batch
 
+    if not _COMMAND_CACHE:
         group: Any = all_commands()
         for name, cmd in sorted(group.commands.items()):
             opts = [o for p in cmd.params for o in getattr(p, "opts", []) if o.startswith("--")]
             _COMMAND_CACHE[name] = opts
-    return [n for n in _COMMAND_CACHE if n not in ("shell", "run", "sim")]
+    return [n for n in _COMMAND_CACHE if runs_in_batch(n)]
 
 
 def _sip_fields() -> list[str]:
