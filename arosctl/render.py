@@ -45,10 +45,11 @@ def config_line(c: Config) -> str:
     )
 
 
-def _fields(obj: Any) -> str:
+def _fields_line(obj: Any) -> str:
+    """`NAME key=value …`, from the packet's JSON object."""
     data = obj.to_json()
-    data.pop("type", None)
-    return " ".join(f"{k}={v}" for k, v in data.items())
+    name = str(data.pop("type", "raw")).upper()
+    return " ".join([name, *(f"{k}={v}" for k, v in data.items())])
 
 
 def packet_line(decoded: Decoded) -> str:
@@ -69,7 +70,7 @@ def packet_line(decoded: Decoded) -> str:
     if isinstance(decoded, sp.RawPacket):
         text = f"{decoded.name} (0x{decoded.packet_type:02X}) {decoded.data.hex(' ').upper()}".rstrip()
         return text + (f" [{decoded.error}]" if decoded.error else "")
-    return f"{decoded.type_name.upper()} {_fields(decoded)}"
+    return _fields_line(decoded)
 
 
 def command_line(name: str, number: int, arg: object) -> str:

@@ -32,37 +32,37 @@ layout) as the protocol reference recommends.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, NamedTuple
 
-from arosctl.protocol.wire import Reader, dataclass_to_json
+from arosctl.protocol.wire import Reader
 
 ARIA_VOLTS_PER_COUNT = 0.0048828  # ARIA: (value & 0xFFF) × 5/1024 — UNCERTAIN scaling (§7.6)
 
+# Each packet is a NamedTuple with its own `to_json`, written out once here (JSON keys, float
+# rounding to 6 places, bytes as spaced hex) rather than found by introspection on every packet;
+# NamedTuple classes are also cheap to create, so `decode` of any packet starts as fast as a SIP's.
 
-class _Json:
-    type_name = "raw"
+
+def _hex(data: bytes) -> str:
+    return data.hex(" ").upper()
+
+
+class SyncEcho(NamedTuple):
+    step: int
 
     def to_json(self) -> dict[str, Any]:
-        return {"type": self.type_name, **dataclass_to_json(self)}
+        return {"type": f"sync{self.step}"}
 
 
-@dataclass(frozen=True, slots=True)
-class SyncEcho(_Json):
-    step: int = field(metadata={"json": None})
-
-    @property
-    def type_name(self) -> str:  # type: ignore[override]
-        return f"sync{self.step}"
-
-
-@dataclass(frozen=True, slots=True)
-class Sync2(_Json):
-    type_name = "sync2"
+class Sync2(NamedTuple):
     name: str
-    robot_class: str = field(metadata={"json": "class"})
+    robot_class: str
     subclass: str
     subclass_normalized: str
+
+    def to_json(self) -> dict[str, Any]:
+        return {"type": "sync2", "name": self.name, "class": self.robot_class, "subclass": self.subclass,
+                "subclass_normalized": self.subclass_normalized}
 
 
 def decode_sync2(payload: bytes) -> Sync2:
@@ -72,11 +72,12 @@ def decode_sync2(payload: bytes) -> Sync2:
     return Sync2(name, cls, sub, sub.strip().lower())
 
 
-@dataclass(frozen=True, slots=True)
-class Encoder(_Json):
-    type_name = "encoder"
-    left_ticks: int = field(metadata={"json": "left"})
-    right_ticks: int = field(metadata={"json": "right"})
+class Encoder(NamedTuple):
+    left_ticks: int
+    right_ticks: int
+
+    def to_json(self) -> dict[str, Any]:
+        return {"type": "encoder", "left": self.left_ticks, "right": self.right_ticks}
 
 
 def decode_encoder(payload: bytes) -> Encoder:
@@ -84,9 +85,7 @@ def decode_encoder(payload: bytes) -> Encoder:
     return Encoder(r.s32(), r.s32())
 
 
-@dataclass(frozen=True, slots=True)
-class IoPacket(_Json):
-    type_name = "io"
+class IoPacket(NamedTuple):
     digin: tuple[int, ...]
     digout: tuple[int, ...]
     analog: tuple[int, ...]
@@ -96,7 +95,8 @@ class IoPacket(_Json):
         return tuple(round((v & 0xFFF) * ARIA_VOLTS_PER_COUNT, 4) for v in self.analog)
 
     def to_json(self) -> dict[str, Any]:
-        return {**_Json.to_json(self), "analog_volts_aria": list(self.analog_volts)}
+        return {"type": "io", "digin": list(self.digin), "digout": list(self.digout), "analog": list(self.analog),
+                "analog_volts_aria": list(self.analog_volts)}
 
 
 def decode_io(payload: bytes) -> IoPacket:
@@ -107,17 +107,17 @@ def decode_io(payload: bytes) -> IoPacket:
     return IoPacket(digin, digout, analog)
 
 
-@dataclass(frozen=True, slots=True)
-class GyroReading:
+class GyroReading(NamedTuple):
     rate: int  # raw ADC, ≈512 at rest
     temp: int
 
 
-@dataclass(frozen=True, slots=True)
-class Gyro(_Json):
-    type_name = "gyro"
-    count: int
+class Gyro(NamedTuple):
+    count: int  # type: ignore[assignment]  # shadows tuple.count: the packet's own name for it
     readings: tuple[GyroReading, ...]
+
+    def to_json(self) -> dict[str, Any]:
+        return {"type": "gyro", "count": self.count, "readings": [g._asdict() for g in self.readings]}
 
 
 def decode_gyro(payload: bytes) -> Gyro:
@@ -126,9 +126,7 @@ def decode_gyro(payload: bytes) -> Gyro:
     return Gyro(n, tuple(GyroReading(r.s16(), r.u8()) for _ in range(n)))
 
 
-@dataclass(frozen=True, slots=True)
-class Joystick(_Json):
-    type_name = "joystick"
+class Joystick(NamedTuple):
     button1: bool
     button2: bool
     x_raw: int
@@ -136,11 +134,9 @@ class Joystick(_Json):
     throttle_raw: int
 
     def to_json(self) -> dict[str, Any]:
-        out = _Json.to_json(self)
-        # ARIA's scaling: X is mirrored so that + means left.
-        out.update(x=-(self.x_raw - 512) / 512, y=(self.y_raw - 512) / 512, throttle=self.throttle_raw / 1024)
-        out["x"] = out["x"] + 0.0  # no "-0.0" in JSON
-        return out
+        # ARIA's scaling: X is mirrored so that + means left (+ 0.0: no "-0.0" in JSON).
+        return {"type": "joystick", **self._asdict(), "x": -(self.x_raw - 512) / 512 + 0.0,
+                "y": (self.y_raw - 512) / 512, "throttle": self.throttle_raw / 1024}
 
 
 def decode_joystick(payload: bytes) -> Joystick:
@@ -148,8 +144,7 @@ def decode_joystick(payload: bytes) -> Joystick:
     return Joystick(r.u8() != 0, r.u8() != 0, r.u16(), r.u16(), r.u16())
 
 
-@dataclass(frozen=True, slots=True)
-class Battery:
+class Battery(NamedTuple):
     flags1: int | None = None
     flags2: int | None = None
     flags3: int | None = None
@@ -157,31 +152,33 @@ class Battery:
     absolute_soc: int | None = None
 
 
-@dataclass(frozen=True, slots=True)
-class BatteryInfo(_Json):
-    type_name = "batteryinfo"
+class BatteryInfo(NamedTuple):
     num_batteries: int
     bytes_per_battery: int
     batteries: tuple[Battery, ...]
+
+    def to_json(self) -> dict[str, Any]:
+        return {"type": "batteryinfo", "num_batteries": self.num_batteries, "bytes_per_battery": self.bytes_per_battery,
+                "batteries": [b._asdict() for b in self.batteries]}
 
 
 def decode_battery_info(payload: bytes) -> BatteryInfo:
     r = Reader(payload)
     n, per = r.u8(), r.u8()
     batteries = []
-    names = ("flags1", "flags2", "flags3", "relative_soc", "absolute_soc")
     for _ in range(n):
         values = [r.u8() for _ in range(per)]
-        batteries.append(Battery(**dict(zip(names, values[:5], strict=False))))
+        batteries.append(Battery(*values[:5]))
     return BatteryInfo(n, per, tuple(batteries))
 
 
-@dataclass(frozen=True, slots=True)
-class Gripper(_Json):
-    type_name = "gripper"
+class Gripper(NamedTuple):
     gripper_type: int
     switches: int
     grasp_time: int
+
+    def to_json(self) -> dict[str, Any]:
+        return {"type": "gripper", **self._asdict()}
 
 
 def decode_gripper(payload: bytes) -> Gripper:
@@ -189,9 +186,7 @@ def decode_gripper(payload: bytes) -> Gripper:
     return Gripper(r.u8(), r.u8(), r.u8())
 
 
-@dataclass(frozen=True, slots=True)
-class Tcm2(_Json):
-    type_name = "tcm2"
+class Tcm2(NamedTuple):
     heading_deg: float
     pitch_deg: float
     roll_deg: float
@@ -204,6 +199,9 @@ class Tcm2(_Json):
     cal_v: int
     cal_m: float
 
+    def to_json(self) -> dict[str, Any]:
+        return {"type": "tcm2", **{k: round(v, 6) for k, v in zip(self._fields, self, strict=True)}}
+
 
 def decode_tcm2(payload: bytes) -> Tcm2:
     r = Reader(payload)
@@ -212,19 +210,21 @@ def decode_tcm2(payload: bytes) -> Tcm2:
     return Tcm2(heading, pitch, roll, xmag, ymag, zmag, r.s16() / 10, r.s16(), r.u8(), r.u8(), r.s16() / 100)
 
 
-@dataclass(frozen=True, slots=True)
-class SerAux(_Json):
-    type_name = "seraux"
+class SerAux(NamedTuple):
     port: int
     data: bytes
 
+    def to_json(self) -> dict[str, Any]:
+        return {"type": "seraux", "port": self.port, "data": _hex(self.data)}
 
-@dataclass(frozen=True, slots=True)
-class Arm(_Json):
-    type_name = "arm"
+
+class Arm(NamedTuple):
     status: int
     motion: int
     joints: tuple[int, ...]
+
+    def to_json(self) -> dict[str, Any]:
+        return {"type": "arm", "status": self.status, "motion": self.motion, "joints": list(self.joints)}
 
 
 def decode_arm(payload: bytes) -> Arm:
@@ -232,8 +232,7 @@ def decode_arm(payload: bytes) -> Arm:
     return Arm(r.u8(), r.u8(), tuple(r.u8() for _ in range(6)))
 
 
-@dataclass(frozen=True, slots=True)
-class ArmJoint:
+class ArmJoint(NamedTuple):
     speed: int
     home: int
     min: int
@@ -242,11 +241,12 @@ class ArmJoint:
     ticks_per_90: int
 
 
-@dataclass(frozen=True, slots=True)
-class ArmInfo(_Json):
-    type_name = "arminfo"
+class ArmInfo(NamedTuple):
     version: str
     joints: tuple[ArmJoint, ...]
+
+    def to_json(self) -> dict[str, Any]:
+        return {"type": "arminfo", "version": self.version, "joints": [j._asdict() for j in self.joints]}
 
 
 def decode_arm_info(payload: bytes) -> ArmInfo:
@@ -256,12 +256,13 @@ def decode_arm_info(payload: bytes) -> ArmInfo:
     return ArmInfo(version, tuple(ArmJoint(*(r.u8() for _ in range(6))) for _ in range(n)))
 
 
-@dataclass(frozen=True, slots=True)
-class SeekurImu(_Json):
-    type_name = "imu"
+class SeekurImu(NamedTuple):
     time: int
     num_readings: int
     data: bytes
+
+    def to_json(self) -> dict[str, Any]:
+        return {"type": "imu", "time": self.time, "num_readings": self.num_readings, "data": _hex(self.data)}
 
 
 def decode_imu(payload: bytes) -> SeekurImu:
@@ -269,22 +270,24 @@ def decode_imu(payload: bytes) -> SeekurImu:
     return SeekurImu(r.u8(), r.u8(), r.rest())
 
 
-@dataclass(frozen=True, slots=True)
-class Loops(_Json):
-    type_name = "loops"
+class Loops(NamedTuple):
     loops: int
 
+    def to_json(self) -> dict[str, Any]:
+        return {"type": "loops", "loops": self.loops}
 
-@dataclass(frozen=True, slots=True)
-class SimLaser(_Json):
-    type_name = "sim_laser"
+
+class SimLaser(NamedTuple):
     robot_x: int
     robot_y: int
     robot_th: int
     total_readings: int
     first_index: int
-    count: int
+    count: int  # type: ignore[assignment]  # shadows tuple.count: the packet's own name for it
     ranges: tuple[int, ...]
+
+    def to_json(self) -> dict[str, Any]:
+        return {"type": "sim_laser", **self._asdict(), "ranges": list(self.ranges)}
 
 
 def decode_sim_laser(payload: bytes) -> SimLaser:
@@ -294,21 +297,21 @@ def decode_sim_laser(payload: bytes) -> SimLaser:
     return SimLaser(*head, n, tuple(r.u16() for _ in range(n)))
 
 
-@dataclass(frozen=True, slots=True)
-class LaserReading:
+class LaserReading(NamedTuple):
     range: int
     reflectance: int
 
 
-@dataclass(frozen=True, slots=True)
-class SimLaserExtended(_Json):
-    type_name = "sim_laser_ext"
+class SimLaserExtended(NamedTuple):
     total_readings: int
     first_index: int
-    count: int
+    count: int  # type: ignore[assignment]  # shadows tuple.count: the packet's own name for it
     readings: tuple[LaserReading, ...]
     laser_index: int
     flags: int
+
+    def to_json(self) -> dict[str, Any]:
+        return {"type": "sim_laser_ext", **self._asdict(), "readings": [x._asdict() for x in self.readings]}
 
 
 def decode_sim_laser_ext(payload: bytes) -> SimLaserExtended:
@@ -322,9 +325,7 @@ def decode_sim_laser_ext(payload: bytes) -> SimLaserExtended:
     return SimLaserExtended(total, first, n, tuple(readings), r.u8(), r.u8())
 
 
-@dataclass(frozen=True, slots=True)
-class SimStat(_Json):
-    type_name = "simstat"
+class SimStat(NamedTuple):
     flags: int
     sim_interval: int
     real_interval: int
@@ -341,6 +342,9 @@ class SimStat(_Json):
     odom_err_y_e7: int
     odom_err_th_e7: int
 
+    def to_json(self) -> dict[str, Any]:
+        return {"type": "simstat", **self._asdict()}
+
 
 SIMSTAT_LEGACY = b"\x00\x00"
 
@@ -352,21 +356,22 @@ def decode_simstat(payload: bytes) -> SimStat:
     return SimStat(*head, *(r.s32() for _ in range(11)))
 
 
-@dataclass(frozen=True, slots=True)
-class SimDevice:
+class SimDevice(NamedTuple):
     name: str
     type: str
     number: int
     status: int
 
 
-@dataclass(frozen=True, slots=True)
-class SimInfo(_Json):
-    type_name = "siminfo"
+class SimInfo(NamedTuple):
     app_name: str
     app_version: str
     flags: int
     devices: tuple[SimDevice, ...]
+
+    def to_json(self) -> dict[str, Any]:
+        return {"type": "siminfo", "app_name": self.app_name, "app_version": self.app_version, "flags": self.flags,
+                "devices": [d._asdict() for d in self.devices]}
 
 
 def decode_siminfo(payload: bytes) -> SimInfo:
@@ -376,12 +381,13 @@ def decode_siminfo(payload: bytes) -> SimInfo:
     return SimInfo(name, version, flags, devices)
 
 
-@dataclass(frozen=True, slots=True)
-class SimMapChanged(_Json):
-    type_name = "sim_map_changed"
+class SimMapChanged(NamedTuple):
     user: int
     status: int
     filename: str
+
+    def to_json(self) -> dict[str, Any]:
+        return {"type": "sim_map_changed", **self._asdict()}
 
 
 def decode_sim_map_changed(payload: bytes) -> SimMapChanged:
@@ -389,26 +395,26 @@ def decode_sim_map_changed(payload: bytes) -> SimMapChanged:
     return SimMapChanged(r.u8(), r.s8(), r.cstr() if r.remaining else "")
 
 
-@dataclass(frozen=True, slots=True)
-class Reset(_Json):
+class Reset(NamedTuple):
     """The controller reset (0xFF) or reset with diagnostics (0xFE): the session is over."""
 
-    type_name = "reset"
     diagnostics: bytes = b""
 
+    def to_json(self) -> dict[str, Any]:
+        return {"type": "reset", "diagnostics": _hex(self.diagnostics)}
 
-@dataclass(frozen=True, slots=True)
-class RawPacket(_Json):
+
+class RawPacket(NamedTuple):
     """A packet with no decoder (or one that could not be read); never an error."""
 
-    packet_type: int = field(metadata={"json": "id"})
+    packet_type: int
     name: str
     data: bytes
     error: str | None = None
 
     def to_json(self) -> dict[str, Any]:
         out: dict[str, Any] = {"type": "raw", "id": f"0x{self.packet_type:02X}", "name": self.name,
-                               "data": self.data.hex(" ").upper()}
+                               "data": _hex(self.data)}
         if self.error:
             out["error"] = self.error
         return out

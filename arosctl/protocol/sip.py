@@ -23,12 +23,11 @@ from __future__ import annotations
 
 import math
 import struct
-from dataclasses import dataclass, field
 from typing import Any, NamedTuple
 
 from arosctl.protocol.models import RobotModel
 from arosctl.protocol.packet import frame
-from arosctl.protocol.wire import Truncated, Writer, dataclass_to_json
+from arosctl.protocol.wire import Truncated, Writer
 
 SIP_STOPPED = 0x32
 SIP_MOVING = 0x33
@@ -67,7 +66,7 @@ class SipRaw(NamedTuple):
 
     An immutable NamedTuple rather than a dataclass: it is built for every SIP of every stream
     (10 Hz per robot live, hundreds of thousands per second offline), and tuple construction is
-    several times cheaper. `Sip`, the converted packet, is the frozen dataclass callers use."""
+    several times cheaper. `Sip`, the converted packet, is one too."""
 
     type: int
     x_raw: int
@@ -99,9 +98,17 @@ class SipRaw(NamedTuple):
     trailing_unparsed_bytes: int = 0
 
     def to_json(self) -> dict[str, Any]:
-        out = {k: v for k, v in self._asdict().items() if v is not None}
-        out["sonar_raw"] = [list(p) for p in self.sonar_raw]
+        """Every field that is present (optional ones that were not sent are left out)."""
+        out: dict[str, Any] = dict(zip(_RAW_HEAD, self, strict=False))
+        out["sonar_raw"] = [[n, r] for n, r in self.sonar_raw]
+        for key, value in zip(_RAW_TAIL, self[13:], strict=True):
+            if value is not None:
+                out[key] = value
         return out
+
+
+_RAW_HEAD = SipRaw._fields[:12]  # always present
+_RAW_TAIL = SipRaw._fields[13:]  # the optional fields, then trailing_unparsed_bytes
 
 
 _HEAD = struct.Struct("<HHhhhBHhHBB")  # XPOS … SONAR COUNT: 19 bytes
@@ -187,8 +194,7 @@ def _fix_angle_deg(deg: float) -> float:
     return (deg + 180.0) % 360.0 - 180.0
 
 
-@dataclass(frozen=True, slots=True)
-class Sip:
+class Sip(NamedTuple):
     """A standard SIP in physical units for one robot model (JSON keys as `vectors/sips.json`)."""
 
     x_mm: float
@@ -208,7 +214,7 @@ class Sip:
     charger_power_good: bool
     control_rel_deg: float  # ARIA's reading: set-point relative to heading, with the model's AngleConv
     compass_deg: int
-    sonar: tuple[tuple[int, int], ...] = field(metadata={"json": None})  # (index, range_mm)
+    sonar: tuple[tuple[int, int], ...]  # (index, range_mm); in JSON as sonar_mm
     battery_real_v: float
     rotvel_deg_s: float
     moving: bool
@@ -223,47 +229,57 @@ class Sip:
         return dict(self.sonar)
 
     def to_json(self) -> dict[str, Any]:
-        out: dict[str, Any] = {"type": "sip"}
-        out.update(dataclass_to_json(self))
-        out["sonar_mm"] = {str(i): r for i, r in self.sonar}
-        out["raw"] = self.raw.to_json()
-        return out
+        """Written out field by field: this runs for every SIP a sniff or replay prints."""
+        (x, y, th, lvel, rvel, vel, battery, left_stall, right_stall, rear, front, motors, arrays, estop, charger,
+         control, compass, sonar, battery_real, rotvel, moving, e_stall, temperature, soc, model, raw) = self
+        return {"type": "sip", "x_mm": round(x, 6), "y_mm": round(y, 6), "th_deg": round(th, 6),
+                "lvel_mm_s": round(lvel, 6), "rvel_mm_s": round(rvel, 6), "vel_mm_s": round(vel, 6),
+                "battery_v": round(battery, 6), "left_stall": left_stall, "right_stall": right_stall,
+                "rear_bumper_bits": rear, "front_bumper_bits": front, "motors_enabled": motors,
+                "sonar_arrays": arrays, "estop": estop, "charger_power_good": charger,
+                "control_rel_deg": round(control, 6), "compass_deg": compass, "battery_real_v": round(battery_real, 6),
+                "rotvel_deg_s": round(rotvel, 6), "moving": moving, "e_stall": e_stall, "temperature_c": temperature,
+                "state_of_charge_pct": soc, "model": model, "raw": raw.to_json(),
+                "sonar_mm": {str(i): r for i, r in sonar}}
 
 
 def convert_sip(raw: SipRaw, model: RobotModel) -> Sip:
     """Apply `model`'s conversion factors (ARIA's rules, with the exact heading factor)."""
-    lvel = raw.lvel_raw * model.vel_conv
-    rvel = raw.rvel_raw * model.vel_conv
-    derived = math.degrees((rvel - lvel) / 2.0 * model.diff_conv)  # ARIA, when the firmware sends none
-    rotvel = raw.rotvel_x10 / 10.0 if raw.rotvel_x10 is not None else derived
-    battery_real = raw.battery_x10 / 10.0 if raw.battery_x10 is not None else raw.battery_raw / 10.0
-    temperature = raw.temperature if raw.temperature not in (None, TEMPERATURE_NONE) else None
-    soc = raw.state_of_charge if raw.state_of_charge else None
-    return Sip(
-        x_mm=raw.x_raw * model.dist_conv,
-        y_mm=raw.y_raw * model.dist_conv,
-        th_deg=_fix_angle_deg(raw.th_raw * model.heading_deg_per_unit),
-        lvel_mm_s=lvel,
-        rvel_mm_s=rvel,
-        vel_mm_s=(lvel + rvel) / 2.0,
-        battery_v=raw.battery_raw / 10.0,
-        left_stall=bool(raw.stall_bumpers & STALL_LEFT),
-        right_stall=bool(raw.stall_bumpers & STALL_RIGHT),
-        rear_bumper_bits=(raw.stall_bumpers >> 1) & 0x7F,
-        front_bumper_bits=(raw.stall_bumpers >> 9) & 0x7F,
-        motors_enabled=bool(raw.flags & FLAG_MOTORS),
-        sonar_arrays=(raw.flags >> FLAG_SONAR_SHIFT) & 0xF,
-        estop=bool(raw.flags & FLAG_ESTOP),
-        charger_power_good=bool(raw.flags & FLAG_CHARGER_GOOD),
-        control_rel_deg=_fix_angle_deg(math.degrees(model.angle_conv * (raw.control_raw - raw.th_raw))),
-        compass_deg=2 * raw.compass_raw,
-        sonar=tuple((n, round(r * model.range_conv)) for n, r in raw.sonar_raw),
-        battery_real_v=battery_real,
-        rotvel_deg_s=rotvel,
-        moving=raw.type == SIP_MOVING,
-        e_stall=bool(raw.flags & FLAG_ESTALL),
-        temperature_c=temperature,
-        state_of_charge_pct=soc,
-        model=model.subclass,
-        raw=raw,
-    )
+    (ptype, x, y, th, lvel_raw, rvel_raw, battery, stall, control, flags, compass, _count, sonar_raw,
+     *_block, battery_x10, _charge, rotvel_x10, _fault, _latvel, temperature, soc, _time, _flags3, _rest) = raw
+    vel_conv = model.vel_conv
+    lvel = lvel_raw * vel_conv
+    rvel = rvel_raw * vel_conv
+    # ARIA derives the rotational velocity when the firmware sends none
+    rotvel = rotvel_x10 / 10.0 if rotvel_x10 is not None else math.degrees((rvel - lvel) / 2.0 * model.diff_conv)
+    range_conv = model.range_conv
+    dist_conv = model.dist_conv
+    # Positional, in Sip's field order (the tuple is built directly: this runs for every SIP).
+    return tuple.__new__(Sip, (
+        x * dist_conv,
+        y * dist_conv,
+        _fix_angle_deg(th * model.heading_deg_per_unit),
+        lvel,
+        rvel,
+        (lvel + rvel) / 2.0,
+        battery / 10.0,
+        bool(stall & STALL_LEFT),
+        bool(stall & STALL_RIGHT),
+        (stall >> 1) & 0x7F,
+        (stall >> 9) & 0x7F,
+        bool(flags & FLAG_MOTORS),
+        (flags >> FLAG_SONAR_SHIFT) & 0xF,
+        bool(flags & FLAG_ESTOP),
+        bool(flags & FLAG_CHARGER_GOOD),
+        _fix_angle_deg(math.degrees(model.angle_conv * (control - th))),
+        2 * compass,
+        tuple([(n, round(r * range_conv)) for n, r in sonar_raw]),
+        battery_x10 / 10.0 if battery_x10 is not None else battery / 10.0,
+        rotvel,
+        ptype == SIP_MOVING,
+        bool(flags & FLAG_ESTALL),
+        temperature if temperature is not None and temperature != TEMPERATURE_NONE else None,
+        soc if soc else None,
+        model.subclass,
+        raw,
+    ))

@@ -9,7 +9,6 @@ declared once as data and read and written from the same declaration.
 from __future__ import annotations
 
 import struct
-from dataclasses import fields, is_dataclass
 from typing import Any
 
 _STRUCTS = {
@@ -106,19 +105,29 @@ def json_key(field_name: str, metadata: Any) -> str | None:
 
 
 def to_json_value(value: Any) -> Any:
-    if is_dataclass(value) and not isinstance(value, type):
-        return dataclass_to_json(value)
+    """The JSON form of a field value: NamedTuples and dataclasses as objects, tuples as lists, bytes as
+    spaced hex, floats rounded to 6 places. The packets arosctl decodes each write their own `to_json`
+    (planned once); this generic walk is for values that have none."""
+    to_json = getattr(value, "to_json", None)
+    if to_json is not None:
+        return to_json()
+    if isinstance(value, tuple) and hasattr(value, "_asdict"):
+        return {k: to_json_value(v) for k, v in value._asdict().items()}
     if isinstance(value, (tuple, list)):
         return [to_json_value(v) for v in value]
     if isinstance(value, bytes):
         return value.hex(" ").upper()
     if isinstance(value, float):
         return round(value, 6)
+    if hasattr(value, "__dataclass_fields__") and not isinstance(value, type):
+        return dataclass_to_json(value)
     return value
 
 
 def dataclass_to_json(obj: Any) -> dict[str, Any]:
     """A dataclass as a JSON object, honouring `metadata={"json": key}` renames (None = hidden)."""
+    from dataclasses import fields  # only for dataclasses that come without a planned serialiser
+
     out: dict[str, Any] = {}
     for f in fields(obj):
         key = json_key(f.name, f.metadata)

@@ -269,7 +269,7 @@ def cli_command_names() -> list[str]:
 def _sip_fields() -> list[str]:
     from arosctl.protocol.sip import Sip, SipRaw
 
-    names = [f for f in Sip.__dataclass_fields__ if f not in ("raw", "sonar")] + ["sonar_mm"]
+    names = [f for f in Sip._fields if f not in ("raw", "sonar")] + ["sonar_mm"]
     return names + [f for f in SipRaw._fields if f not in names]
 
 
