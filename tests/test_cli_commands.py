@@ -160,20 +160,20 @@ def test_say_json(sim):
 def test_run_batch_over_one_session(sim):
     port, _robot = sim
     script = "sync --json\ndrive --enable --distance 200 --json\nwait 0.2\nstatus --json\n"
-    r = run("run", "--port", port, "-", stdin=script)
+    r = run("run", "--port", port, "-v", "-", stdin=script)
     assert r.returncode == 0, r.stderr
     out = objects(r.stdout)
     assert out[0]["subclass"] == "p3dx-sh" and out[2]["pose"]["x_mm"] == pytest.approx(200, abs=5)
-    assert r.stderr.count("arosctl> ") == 4
+    assert r.stderr.count("arosctl> ") == 4  # -v echoes each line
     assert r.stderr.count("connected to") == 1  # one session for the whole batch
 
 
 def test_run_stops_at_the_first_failure_with_its_code(sim):
     port, _ = sim
-    r = run("run", "--port", port, "-", stdin="send VEL 99999\nstatus --json\n")
-    assert r.returncode == 2 and r.stdout == ""
-    r = run("run", "--port", port, "--keep-going", "-", stdin="send VEL 99999\nstatus --json\n")
-    assert r.returncode == 2 and objects(r.stdout)[0]["type"] == "sip"
+    r = run("run", "--port", port, "-", stdin="drive --vel 100 --for 0.1\nstatus --json\n")
+    assert r.returncode == 6 and r.stdout == ""  # the motors are off and --enable was not given
+    r = run("run", "--port", port, "--keep-going", "-", stdin="drive --vel 100 --for 0.1\nstatus --json\n")
+    assert r.returncode == 6 and objects(r.stdout)[0]["type"] == "sip"
 
 
 def test_sniff_input_of_a_capture_from_another_command(sim, tmp_path):

@@ -92,7 +92,7 @@ def test_backing_away_from_the_wall_after_a_stall_completes(facing_wall):
 def test_the_shell_prints_a_warning_line_for_a_blocked_drive(facing_wall):
     r = run("shell", "--port", facing_wall(), stdin="drive --enable --distance 1500\n")
     assert r.returncode == 8, r.stderr
-    warnings = [line for line in r.stderr.splitlines() if line.startswith("arosctl: warning: the motion did not")]
+    warnings = [line for line in r.stderr.splitlines() if line.startswith("arosctl: warning: <stdin>:1: the motion did not")]
     assert len(warnings) == 1 and "stalled after" in warnings[0]
     assert "(stopped by stall)" in r.stdout
 

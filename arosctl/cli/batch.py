@@ -2,7 +2,9 @@
 
 Each line has exactly the command line's syntax (it goes through the same Typer app), `#` starts
 a comment, and two extra words exist here only: `wait SECONDS` (the session stays alive) and
-`exit [CODE]`. Every command line is echoed to stderr before it runs.
+`exit [CODE]`. With -v each command line is echoed to stderr before it runs. Errors name their
+line (`script.txt:3: no such command 'x'`). `run` checks the whole script first (`check_lines`):
+a line with an unknown command, a bad option or a bad value fails the run before anything is sent.
 """
 
 from __future__ import annotations
@@ -13,10 +15,22 @@ from collections.abc import Callable, Iterable
 
 from arosctl.cli.exitcodes import ExitStatus
 
+# Commands whose only way to the outside is `robot_session`: the check runs them up to it, so the
+# values they check before connecting are checked too. The others (they read files, listen, print
+# without a robot) are only parsed.
+CHECKED_BY_RUNNING = {"sync", "status", "config", "drive", "send", "sonar-poll", "say"}
+BATCH_WORDS = ("wait", "exit", "quit")
+
 
 class ExitRequested(Exception):
     def __init__(self, code: int) -> None:
         self.code = code
+
+
+def _error(message: str) -> None:
+    from arosctl.cli.boundary import error
+
+    error(message)
 
 
 def split_line(line: str) -> list[str] | None:
@@ -24,8 +38,25 @@ def split_line(line: str) -> list[str] | None:
     try:
         return shlex.split(line, comments=True)
     except ValueError as exc:
-        print(f"arosctl: error: cannot parse the line: {exc}", file=sys.stderr)
+        _error(f"cannot parse the line: {exc}")
         return None
+
+
+def unknown_command(head: str, extra: Iterable[str] = ()) -> int | None:
+    """USAGE (reported, with suggestions) if `head` names no command; None if it does."""
+    import difflib
+
+    from arosctl.cli.boundary import current_place
+    from arosctl.cli.main import COMMAND_MODULES
+
+    known = [*COMMAND_MODULES, *BATCH_WORDS, *extra]
+    if head in known:
+        return None
+    _error(f"no such command {head!r}")
+    close = difflib.get_close_matches(head, known, n=3, cutoff=0.6)
+    print(f"  hint: {'did you mean: ' + ', '.join(close) + '? ' if close else ''}{current_place().help_hint}",
+          file=sys.stderr)
+    return ExitStatus.USAGE
 
 
 def check_exit(words: list[str]) -> None:
@@ -48,38 +79,107 @@ def run_line(line: str, robot: object) -> int:
     head = words[0].lower()
     if head == "wait":
         return _wait(words, robot)
+    bad = unknown_command(head) if not head.startswith("-") else None
+    if bad is not None:
+        return bad
     if not runs_in_batch(head):
-        print(f"arosctl: error: '{head}' cannot run inside a batch or the shell", file=sys.stderr)
+        _error(f"'{head}' cannot run inside a batch or the shell")
         return ExitStatus.USAGE
     with shared_session(robot):  # type: ignore[arg-type]
         return main(words)
 
 
-def _wait(words: list[str], robot: object) -> int:
+def _wait_seconds(words: list[str]) -> float | None:
+    import math
+
     try:
         seconds = float(words[1])
     except (IndexError, ValueError):
-        print("arosctl: error: usage: wait SECONDS", file=sys.stderr)
+        seconds = -1.0
+    if len(words) != 2 or not math.isfinite(seconds) or seconds < 0:
+        _error("usage: wait SECONDS (a number, 0 or more)")
+        return None
+    return seconds
+
+
+def _wait(words: list[str], robot: object) -> int:
+    seconds = _wait_seconds(words)
+    if seconds is None:
         return ExitStatus.USAGE
     if robot.wait_closed_or_lost(seconds):  # type: ignore[attr-defined]
-        print(f"arosctl: error: link lost: {robot.lost}", file=sys.stderr)  # type: ignore[attr-defined]
+        _error(f"link lost: {robot.lost}")  # type: ignore[attr-defined]
         return ExitStatus.LINK_LOST
     return ExitStatus.OK
 
 
+def check_line(line: str) -> int:
+    """Check one line as running it would, sending nothing: 0, or the (reported) usage error."""
+    import contextlib
+    import io
+
+    from arosctl.cli.main import main, runs_in_batch
+    from arosctl.cli.session import checking_only
+
+    words = split_line(line)
+    if words is None:
+        return ExitStatus.USAGE
+    if not words:
+        return ExitStatus.OK
+    head = words[0].lower()
+    if head in ("exit", "quit"):
+        if len(words) > 2 or (len(words) == 2 and not words[1].isdigit()):
+            _error("usage: exit [CODE]")
+            return ExitStatus.USAGE
+        return ExitStatus.OK
+    if head == "wait":
+        return ExitStatus.OK if _wait_seconds(words) is not None else ExitStatus.USAGE
+    bad = unknown_command(head) if not head.startswith("-") else None
+    if bad is not None:
+        return bad
+    if not runs_in_batch(head):
+        _error(f"'{head}' cannot run inside a batch or the shell")
+        return ExitStatus.USAGE
+    # What the check prints (a --dry-run's packets, notes) is not the run's: only its errors are shown.
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err), checking_only():
+        code = main(words, parse_only=head not in CHECKED_BY_RUNNING)
+    if code:
+        sys.stderr.write(err.getvalue())
+    return code
+
+
+def check_lines(lines: list[str], source: str) -> int:
+    """Check every line of a script (each error names its line); USAGE if any is wrong."""
+    from arosctl.cli.boundary import place
+
+    failed = 0
+    for number, raw in enumerate(lines, 1):
+        line = raw.strip()
+        if not line or line.startswith("#"):
+            continue
+        with place(f"{source}:{number}: "):
+            failed += bool(check_line(line))
+    return ExitStatus.USAGE if failed else ExitStatus.OK
+
+
 def run_lines(lines: Iterable[str], execute: Callable[[str], int], *, keep_going: bool = False,
-              echo: Callable[[str], None] | None = None, lost: Callable[[], bool] = lambda: False) -> int:
+              echo: Callable[[str], None] | None = None, lost: Callable[[], bool] = lambda: False,
+              source: str | None = None, help_hint: str | None = None) -> int:
     """Run each line with `execute`; stop at the first failure unless `keep_going` (or when
-    `lost()` says the link went); the first failure's code."""
+    `lost()` says the link went). The exit code is the first failure's, even if later lines fail
+    too (or succeed). Errors are prefixed with `source:LINE: ` when `source` is given."""
+    from arosctl.cli.boundary import place
+
     first_failure = 0
-    for raw in lines:
+    for number, raw in enumerate(lines, 1):
         line = raw.strip()
         if not line or line.startswith("#"):
             continue
         if echo:
             echo(line)
         try:
-            code = execute(line)
+            with place(f"{source}:{number}: " if source else "", help_hint):
+                code = execute(line)
         except ExitRequested as req:
             return req.code or first_failure
         if code and not first_failure:

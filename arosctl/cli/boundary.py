@@ -5,6 +5,10 @@ from __future__ import annotations
 import os
 import sys
 import traceback
+from collections.abc import Iterator
+from contextlib import contextmanager
+from contextvars import ContextVar
+from dataclasses import dataclass
 
 from arosctl import errors
 from arosctl.cli.exitcodes import ExitStatus
@@ -22,6 +26,42 @@ EXIT_FOR: tuple[tuple[type[BaseException], ExitStatus], ...] = (
 )
 
 
+CLI_HELP_HINT = "see 'arosctl --help' or 'arosctl COMMAND --help'"
+SHELL_HELP_HINT = "type 'help' (or 'help COMMAND')"
+
+
+@dataclass(frozen=True)
+class Place:
+    """Where the command being run came from, for its error lines: a batch file's line
+    (`script.txt:3: `) and how to ask for help there (the shell has its own `help`)."""
+
+    where: str = ""
+    help_hint: str = CLI_HELP_HINT
+
+
+_PLACE: ContextVar[Place | None] = ContextVar("arosctl_place", default=None)
+
+
+@contextmanager
+def place(where: str | None = None, help_hint: str | None = None) -> Iterator[None]:
+    """Errors inside the block say `where` (unchanged when None) and hint at `help_hint`."""
+    now = current_place()
+    token = _PLACE.set(Place(now.where if where is None else where, help_hint or now.help_hint))
+    try:
+        yield
+    finally:
+        _PLACE.reset(token)
+
+
+def current_place() -> Place:
+    return _PLACE.get() or Place()
+
+
+def error(message: str, kind: str = "error") -> None:
+    """The one-line error (or warning) on stderr, prefixed with where the command came from."""
+    print(f"arosctl: {kind}: {current_place().where}{message}", file=sys.stderr)
+
+
 def exit_status_for(exc: BaseException) -> ExitStatus:
     for cls, status in EXIT_FOR:
         if isinstance(exc, cls):
@@ -35,7 +75,7 @@ def report(exc: BaseException, *, debug: bool = False) -> ExitStatus:
     if debug:
         traceback.print_exception(exc, file=sys.stderr)
     message = str(exc) or type(exc).__name__
-    print(f"arosctl: {getattr(exc, 'report_as', 'error')}: {message}", file=sys.stderr)
+    error(message, getattr(exc, "report_as", "error"))
     hint = getattr(exc, "hint", None)
     if hint:
         print(f"  hint: {hint}", file=sys.stderr)

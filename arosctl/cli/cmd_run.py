@@ -19,12 +19,23 @@ from arosctl.errors import BadFile
 def run(
     conn: Connection,
     script: Annotated[str, typer.Argument(metavar="FILE|-", help="Commands, one per line (- = stdin).")],
-    keep_going: Annotated[bool, typer.Option("--keep-going", "-k", help="Go on after a failing line.")] = False,
+    keep_going: Annotated[bool, typer.Option(
+        "--keep-going", "-k", help="Go on after a failing line; the exit code is still the first failure's.")] = False,
+    check: Annotated[bool, typer.Option(
+        "--check", help="Only check the script (commands, options, values); open no port.")] = False,
 ) -> None:
-    """Run commands (same syntax as the CLI; `wait SECONDS` pauses) over one session."""
-    from arosctl.cli.batch import run_line, run_lines
+    """Run commands (same syntax as the CLI; `wait SECONDS` pauses) over one session.
+
+    The whole script is checked before its first line runs: an unknown command, a bad option or a
+    bad value stops the run with exit 2 and nothing is sent (--check does only this). Errors name
+    their line (script.txt:3: ...). The run stops at the first failing line with its exit code;
+    with --keep-going it goes on, and the exit code is that of the first line that failed (0 if
+    none did). -v echoes each line to stderr as it runs.
+    """
+    from arosctl.cli.batch import check_lines, run_line, run_lines
     from arosctl.cli.session import robot_session
 
+    source = "<stdin>" if script == "-" else script
     if script == "-":
         lines = sys.stdin.read().splitlines()
     else:
@@ -33,8 +44,14 @@ def run(
                 lines = f.read().splitlines()
         except OSError as exc:
             raise BadFile(f"cannot read {script}: {exc.strerror or exc}") from None
+        except UnicodeDecodeError:
+            raise BadFile(f"cannot read {script}: not a text file (UTF-8)") from None
+    code = check_lines(lines, source)
+    if code or check:
+        raise typer.Exit(code)
+    echo = (lambda line: conn.say(f"arosctl> {line}")) if conn.verbose else None
     with robot_session(conn) as robot:
-        code = run_lines(lines, lambda line: run_line(line, robot), keep_going=keep_going,
-                         echo=lambda line: conn.say(f"arosctl> {line}"), lost=lambda: robot.lost is not None)
+        code = run_lines(lines, lambda line: run_line(line, robot), keep_going=keep_going, echo=echo,
+                         lost=lambda: robot.lost is not None, source=source)
     if code:
         raise typer.Exit(code)

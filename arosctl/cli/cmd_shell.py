@@ -27,8 +27,17 @@ def shell(
     ros: Annotated[bool, typer.Option("--ros", help="Teleop: ROS keyboard layout (u i o / j k l / m , .).")] = False,
     offline: Annotated[bool, typer.Option("--offline", help="Start without connecting (use 'connect' later).")]
     = False,
+    keep_going: Annotated[bool, typer.Option(
+        "--keep-going", "-k", help="Piped input: go on after a failing line (exit code: the first failure's).")]
+    = False,
 ) -> None:
-    """An interactive shell: every command, a live dashboard, and keyboard teleop."""
+    """An interactive shell: every command, a live dashboard, and keyboard teleop.
+
+    Without a terminal (commands piped in) there is no prompt and no escape codes: the lines are
+    run as they come, like `arosctl run -`, and the first failing line ends the shell with its
+    exit code (--keep-going: go on; the exit code is the first failure's). -v echoes each line
+    to stderr.
+    """
     import sys
 
     from arosctl.cli.shell import Shell
@@ -39,6 +48,7 @@ def shell(
                max_rvel=max_rvel if max_rvel is not None else conn.limits.get("max_rvel"),
                deadman_s=deadman, latched=latched, ros=ros)
     sh.interactive = interactive
+    sh.keep_going = keep_going
     initial = [c.strip() for c in (cmd or "").split(";") if c.strip()]
     code = 0
     with terminate_on_signals():
@@ -48,9 +58,9 @@ def shell(
             if interactive:
                 code = sh.run_interactive(initial)
             else:
-                code = sh.run_piped(initial)
-                if not code:
-                    code = sh.run_piped(sys.stdin)
+                code = sh.run_piped(initial, source="--cmd")
+                if not code or keep_going:
+                    code = code or sh.run_piped(sys.stdin)
         finally:
             sh.disconnect()
     if code:

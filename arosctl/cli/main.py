@@ -106,8 +106,39 @@ def _register_for(args: Sequence[str]) -> None:
         load_commands()
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """Run the tool; return the exit status instead of exiting (for tests and the batch runner)."""
+class ScriptChecked(BaseException):
+    """Raised where a checked command would open its session (see `checking_only`): everything
+    before that point — options, values, the motion asked for — was accepted."""
+
+
+def _usage_message(exc: Any) -> str:
+    """Click's message, with only suggestions that look like what was typed (click's own
+    cut-off offers --baud and --verbose for --bogus)."""
+    name, possible = getattr(exc, "option_name", None), getattr(exc, "possibilities", None)
+    if name and possible is not None:
+        import difflib
+
+        close = difflib.get_close_matches(name, possible, n=3, cutoff=0.75)
+        return str(exc.message) + (f" (did you mean {' or '.join(sorted(close))}?)" if close else "")
+    return str(exc.format_message())
+
+
+def _parse(group: Any, args: list[str]) -> None:
+    """Parse a command line as running it would (options, types, ranges), and run nothing."""
+    ctx = group.make_context("arosctl", [], resilient_parsing=True)
+    sub = group.get_command(ctx, args[0]) if args and not args[0].startswith("-") else None
+    if sub is None:  # no such command (or top-level options): the real run says so, and runs nothing
+        group.main(args=args, prog_name="arosctl", standalone_mode=False)
+        return
+    with sub.make_context(args[0], list(args[1:]), parent=ctx):
+        pass
+
+
+def main(argv: Sequence[str] | None = None, *, parse_only: bool = False) -> int:
+    """Run the tool; return the exit status instead of exiting (for tests and the batch runner).
+
+    `parse_only`: check the command line (as `run --check` does for commands that open ports of
+    their own) and run nothing."""
     from arosctl.cli.boundary import report
 
     args = list(sys.argv[1:] if argv is None else argv)
@@ -115,13 +146,20 @@ def main(argv: Sequence[str] | None = None) -> int:
     _register_for(args)
     command = _click_app()
     try:
+        if parse_only:
+            _parse(command, args)
+            return ExitStatus.OK
         result = command.main(args=args, prog_name="arosctl", standalone_mode=False)
     except typer.TyperException as exc:  # usage errors and the like
+        from arosctl.cli.boundary import current_place, error
+
         code = int(getattr(exc, "exit_code", ExitStatus.USAGE))
-        print(f"arosctl: error: {exc.format_message()}", file=sys.stderr)
+        error(_usage_message(exc))
         if code == ExitStatus.USAGE:
-            print("  hint: see 'arosctl --help' or 'arosctl COMMAND --help'", file=sys.stderr)
+            print(f"  hint: {current_place().help_hint}", file=sys.stderr)
         return code
+    except ScriptChecked:
+        return ExitStatus.OK
     except typer.Abort as exc:
         if isinstance(exc.__context__, EOFError):  # click's Abort also stands for an EOFError: not a Ctrl-C
             print(f"arosctl: error: unexpected end of input: {exc.__context__}", file=sys.stderr)

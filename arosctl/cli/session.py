@@ -11,6 +11,19 @@ from arosctl.cli.options import Connection
 from arosctl.runtime.robot import Robot, RobotEvent
 
 _SHARED: ContextVar[Robot | None] = ContextVar("arosctl_shared_robot", default=None)
+_CHECKING: ContextVar[bool] = ContextVar("arosctl_checking_only", default=False)
+
+
+@contextmanager
+def checking_only() -> Iterator[None]:
+    """Inside this block a command runs up to the point where it would open its session, and no
+    further (`run` checks a whole script this way before the first line runs): every option and
+    value the command checks before connecting is checked, and nothing is sent."""
+    token = _CHECKING.set(True)
+    try:
+        yield
+    finally:
+        _CHECKING.reset(token)
 
 
 @contextmanager
@@ -31,6 +44,10 @@ def in_shared_session() -> bool:
 @contextmanager
 def robot_session(conn: Connection, **overrides: Any) -> Iterator[Robot]:
     """`with robot_session(conn) as robot:` — every way out stops the robot and closes the session."""
+    if _CHECKING.get():
+        from arosctl.cli.main import ScriptChecked
+
+        raise ScriptChecked
     shared = _SHARED.get()
     if shared is not None:
         yield shared

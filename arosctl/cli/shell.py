@@ -19,6 +19,7 @@ from typing import Any
 
 from prompt_toolkit.completion import Completer, Completion
 
+from arosctl.cli.boundary import error
 from arosctl.cli.exitcodes import ExitStatus
 
 SHELL_WORDS = ("connect", "disconnect", "teleop", "view", "get", "help", "exit", "quit", "wait")
@@ -43,6 +44,7 @@ class Shell:
         self.teleop_options: dict[str, Any] = dict(max_vel=max_vel, max_rvel=max_rvel, deadman_s=deadman_s,
                                                    latched=latched, ros=ros)
         self.interactive = False
+        self.keep_going = False  # piped input: go on after a failing line (the first failure's code at the end)
 
     # ---- session --------------------------------------------------------------------------------
 
@@ -90,7 +92,13 @@ class Shell:
     # ---- commands ---------------------------------------------------------------------------
 
     def execute(self, line: str) -> int:
-        from arosctl.cli.batch import ExitRequested, check_exit, run_line, split_line
+        from arosctl.cli.boundary import SHELL_HELP_HINT, place
+
+        with place(help_hint=SHELL_HELP_HINT):
+            return self._execute(line)
+
+    def _execute(self, line: str) -> int:
+        from arosctl.cli.batch import ExitRequested, check_exit, run_line, split_line, unknown_command
 
         words = split_line(line)
         if words is None:
@@ -98,6 +106,9 @@ class Shell:
         if not words:
             return ExitStatus.OK
         head, rest = words[0].lower(), words[1:]
+        bad = unknown_command(head, SHELL_WORDS) if not head.startswith("-") else None
+        if bad is not None:
+            return bad
         try:
             check_exit(words)
             if head == "connect":
@@ -125,7 +136,7 @@ class Shell:
         from arosctl.cli.main import COMMAND_MODULES, runs_in_batch
 
         if head not in COMMAND_MODULES or not runs_in_batch(head):
-            print("arosctl: error: not connected (use 'connect [PORT]')", file=sys.stderr)
+            error("not connected (use 'connect [PORT]')")
             return ExitStatus.USAGE
         return _run_unshared(words)  # disconnected: the command opens its own --port
 
@@ -142,7 +153,7 @@ class Shell:
         from arosctl.ui.dashboard import VIEWS
 
         if not rest or rest[0] not in VIEWS:
-            print(f"arosctl: error: usage: view {'|'.join(VIEWS)}", file=sys.stderr)
+            error(f"usage: view {'|'.join(VIEWS)}")
             return ExitStatus.USAGE
         if self.board is not None:
             self.board.view = rest[0]
@@ -155,13 +166,13 @@ class Shell:
 
             sip = first_sip(self.robot)
         if sip is None:
-            print("arosctl: error: no SIP yet", file=sys.stderr)
+            error("no SIP yet")
             return ExitStatus.ERROR
         data = sip.to_json()
         fields = rest or sorted(k for k in data if k not in ("raw",))
         for f in fields:
             if f not in data and f not in data["raw"]:
-                print(f"arosctl: error: no SIP field {f!r}", file=sys.stderr)
+                error(f"no SIP field {f!r}")
                 return ExitStatus.USAGE
             print(f"{f} = {data.get(f, data['raw'].get(f))}")
         return ExitStatus.OK
@@ -170,10 +181,10 @@ class Shell:
         from arosctl.ui.teleop import Limits, TeleopController, run_teleop
 
         if not self.interactive:
-            print("arosctl: error: teleop needs a terminal", file=sys.stderr)
+            error("teleop needs a terminal")
             return ExitStatus.USAGE
         if self.robot is None:
-            print("arosctl: error: not connected (use 'connect [PORT]')", file=sys.stderr)
+            error("not connected (use 'connect [PORT]')")
             return ExitStatus.USAGE
         o = dict(self.teleop_options)
         if "--ros" in rest:
@@ -188,8 +199,9 @@ class Shell:
 
     # ---- the two ways of reading commands ----------------------------------------------------
 
-    def run_piped(self, lines: Iterable[str]) -> int:
-        """Lines without a terminal: as `arosctl run -`, with the shell's own words too."""
+    def run_piped(self, lines: Iterable[str], source: str = "<stdin>") -> int:
+        """Lines without a terminal: as `arosctl run -` (stop at the first failing line, unless
+        --keep-going), with the shell's own words too; read as they come, so not checked first."""
         from arosctl.cli.batch import run_lines
 
         def execute(line: str) -> int:
@@ -197,7 +209,8 @@ class Shell:
             self.check_link()
             return code
 
-        return run_lines(lines, execute, echo=lambda line: self.conn.say(f"arosctl> {line}"))
+        echo = (lambda line: self.conn.say(f"arosctl> {line}")) if self.conn.verbose else None
+        return run_lines(lines, execute, echo=echo, keep_going=self.keep_going, source=source)
 
     def run_interactive(self, initial: list[str]) -> int:
         from prompt_toolkit import PromptSession
