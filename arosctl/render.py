@@ -13,6 +13,7 @@ from arosctl.protocol.sip import Sip
 if TYPE_CHECKING:
     from arosctl.protocol.config_packet import Config
     from arosctl.protocol.decode import Decoded
+    from arosctl.protocol.laser_scan import LaserScan, Sector
 
 
 def _flags(sip: Sip) -> str:
@@ -35,6 +36,15 @@ def sip_line(sip: Sip) -> str:
         f"vel={sip.vel_mm_s:.0f} mm/s rot={sip.rotvel_deg_s:.1f}°/s "
         f"battery={sip.battery_real_v:.1f} V [{_flags(sip)}]" + (f" sonar {sonar}" if sonar else "")
     )
+
+
+def laser_line(scan: LaserScan) -> str:
+    """A laser scan in one line: the nearest return per sector, right to left (as bearings grow)."""
+    def part(sec: Sector) -> str:
+        where = f"{sec.from_deg:.0f}..{sec.to_deg:.0f}°"
+        return f"{where} -" if sec.min_mm is None else f"{where} {sec.min_mm}@{sec.bearing_deg:.0f}°"
+
+    return f"LASER {len(scan.ranges_mm)} readings: " + ", ".join(part(s) for s in scan.sectors())
 
 
 def config_line(c: Config) -> str:

@@ -103,7 +103,7 @@ class SniffDecoder:
 
     def _robot(self, ev: CaptureEvent, packet: Packet) -> SniffRecord:
         decoded = decode_packet(packet, self.model)
-        self.names.robot_packet(packet.type)
+        self.names.robot_packet(packet.type, decoded)
         if isinstance(decoded, Sync2) and self.forced is None:
             self.model, _ = model_for_subclass(decoded.subclass)
             decoded = decode_packet(packet, self.model)

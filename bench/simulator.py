@@ -1,5 +1,6 @@
 """Simulator cost: real-time factor of one robot with sonar on in a large map (≥ 20,000 points),
-and how many robots one process can serve at 10 Hz SIPs in real time."""
+the same robot with its laser on as well (a 181-reading scan every SIP cycle), and how many
+robots one process can serve at 10 Hz SIPs in real time."""
 
 from __future__ import annotations
 
@@ -26,44 +27,62 @@ def big_world() -> tuple[World, tuple[float, float, float], str]:
     return World(segs, pts, None, "synthetic"), (2000.0, 2000.0, 0.0), "synthetic 24,000-point map"
 
 
-def robot_in(world: World, start: tuple[float, float, float]) -> SimFirmware:
+def robot_in(world: World, start: tuple[float, float, float], laser: bool = False) -> SimFirmware:
     fw = SimFirmware(get_model("p3dx-sh"), world, start=start, seed=1)
     for cmd in ("SYNC0", "SYNC1", "SYNC2"):
         fw.receive_data(encode(cmd), 0.0)
     fw.receive_data(encode("OPEN") + encode("ENABLE", 1) + encode("VEL", 150) + encode("RVEL", 15), 0.0)
+    if laser:  # as the vendor library starts a simulator's laser: −90°…90° every 1°, extended packets
+        fw.receive_data(b"".join(encode(c, v) for c, v in (("SIM_LRF_SET_FOV_START", -90), ("SIM_LRF_SET_FOV_END", 90),
+                                                           ("SIM_LRF_SET_RES", 100), ("SIM_LRF_ENABLE", 2))), 0.0)
     fw.data_to_send()
     return fw
 
 
-def run(quick: bool = False) -> list[Row]:
-    world, start, name = big_world()
-    fw = robot_in(world, start)
-    sim_seconds = 20.0 if quick else 60.0
+def _cpu_share(fw: SimFirmware, sim_seconds: float) -> float:
+    """CPU seconds per simulated second for one driving robot."""
     t0 = time.process_time()
     t = 0.0
     while t < sim_seconds:
         t += 0.1
         fw.receive_data(encode("PULSE"), t)  # a client's keep-alive, so the watchdog lets it drive
         fw.data_to_send()
-    cpu = time.process_time() - t0
-    rtf = sim_seconds / cpu
-    share = cpu / sim_seconds
+    return (time.process_time() - t0) / sim_seconds
+
+
+def run(quick: bool = False) -> list[Row]:
+    world, start, name = big_world()
+    sim_seconds = 20.0 if quick else 60.0
+    share = _cpu_share(robot_in(world, start), sim_seconds)
+    rtf = 1.0 / share
+    laser_fw = robot_in(World(world.segments, world.points, None, world.name), start, laser=True)
+    laser_share = _cpu_share(laser_fw, sim_seconds)
+    scans = laser_fw.laser.scans
     points = len(world.points)
     n, kept, busy = _many_in_real_time(world, start, max(1, int(rtf * 0.8)), 3.0 if quick else 8.0)
+    _, kept50, busy50 = _many_in_real_time(World(world.segments, world.points, None, world.name), start, 50,
+                                           3.0 if quick else 8.0)
     return [
         Row(f"simulator real-time factor ({name}, {points:,} points, sonar on)", rtf, "x real time", ">= 50x",
             "vendor C simulator: ~0.6 % of a core", rtf >= 50),
         Row("simulator CPU per robot in real time", share * 100, "% of a core", "<= 2 %", "", share <= 0.02),
-        Row("robots one process serves at 10 Hz in real time", n, "robots", "",
+        Row("simulator CPU per robot with laser and sonar in real time", laser_share * 100, "% of a core", "<= 3 %",
+            f"{scans} scans of 181 rays in {sim_seconds:.0f} s simulated ({name})", laser_share <= 0.03),
+        Row("robots one process serves at 10 Hz in real time", n, "robots", ">= 40",
             f"measured: {kept:.0%} of SIPs made, one core {busy:.0%} busy (estimate from the factor: {int(rtf)})",
-            kept >= 0.99 and busy < 1.0),
+            kept >= 0.99 and busy < 1.0 and n >= 40),
+        Row("50 robots that bump into and see each other: robots per process", 50 / busy50, "robots", ">= 40",
+            f"measured with 50: {kept50:.0%} of SIPs made, one core {busy50:.0%} busy",
+            kept50 >= 0.99 and 50 / busy50 >= 40),
     ]
 
 
 def _many_in_real_time(world: World, start: tuple[float, float, float], n: int,
                        seconds: float) -> tuple[int, float, float]:
-    """Advance `n` driving robots against the wall clock; the share of the SIPs due that were made."""
-    robots = [robot_in(world, (start[0], start[1] + 300.0 * (k % 5), start[2])) for k in range(n)]
+    """Advance `n` driving robots against the wall clock; the share of the SIPs due that were made.
+    They share one world, so each is an obstacle the others bump into and see; they start as
+    `sim --robots N` places them, 1 m apart."""
+    robots = [robot_in(world, (start[0], start[1] + 1000.0 * k, start[2])) for k in range(n)]
     before = sum(fw.sips_sent for fw in robots)
     cpu0 = time.process_time()
     t0 = time.monotonic()

@@ -25,6 +25,9 @@ def decode(
     direction: Annotated[
         str, typer.Option("--dir", help="rx: robot packets (default); tx: client commands.")
     ] = "rx",
+    simulator: Annotated[
+        bool, typer.Option("--sim", help="With --dir tx: name commands as a simulator reads them (35–38: its laser).")
+    ] = False,
 ) -> None:
     """Decode packets given as hex and print each one."""
     from arosctl.cli.decoding import decode_words
@@ -34,4 +37,4 @@ def decode(
         if sys.stdin.isatty() and not words:
             raise BadArgument("no packet given", "pass hex bytes, or - to read them from stdin")
         words = [sys.stdin.read()]
-    decode_words(words, model, json_out, direction)
+    decode_words(words, model, json_out, direction, simulator=simulator)

@@ -55,6 +55,8 @@ def send(
     from arosctl.render import sip_line
 
     with robot_session(conn) as robot:
+        if robot.is_simulator:  # to a simulator 35–38 are its laser commands
+            view = describe_command(Packet(packet), handshake=False, simulator=True)
         seen = robot.sip_count
         robot.send_packet(packet)
         print_sent(view, packet, json_out)

@@ -21,7 +21,28 @@ def status_json(robot: Any, sip: Any) -> dict[str, Any]:
     st = robot.stats()
     out["link"] = {"port": robot.link.description, "sip_rate_hz": round(st.sip_rate_hz, 1),
                    "checksum_failures": st.checksum_failures, "junk_bytes": st.junk_bytes}
+    scan = robot.latest_scan
+    if scan is not None:
+        out["laser"] = scan.to_json()
     return out
+
+
+def start_laser(robot: Any) -> None:
+    """Start a simulator's laser (field of view −90°…90°, 1°) and wait for its first scan."""
+    from arosctl.errors import BadArgument
+
+    if not robot.is_simulator:
+        raise BadArgument("--laser needs a simulator (the robot did not report serial SIM)",
+                          "a real robot's laser is on its own port; this reads the simulator's laser packets")
+    for command, value in (("SIM_LRF_SET_FOV_START", -90), ("SIM_LRF_SET_FOV_END", 90), ("SIM_LRF_SET_RES", 100),
+                           ("SIM_LRF_ENABLE", 2)):
+        robot.send(command, value)
+    try:
+        robot.wait_for_scan(timeout=3.0)
+    except TimeoutError:
+        from arosctl.errors import LinkLost
+
+        raise LinkLost("the simulator sent no laser scan", "does this robot model have a laser?") from None
 
 
 @app.command(epilog="Examples: arosctl status --port sim://   |   arosctl status --json | jq .battery_v   |   "
@@ -32,16 +53,28 @@ def status(
     watch: Annotated[bool, typer.Option("--watch", "-w", help="Keep showing every SIP (a live table on a terminal).")]
     = False,
     count: Annotated[int | None, typer.Option("--count", "-n", min=1, help="With --watch: stop after N SIPs.")] = None,
+    laser: Annotated[bool, typer.Option("--laser", help="Start a simulator's laser and show its latest scan "
+                                        "(nearest return per sector).")] = False,
     json_out: JsonOpt = False,
 ) -> None:
     """Show one decoded SIP (pose, velocities, battery, flags, sonar)."""
     from arosctl.cli.session import first_sip, robot_session
-    from arosctl.render import sip_line
+    from arosctl.render import laser_line, sip_line
+
+    def show(sip: Any) -> None:
+        if json_out:
+            emit_json(status_json(robot, sip))
+            return
+        emit_line(sip_line(sip))
+        if laser and robot.latest_scan is not None:
+            emit_line(laser_line(robot.latest_scan))
 
     with robot_session(conn) as robot:
+        if laser:
+            start_laser(robot)
         sip = first_sip(robot)
         if not watch:
-            emit_json(status_json(robot, sip)) if json_out else emit_line(sip_line(sip))
+            show(sip)
             return
         if stdout_is_terminal() and not json_out:
             from arosctl.ui.live import watch_live
@@ -52,7 +85,7 @@ def status(
         while count is None or printed < count:
             sip = robot.wait_for_sip(timeout=3.0, newer_than=seen)
             seen = robot.sip_count
-            emit_json(status_json(robot, sip)) if json_out else emit_line(sip_line(sip))
+            show(sip)
             printed += 1
 
 

@@ -6,7 +6,7 @@ from arosctl.cli.output import emit_json, emit_line, info
 from arosctl.errors import BadArgument
 
 
-def decode_words(words: list[str], model: str, json_out: bool, direction: str) -> None:
+def decode_words(words: list[str], model: str, json_out: bool, direction: str, *, simulator: bool = False) -> None:
     from arosctl.protocol.decode import decode_packet
     from arosctl.protocol.models import get_model
     from arosctl.protocol.packet import Junk, JunkReason, Packet, PacketParser, parse_hex
@@ -32,7 +32,7 @@ def decode_words(words: list[str], model: str, json_out: bool, direction: str) -
         if direction == "tx":
             from arosctl.protocol.command_view import describe_command
 
-            view = describe_command(event, handshake=False)
+            view = describe_command(event, handshake=False, simulator=simulator)
             emit_json(view.to_json()) if json_out else emit_line(view.line())
             continue
         decoded = decode_packet(event, robot)

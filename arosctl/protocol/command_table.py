@@ -6,7 +6,9 @@ AMRISim/MobileSim does with it. The encoder (`commands.py`), `send`, the shell's
 simulator and `sniff` all read this one table.
 
 Numbers 0, 1 and 2 are two commands each: SYNC0/1/2 during the handshake, PULSE/OPEN/CLOSE once
-connected (`lookup_number` takes the session phase into account).
+connected (`lookup_number` takes the session phase into account). Numbers 35–38 are ADSEL and
+the gripper's commands to firmware, but the old simulator laser commands to a simulator
+(`SIMULATOR_LASER`; `lookup_number(..., simulator=True)`).
 
 Ranges: signed arguments default to ±32767 (§4.2: −32768 is ARIA's wrap-around edge case and is
 refused); narrower ranges where the meaning defines them (ENABLE 0/1, BUMPSTALL 0–3, baud codes
@@ -314,6 +316,21 @@ COMMANDS: tuple[CommandSpec, ...] = (
     C(255, "MAINTENANCE", N, "enter maintenance (boot-stub) mode", "ARCOS 1.0", A, dangerous=True),
 )
 
+# PROTOCOL.md §6.1 (note under the table): when the robot reported serial SIM, the vendor library
+# starts its simulated laser with these, right after the handshake. Kept out of COMMANDS (and so
+# out of name lookup): by number they are ADSEL and the gripper's, and only the context decides.
+SIMULATOR_LASER: tuple[CommandSpec, ...] = (
+    C(35, "SIM_LASER_ENABLE", I, "old simulator laser: 2 start (0x61 packets), 1 start (0x60), 0 stop", "SRISim", Y,
+      range=(0, 2)),
+    C(36, "SIM_LASER_FOV_START", I, "old simulator laser: first reading angle from centre", "SRISim", Y,
+      range=(-180, 180), units="deg"),
+    C(37, "SIM_LASER_FOV_END", I, "old simulator laser: last reading angle from centre", "SRISim", Y,
+      range=(-180, 180), units="deg"),
+    C(38, "SIM_LASER_RES", I, "old simulator laser: angular increment", "SRISim", Y, range=(1, 32767),
+      units="0.01 deg"),
+)
+_SIMULATOR_BY_NUMBER = {c.number: c for c in SIMULATOR_LASER}
+
 _BY_NAME: dict[str, CommandSpec] = {}
 for _spec in COMMANDS:
     for _name in _spec.names:
@@ -335,8 +352,11 @@ def lookup_name(name: str) -> CommandSpec:
     return spec
 
 
-def lookup_number(number: int, *, handshake: bool = False) -> CommandSpec:
-    """The command for `number`; numbers 0–2 mean SYNC0–2 when `handshake` is true."""
+def lookup_number(number: int, *, handshake: bool = False, simulator: bool = False) -> CommandSpec:
+    """The command for `number`; numbers 0–2 mean SYNC0–2 when `handshake` is true, and 35–38 the
+    old laser commands when `simulator` is (the robot reported serial SIM)."""
+    if simulator and number in _SIMULATOR_BY_NUMBER:
+        return _SIMULATOR_BY_NUMBER[number]
     candidates = [c for c in COMMANDS if c.number == number]
     if not candidates:
         raise UnknownCommand(f"no command has number {number}")

@@ -464,3 +464,26 @@ def encode_siminfo(info: SimInfo) -> bytes:
         body += d.name.encode("latin-1") + b"\x00" + d.type.encode("latin-1") + b"\x00"
         body += struct.pack("<BI", d.number, d.status)
     return frame(bytes(body))
+
+
+def encode_sim_laser(x: int, y: int, th: int, total: int, first: int, ranges: tuple[int, ...]) -> bytes:
+    import struct
+
+    from arosctl.protocol.packet import frame
+
+    head = struct.pack("<hhhHHB", x, y, th, total, first, len(ranges))
+    return frame(b"\x60" + head + struct.pack(f"<{len(ranges)}H", *ranges))
+
+
+def encode_sim_laser_ext(total: int, first: int, ranges: tuple[int, ...], laser_index: int = 0,
+                         flags: int = 0, reflectance: int = 0) -> bytes:
+    import struct
+
+    from arosctl.protocol.packet import frame
+
+    body = bytearray(b"\x61")
+    body += struct.pack("<HHB", total, first, len(ranges))
+    for rng in ranges:
+        body += struct.pack("<HBH", rng, reflectance, 0)
+    body += bytes((laser_index, flags))
+    return frame(bytes(body))

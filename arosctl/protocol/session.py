@@ -29,14 +29,16 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from enum import Enum
 
-from arosctl.protocol.command_table import lookup
+from arosctl.protocol.command_table import lookup, lookup_number
+from arosctl.protocol.command_view import SIM_SERIAL
 from arosctl.protocol.commands import decode_argument, encode
 from arosctl.protocol.config_packet import Config
 from arosctl.protocol.decode import Decoded, decode_packet
+from arosctl.protocol.laser_scan import LaserScan, ScanAssembler
 from arosctl.protocol.models import DEFAULT_MODEL, RobotModel, get_model, model_for_subclass
 from arosctl.protocol.packet import Junk, Packet, PacketParser
 from arosctl.protocol.packet_types import CONFIG_TYPE, RESET, RESET_WITH_DATA, SIP_TYPES
-from arosctl.protocol.server_packets import Sync2
+from arosctl.protocol.server_packets import SimLaser, SimLaserExtended, Sync2
 from arosctl.protocol.sip import Sip
 
 SYNC0, SYNC1, SYNC2 = 0, 1, 2
@@ -102,6 +104,13 @@ class PacketReceived:
 
 
 @dataclass(frozen=True)
+class LaserScanReceived:
+    """A simulator's laser scan, complete (after the laser packets that carried it)."""
+
+    scan: LaserScan
+
+
+@dataclass(frozen=True)
 class JunkReceived:
     junk: Junk
 
@@ -132,7 +141,7 @@ class LinkLost:
 
 SessionEvent = (
     PhaseChanged | Identified | ConfigReceived | PacketReceived | JunkReceived | CommandSent | SessionWarning
-    | ConnectFailed | LinkLost
+    | ConnectFailed | LinkLost | LaserScanReceived
 )
 
 
@@ -157,6 +166,8 @@ class ClientSession:
         self.config: Config | None = None
         self.model: RobotModel = get_model(self.options.model or self.options.default_model)
         self.last_sip: Sip | None = None
+        self.laser = ScanAssembler()
+        self.last_scan: LaserScan | None = None
         self.motors_enabled_by_us = False
         self._out = bytearray()
         self._step = SYNC0
@@ -219,7 +230,15 @@ class ClientSession:
             value = decode_argument(lookup("ENABLE"), wire[4:-2])
             if value == 1:
                 self.motors_enabled_by_us = True
-        return [self._queue(wire, now, self._name_of(wire))]
+        name = self._name_of(wire)
+        if name.startswith(("SIM_LRF_SET_FOV", "SIM_LASER_FOV")):
+            self.laser.note_command(name, decode_argument(lookup_number(wire[3], simulator=True), wire[4:-2]))
+        return [self._queue(wire, now, name)]
+
+    @property
+    def is_simulator(self) -> bool:
+        """The robot reported serial `SIM` in its CONFIG, as the vendor library checks."""
+        return self.config is not None and self.config.serial == SIM_SERIAL
 
     def close(self, now: float) -> list[SessionEvent]:
         """The safe-close sequence: stop, disable motors if we enabled them, CLOSE."""
@@ -256,9 +275,7 @@ class ClientSession:
 
     def _name_of(self, wire: bytes) -> str:
         try:
-            from arosctl.protocol.command_table import lookup_number
-
-            return lookup_number(wire[3], handshake=self.phase is Phase.SYNCING).name
+            return lookup_number(wire[3], handshake=self.phase is Phase.SYNCING, simulator=self.is_simulator).name
         except Exception:
             return f"CMD{wire[3]}"
 
@@ -361,6 +378,11 @@ class ClientSession:
             events.append(ConfigReceived(decoded))
             if self.phase is Phase.OPENING:
                 events.append(self._set_phase(Phase.CONNECTED))
+        elif isinstance(decoded, (SimLaser, SimLaserExtended)):
+            scan = self.laser.feed(decoded)
+            if scan is not None:
+                self.last_scan = scan
+                events.append(LaserScanReceived(scan))
         return events
 
     def _tick_syncing(self, now: float) -> list[SessionEvent]:

@@ -25,6 +25,7 @@ from arosctl.links.base import Link, LinkClosed
 from arosctl.protocol import session as s
 from arosctl.protocol.commands import ArgValue, encode
 from arosctl.protocol.config_packet import Config
+from arosctl.protocol.laser_scan import LaserScan
 from arosctl.protocol.models import RobotModel
 from arosctl.protocol.odometry import Odometry, Pose
 from arosctl.protocol.packet import Packet
@@ -190,6 +191,30 @@ class Robot:
     @property
     def latest_sip(self) -> Sip | None:
         return self.session.last_sip
+
+    @property
+    def latest_scan(self) -> LaserScan | None:
+        """The last complete laser scan (a simulator's laser, once started), or None."""
+        return self.session.last_scan
+
+    @property
+    def is_simulator(self) -> bool:
+        return self.session.is_simulator
+
+    def wait_for_scan(self, timeout: float = 2.0) -> LaserScan:
+        """Block until a laser scan newer than the call arrives; `TimeoutError` if none does."""
+        deadline = self._clock() + timeout
+        with self._changed:
+            seen = self.session.laser.scans
+            while self.session.laser.scans == seen:
+                self._check_alive()
+                left = deadline - self._clock()
+                if left <= 0:
+                    raise TimeoutError("no laser scan in time")
+                self._changed.wait(min(left, 0.1))
+            scan = self.session.last_scan
+            assert scan is not None
+            return scan
 
     @property
     def pose(self) -> Pose | None:

@@ -13,6 +13,9 @@ What it does, compared with AMRISim (PROTOCOL.md §9):
   before it;
 * sonar fired one disc per array per sonar cycle in the POLLING sequence; a SIP carries only the
   readings taken since the previous SIP, in firing order;
+* a laser (`laser.py`) started by 35–38 or SIM_LRF_*: one complete scan per SIP cycle, after the
+  SIP. To a simulator 35–38 are the old laser commands, not ADSEL and the gripper's;
+* the robot is a body in its world: other robots of the same simulator bump into it and see it;
 * **the watchdog is enforced**: no command for WATCHDOG ms and the wheels stop (the set-points are
   kept; the next command lets motion resume, as the manuals describe);
 * RESET and MAINTENANCE reset the controller (a 0xFF packet, back to waiting for SYNC0) instead
@@ -44,14 +47,19 @@ from arosctl.protocol.sip import (
     SipRaw,
     encode_sip,
 )
+from arosctl.sim.laser import SimLaser, laser_mount
 from arosctl.sim.physics import STEP_S, DiffDrive, Limits, wrap_pi
-from arosctl.sim.world import World
+from arosctl.sim.world import Body, World
 
 SIP_CYCLE_S = 0.1
 WATCHDOG_S = 2.0
 SONAR_CYCLE_MS = 40
 SONAR_MIN_MM, SONAR_MAX_MM = 100.0, 5000.0
 TICKS_PER_MM = 66.0
+# Other robots are looked for within sonar range plus what two robots at full speed can close in
+# the time between two looks, so none is missed; between looks only these few are checked.
+NEIGHBOURS_EVERY_S = 0.25
+NEIGHBOUR_REACH_MM = SONAR_MAX_MM + 2 * 3000.0 * NEIGHBOURS_EVERY_S + 1000.0
 RESET_PACKET = frame(b"\xff")
 DEFAULT_NAME = "arosctl-sim"
 SERIAL = "SIM"  # ARIA recognises a simulator by this serial number
@@ -82,6 +90,11 @@ class SimFirmware:
         )
         self.drive = DiffDrive(limits, start[0], start[1], math.radians(start[2]))
         self.radius = max(model.width_mm, model.length_mm) / 2.0
+        self.drive.radius = self.radius
+        world.bodies.append(self.drive)
+        self._neighbours: list[Body] = []
+        self._neighbours_at = -math.inf
+        self.laser = SimLaser(laser_mount(model.subclass))
         self.log: list[str] = []
         self.on_exit: Callable[[int], None] | None = None
         self.said: list[bytes] = []
@@ -172,6 +185,7 @@ class SimFirmware:
         self.watchdog_s = WATCHDOG_S
         self._vel2 = False
         self.closed_by_client = False
+        self.laser.reset()
 
     def _default_sequences(self) -> list[list[int]]:
         arrays: list[list[int]] = [[], [], [], []]
@@ -192,7 +206,7 @@ class SimFirmware:
             self._on_sync(number)
             return
         try:
-            spec = lookup_number(number, handshake=False)
+            spec = lookup_number(number, handshake=False, simulator=True)
         except UnknownCommand:
             self.unknown_commands += 1
             self.log.append(f"ignored unknown command {number}")
@@ -233,7 +247,10 @@ class SimFirmware:
             self._watchdog_tripped = True
             self.log.append(f"watchdog: no command for {self.watchdog_s:.1f} s, wheels stopped")
         halted = not self.motors or self._watchdog_tripped
-        self.drive.step(dt, self.world, self.radius, halted=halted, estop=self._estop)
+        if self._t - self._neighbours_at >= NEIGHBOURS_EVERY_S and len(self.world.bodies) > 1:
+            self._neighbours = self.world.bodies_near(self.drive.x, self.drive.y, NEIGHBOUR_REACH_MM, self.drive)
+            self._neighbours_at = self._t
+        self.drive.step(dt, self.world, self.radius, halted=halted, estop=self._estop, bodies=self._neighbours)
         if self._estop and not self.drive.moving:
             self._estop = False
         used = 0.05 if self.motors else 0.01  # decivolts per minute
@@ -258,7 +275,8 @@ class SimFirmware:
         c, s = math.cos(d.th), math.sin(d.th)
         x = d.x + pose.x_mm * c - pose.y_mm * s
         y = d.y + pose.x_mm * s + pose.y_mm * c
-        found = self.world.sonar_range(x, y, d.th + math.radians(pose.heading_deg), SONAR_MAX_MM)
+        found = self.world.sonar_range(x, y, d.th + math.radians(pose.heading_deg), SONAR_MAX_MM,
+                                       ignore=d, bodies=self._neighbours)
         mm = SONAR_MAX_MM if found is None else found + self.rng.gauss(0.0, self.options.sonar_noise_mm)
         mm = max(SONAR_MIN_MM, min(SONAR_MAX_MM, mm))
         return round(mm / self.model.range_conv)
@@ -268,6 +286,8 @@ class SimFirmware:
             self._send(self._simstat())
         self._send(self._sip())
         self.sips_sent += 1
+        if self.laser.on:
+            self._send_scan()
         if self._encoder_stream:
             self._send(self._encoder())
         if self._io_stream:
@@ -320,6 +340,13 @@ class SimFirmware:
             temperature=TEMPERATURE_NONE, state_of_charge=0,
         )
         return encode_sip(raw)
+
+    def _send_scan(self) -> None:
+        d = self.drive
+        ranges = self.laser.scan(self.world, d.x, d.y, d.th, d)
+        odometry = (round(d.odo_x), round(d.odo_y), round(math.degrees(d.odo_th)))
+        for wire in self.laser.packets(ranges, odometry, d.moving):
+            self._send(wire)
 
     def _encoder(self) -> bytes:
         d = self.drive
@@ -519,6 +546,7 @@ class SimFirmware:
         if isinstance(arg, list) and len(arg) == 3:
             self.drive.x, self.drive.y = float(arg[0]), float(arg[1])
             self.drive.th = wrap_pi(math.radians(arg[2]))
+            self._neighbours_at = -math.inf  # somewhere else now: look for other robots again
             self.log.append(f"SIM_SET_POSE {arg[0]} {arg[1]} {arg[2]}")
 
     def h_sim_reset(self, spec: CommandSpec, arg: object, payload: bytes) -> None:
@@ -526,7 +554,24 @@ class SimFirmware:
         d.x, d.y, d.th = self.start_pose[0], self.start_pose[1], math.radians(self.start_pose[2])
         d.odo_x = d.odo_y = d.odo_th = 0.0
         d.stop()
+        self._neighbours_at = -math.inf
         self.log.append("SIM_RESET")
+
+    def h_lrf_enable(self, spec: CommandSpec, arg: object, payload: bytes) -> None:
+        if isinstance(arg, int):
+            self.log.append(self.laser.set_mode(arg))
+
+    def h_lrf_fov_start(self, spec: CommandSpec, arg: object, payload: bytes) -> None:
+        if isinstance(arg, int):
+            self.laser.set_fov_start(arg)
+
+    def h_lrf_fov_end(self, spec: CommandSpec, arg: object, payload: bytes) -> None:
+        if isinstance(arg, int):
+            self.laser.set_fov_end(arg)
+
+    def h_lrf_res(self, spec: CommandSpec, arg: object, payload: bytes) -> None:
+        if isinstance(arg, int):
+            self.laser.set_resolution(arg)  # hundredths of a degree, as AMRISim reads it (PROTOCOL.md DISAGREE 14)
 
     def h_sim_stat(self, spec: CommandSpec, arg: object, payload: bytes) -> None:
         self._simstat_stream = arg == 2
@@ -578,7 +623,11 @@ _HANDLERS: dict[str, Handler] = {
     "POLLING": SimFirmware.h_polling, "SONARCYCLE": SimFirmware.h_sonarcycle,
     "BUMPSTALL": SimFirmware.h_bumpstall, "SAY": SimFirmware.h_say, "DIGOUT": SimFirmware.h_digout,
     "BATTEST": SimFirmware.h_battest, "SIM_SET_POSE": SimFirmware.h_sim_set_pose,
-    "SIM_RESET": SimFirmware.h_sim_reset, "SIM_STAT": SimFirmware.h_sim_stat, "SIM_CTRL": SimFirmware.h_sim_ctrl,
+    "SIM_RESET": SimFirmware.h_sim_reset, "SIM_LRF_ENABLE": SimFirmware.h_lrf_enable,
+    "SIM_LRF_SET_FOV_START": SimFirmware.h_lrf_fov_start, "SIM_LRF_SET_FOV_END": SimFirmware.h_lrf_fov_end,
+    "SIM_LRF_SET_RES": SimFirmware.h_lrf_res, "SIM_LASER_ENABLE": SimFirmware.h_lrf_enable,
+    "SIM_LASER_FOV_START": SimFirmware.h_lrf_fov_start, "SIM_LASER_FOV_END": SimFirmware.h_lrf_fov_end,
+    "SIM_LASER_RES": SimFirmware.h_lrf_res, "SIM_STAT": SimFirmware.h_sim_stat, "SIM_CTRL": SimFirmware.h_sim_ctrl,
     "SIM_MESSAGE": SimFirmware.h_sim_message, "SIM_EXIT": SimFirmware.h_sim_exit,
     "RESET": SimFirmware.h_reset, "MAINTENANCE": SimFirmware.h_reset,
 }

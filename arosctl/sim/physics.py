@@ -5,15 +5,17 @@ distance) and rotation (RVEL/ROTATE, or HEAD/DHEAD/DCHEAD's heading). Each appro
 at the configured acceleration and deceleration (SETA/SETRA), never beyond the maximum velocity
 (SETV/SETRV); position modes brake so as to stop on the goal (v = √(2·a·d)). VEL2 sets both
 channels from the two wheel speeds. Motion is integrated in fixed steps and blocked by the world:
-a step that would touch a wall or map point is not taken, and the wheels report a stall.
+a step that would touch a wall or map point, or move into another robot (a `World` body), is
+not taken, and the wheels report a stall (with the bumpers on the side it was going).
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
-from arosctl.sim.world import World
+from arosctl.sim.world import Body, World
 
 STEP_S = 0.01
 HEADING_TOLERANCE = math.radians(0.5)
@@ -54,6 +56,7 @@ class DiffDrive:
         self.bump_rear = False
         self.travelled_left = 0.0  # wheel paths (mm) for the encoder packet
         self.travelled_right = 0.0
+        self.radius = 0.0  # the footprint, as a body other robots bump into (set by the firmware)
 
     # ---- commands -------------------------------------------------------------------------------
 
@@ -79,8 +82,10 @@ class DiffDrive:
 
     # ---- integration ----------------------------------------------------------------------------
 
-    def step(self, dt: float, world: World, radius: float, *, halted: bool, estop: bool) -> None:
-        """Advance `dt` seconds. `halted`: motors off or watchdog tripped (targets forced to 0)."""
+    def step(self, dt: float, world: World, radius: float, *, halted: bool, estop: bool,
+             bodies: Sequence[Body] | None = None) -> None:
+        """Advance `dt` seconds. `halted`: motors off or watchdog tripped (targets forced to 0).
+        `bodies`: the other robots that could be reached (default: all of the world's)."""
         lim = self.limits
         v_target, w_target = self._targets()
         if halted or estop:
@@ -99,7 +104,7 @@ class DiffDrive:
         ds = self.v * dt
         mid = self.th + dth / 2
         nx, ny = self.x + ds * math.cos(mid), self.y + ds * math.sin(mid)
-        if ds and world.collides(nx, ny, radius):
+        if ds and (world.collides(nx, ny, radius) or world.body_in_way(self.x, self.y, nx, ny, radius, self, bodies)):
             self.stalled = True
             self.bump_front, self.bump_rear = ds > 0, ds < 0
             self.v = 0.0

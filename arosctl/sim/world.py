@@ -10,20 +10,29 @@ A `.map` file (text)::
 
 Unknown header lines are tolerated; a malformed number in LINES or DATA is an error naming the
 line. Maps hold tens of thousands of points, so every primitive is filed in a uniform grid and
-queries (sonar cones, the robot's footprint) only visit the cells they cross.
+queries (sonar cones, laser rays, the robot's footprint) only visit the cells they cross. A ray
+walks the grid cell by cell (Amanatides & Woo) and stops at the first cell that holds a hit no
+farther than the cell's far side. For rays a map point is a disc of `POINT_RADIUS_MM`: maps put
+points on a 20 mm grid, and discs that wide leave no gap between diagonal neighbours.
+
+Bodies (the other robots of one simulator) move, so they are not in the grid: `bodies` lists
+them and every query also tests the few that are near.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Protocol
 
 from arosctl.errors import BadFile
 
 CELL_MM = 400.0
 SONAR_HALF_CONE = math.radians(15.0)
+POINT_RADIUS_MM = 15.0
+RAY_CELL_MM = 200.0  # rays: finer than the sonar's cells, so a cell holds fewer of a wall's points
 
 
 @dataclass(frozen=True, slots=True)
@@ -34,13 +43,27 @@ class Segment:
     y2: float
 
 
+class Body(Protocol):
+    """Something solid that moves: a robot's footprint, a disc at (x, y)."""
+
+    x: float
+    y: float
+    radius: float
+
+
+Cell = tuple[int, int]
+RayCell = tuple[list[tuple[float, float, float, float]], list[tuple[float, float]]]
+
+
 @dataclass
 class World:
     segments: list[Segment] = field(default_factory=list)
     points: list[tuple[float, float]] = field(default_factory=list)
     home: tuple[float, float, float] | None = None  # x mm, y mm, th deg
     name: str = "built-in room"
-    _grid: dict[tuple[int, int], tuple[list[int], list[int]]] = field(default_factory=dict, repr=False)
+    bodies: list[Body] = field(default_factory=list)
+    _grid: dict[Cell, tuple[list[int], list[int]]] = field(default_factory=dict, repr=False)
+    _ray_grid: dict[Cell, RayCell] | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
         self.build_index()
@@ -55,6 +78,24 @@ class World:
         for j, (x, y) in enumerate(self.points):
             grid.setdefault(_cell(x, y), ([], []))[1].append(j)
         self._grid = grid
+        self._ray_grid = None
+
+    def _build_ray_index(self) -> dict[Cell, RayCell]:
+        """Segments as (x1, y1, dx, dy) in every cell they cross, points in every cell their disc
+        touches: a ray walking the grid then meets each primitive in the cells where it hits it."""
+        grid: dict[Cell, RayCell] = {}
+        for s in self.segments:
+            item = (s.x1, s.y1, s.x2 - s.x1, s.y2 - s.y1)
+            for cell in _cells_crossed(s):
+                grid.setdefault(cell, ([], []))[0].append(item)
+        r = POINT_RADIUS_MM
+        for x, y in self.points:
+            (i0, j0), (i1, j1) = _ray_cell(x - r, y - r), _ray_cell(x + r, y + r)
+            for i in range(i0, i1 + 1):
+                for j in range(j0, j1 + 1):
+                    grid.setdefault((i, j), ([], []))[1].append((x, y))
+        self._ray_grid = grid
+        return grid
 
     def _items_near(self, cells: Iterable[tuple[int, int]]) -> tuple[set[int], set[int]]:
         segs: set[int] = set()
@@ -80,11 +121,63 @@ class World:
                 return True
         return any((px - x) ** 2 + (py - y) ** 2 <= r2 for px, py in (self.points[j] for j in pts))
 
+    def bodies_near(self, x: float, y: float, reach: float, me: object) -> list[Body]:
+        """The other bodies whose centres are within `reach` of (x, y) (a robot refreshes this
+        now and then, so its every step and ping need not visit every robot of the simulator)."""
+        r2 = reach * reach
+        return [b for b in self.bodies if b is not me and (b.x - x) ** 2 + (b.y - y) ** 2 <= r2]
+
+    def body_in_way(self, x: float, y: float, nx: float, ny: float, radius: float, me: object,
+                    bodies: Sequence[Body] | None = None) -> bool:
+        """Would moving a disc from (x, y) to (nx, ny) bring it into another body? Moving apart
+        from one it already overlaps is allowed, so robots placed too close can still escape."""
+        for b in self.bodies if bodies is None else bodies:
+            if b is me:
+                continue
+            reach = (b.radius + radius) ** 2
+            d2 = (b.x - nx) ** 2 + (b.y - ny) ** 2
+            if d2 < reach and d2 < (b.x - x) ** 2 + (b.y - y) ** 2:
+                return True
+        return False
+
+    def rays(self, x: float, y: float, headings: Sequence[float], max_range: float,
+             ignore: object = None) -> list[float | None]:
+        """Single rays from (x, y): the distance to the first wall, map point or body along each
+        heading (radians), or None when nothing is within `max_range`."""
+        grid = self._ray_grid if self._ray_grid is not None else self._build_ray_index()
+        near = [(b.x, b.y, b.radius) for b in self.bodies
+                if b is not ignore and math.hypot(b.x - x, b.y - y) - b.radius < max_range]
+        out: list[float | None] = []
+        for heading in headings:
+            c, s = math.cos(heading), math.sin(heading)
+            best = _ray_static(grid, x, y, c, s, max_range)
+            for bx, by, br in near:
+                wx, wy = bx - x, by - y
+                along = wx * c + wy * s
+                across = wx * s - wy * c
+                if along > 0 and abs(across) < br:
+                    t = max(0.0, along - math.sqrt(br * br - across * across))
+                    if t < best:
+                        best = t
+            out.append(best if best <= max_range else None)
+        return out
+
     def sonar_range(self, x: float, y: float, heading: float, max_range: float,
-                    half_cone: float = SONAR_HALF_CONE) -> float | None:
-        """Distance to the nearest wall or point inside the cone, or None if nothing within range."""
+                    half_cone: float = SONAR_HALF_CONE, ignore: object = None,
+                    bodies: Sequence[Body] | None = None) -> float | None:
+        """Distance to the nearest wall, point or body inside the cone, or None if nothing within range."""
         best = max_range
         found = False
+        for b in self.bodies if bodies is None else bodies:
+            if b is ignore:
+                continue
+            bx, by = b.x - x, b.y - y
+            centre = math.hypot(bx, by)
+            if centre - b.radius > best or centre <= b.radius:
+                continue
+            off = abs((math.atan2(by, bx) - heading + math.pi) % (2 * math.pi) - math.pi)
+            if off <= half_cone + math.asin(b.radius / centre):
+                best, found = centre - b.radius, True
         for cell_dist, cell in self._cone_cells(x, y, heading, max_range, half_cone):
             if cell_dist > best:
                 break
@@ -138,6 +231,101 @@ class World:
 
 def _cell(x: float, y: float) -> tuple[int, int]:
     return (math.floor(x / CELL_MM), math.floor(y / CELL_MM))
+
+
+def _ray_cell(x: float, y: float) -> Cell:
+    return (math.floor(x / RAY_CELL_MM), math.floor(y / RAY_CELL_MM))
+
+
+def _ray_static(grid: dict[Cell, RayCell], x: float, y: float, c: float, s: float, max_range: float) -> float:
+    """Distance along the unit direction (c, s) to the nearest filed primitive; > max_range if none.
+
+    The grid walk visits cells in the order the ray crosses them; a hit found in a cell is final
+    once it is no farther than that cell's far side (nothing in a later cell can be nearer)."""
+    inf = math.inf
+    gx, gy = x / RAY_CELL_MM, y / RAY_CELL_MM
+    ix, iy = math.floor(gx), math.floor(gy)
+    if c > 1e-12:
+        step_x, t_x, d_x = 1, (ix + 1 - gx) * RAY_CELL_MM / c, RAY_CELL_MM / c
+    elif c < -1e-12:
+        step_x, t_x, d_x = -1, (gx - ix) * RAY_CELL_MM / -c, RAY_CELL_MM / -c
+    else:
+        step_x, t_x, d_x = 0, inf, inf
+    if s > 1e-12:
+        step_y, t_y, d_y = 1, (iy + 1 - gy) * RAY_CELL_MM / s, RAY_CELL_MM / s
+    elif s < -1e-12:
+        step_y, t_y, d_y = -1, (gy - iy) * RAY_CELL_MM / -s, RAY_CELL_MM / -s
+    else:
+        step_y, t_y, d_y = 0, inf, inf
+    r, r2 = POINT_RADIUS_MM, POINT_RADIUS_MM * POINT_RADIUS_MM
+    best = inf
+    get = grid.get
+    while True:
+        t_exit = t_x if t_x < t_y else t_y
+        entry = get((ix, iy))
+        if entry is not None:
+            for x1, y1, dx, dy in entry[0]:
+                den = c * dy - s * dx
+                if -1e-12 < den < 1e-12:
+                    continue  # the ray runs along the wall's line: it grazes it, as a real beam does
+                wx, wy = x1 - x, y1 - y
+                t = (wx * dy - wy * dx) / den
+                if 0.0 <= t < best:
+                    u = (wx * s - wy * c) / den
+                    if 0.0 <= u <= 1.0:
+                        best = t
+            for px, py in entry[1]:
+                wx, wy = px - x, py - y
+                along = wx * c + wy * s
+                if along + r < 0.0 or along - r >= best:
+                    continue
+                across = wx * s - wy * c
+                if -r < across < r:
+                    t = along - math.sqrt(r2 - across * across)
+                    if t < best:
+                        best = t if t > 0.0 else 0.0
+        if best <= t_exit or t_exit > max_range:
+            return best
+        if t_x < t_y:
+            ix += step_x
+            t_x += d_x
+        else:
+            iy += step_y
+            t_y += d_y
+
+
+def _cells_crossed(s: Segment) -> set[Cell]:
+    """Every cell the segment passes through (a grid walk from one end to the other), also for
+    copies shifted half a millimetre to each side, so a wall lying on a cell border is filed on
+    both sides of it."""
+    dx, dy = s.x2 - s.x1, s.y2 - s.y1
+    length = math.hypot(dx, dy)
+    if length == 0:
+        return {_ray_cell(s.x1, s.y1)}
+    c, sn = dx / length, dy / length
+    cells: set[Cell] = set()
+    for off in (0.0, 0.5, -0.5):
+        x0, y0 = s.x1 - sn * off, s.y1 + c * off
+        gx, gy = x0 / RAY_CELL_MM, y0 / RAY_CELL_MM
+        ix, iy = math.floor(gx), math.floor(gy)
+        end = _ray_cell(x0 + dx, y0 + dy)
+        step_x = 1 if c > 0 else -1
+        step_y = 1 if sn > 0 else -1
+        t_x = ((ix + 1 - gx) if c > 0 else (gx - ix)) * RAY_CELL_MM / abs(c) if abs(c) > 1e-12 else math.inf
+        t_y = ((iy + 1 - gy) if sn > 0 else (gy - iy)) * RAY_CELL_MM / abs(sn) if abs(sn) > 1e-12 else math.inf
+        d_x = RAY_CELL_MM / abs(c) if abs(c) > 1e-12 else math.inf
+        d_y = RAY_CELL_MM / abs(sn) if abs(sn) > 1e-12 else math.inf
+        cells.add((ix, iy))
+        while (ix, iy) != end and min(t_x, t_y) <= length:
+            if t_x < t_y:
+                ix += step_x
+                t_x += d_x
+            else:
+                iy += step_y
+                t_y += d_y
+            cells.add((ix, iy))
+        cells.add(end)
+    return cells
 
 
 def _cells_of_segment(s: Segment) -> set[tuple[int, int]]:

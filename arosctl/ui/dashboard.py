@@ -2,7 +2,7 @@
 
 `Dashboard` listens to a `Robot`, keeps the latest values (and when each changed, so fresh
 changes can be highlighted, and how old each sonar reading is) and renders one of its views:
-all, position, sonar, bumpers, io, flags, config, log. The same object drives `status --watch`,
+all, position, sonar, laser, bumpers, io, flags, config, log. The same object drives `status --watch`,
 `sonar-poll` on a terminal and the shell's panel; the renderers never print themselves.
 """
 
@@ -19,10 +19,13 @@ from rich.table import Table
 from rich.text import Text
 
 from arosctl.protocol import session as s
+from arosctl.protocol.laser_scan import LaserScan
+from arosctl.protocol.packet_types import SIM_LASER, SIM_LASER_EXT
 from arosctl.protocol.sip import Sip
 
-VIEWS = ("all", "position", "sonar", "bumpers", "io", "flags", "config", "log")
+VIEWS = ("all", "position", "sonar", "laser", "bumpers", "io", "flags", "config", "log")
 HIGHLIGHT_S = 0.6
+LASER_TYPES = frozenset((SIM_LASER, SIM_LASER_EXT))
 
 
 class Dashboard:
@@ -33,6 +36,8 @@ class Dashboard:
         self.sip: Sip | None = None
         self.sip_at = 0.0
         self.sonar: dict[int, tuple[int, float]] = {}
+        self.scan: LaserScan | None = robot.latest_scan
+        self.scan_at = 0.0
         self.changed: dict[str, float] = {}
         self.log: deque[str] = deque(maxlen=200)
         self.teleop_line = ""
@@ -46,10 +51,13 @@ class Dashboard:
 
     def on_event(self, ev: Any) -> None:
         e = ev.event
-        if isinstance(e, s.PacketReceived):
+        if isinstance(e, s.LaserScanReceived):
+            with self._lock:
+                self.scan, self.scan_at = e.scan, self.clock()
+        elif isinstance(e, s.PacketReceived):
             if isinstance(e.decoded, Sip):
                 self._take(e.decoded)
-            else:
+            elif e.packet.type not in LASER_TYPES:  # six a cycle: the laser view shows them
                 from arosctl.render import packet_line
 
                 self._log(f"rx {packet_line(e.decoded)}")
@@ -57,7 +65,8 @@ class Dashboard:
             from arosctl.protocol.command_view import describe_command
             from arosctl.protocol.packet import Packet
 
-            self._log(f"tx {describe_command(Packet(e.wire), handshake=False).line()}")
+            view = describe_command(Packet(e.wire), handshake=False, simulator=self.robot.is_simulator)
+            self._log(f"tx {view.line()}")
         elif isinstance(e, (s.SessionWarning, s.LinkLost)):
             self._log(f"!! {getattr(e, 'message', None) or getattr(e, 'reason', '')}")
 
@@ -98,6 +107,8 @@ class Dashboard:
                 parts.append(self._sonar_compact())
             elif view in ("all", "sonar"):
                 parts.append(self._sonar(width, full=view == "sonar"))
+            if view == "laser" or (view == "all" and self.scan is not None):
+                parts.append(self._laser(full=view == "laser"))
             if view == "io":
                 parts.append(self._io())
             if view == "config":
@@ -195,6 +206,26 @@ class Dashboard:
             style = "bold red" if closest and closest[0] == i else ""
             out.append(f"{i}:{'-' if rng is None else rng} ", style=style)
         return out
+
+    def _laser(self, full: bool) -> RenderableType:
+        scan = self.scan
+        if scan is None:
+            return Text("(no laser scan: a simulator's laser starts with 'send SIM_LRF_ENABLE 2')")
+        if not full:
+            from arosctl.render import laser_line
+
+            return Text(laser_line(scan))
+        sectors = scan.sectors()
+        nearest = min((x for x in sectors if x.min_mm is not None), key=lambda x: x.min_mm or 0, default=None)
+        t = Table(box=None, padding=(0, 1), show_header=True, header_style="bold",
+                  title=f"laser: {len(scan.ranges_mm)} readings, {self.clock() - self.scan_at:.1f} s old")
+        for col in ("sector °", "nearest mm", "at °"):
+            t.add_column(col, justify="right")
+        for x in reversed(sectors):  # left of the robot first, as on a map seen from above
+            style = "bold red" if x is nearest else ""
+            t.add_row(f"{x.from_deg:+.0f}…{x.to_deg:+.0f}", Text("-" if x.min_mm is None else str(x.min_mm), style=style),
+                      "-" if x.bearing_deg is None else f"{x.bearing_deg:+.0f}")
+        return t
 
     def _io(self) -> Text:
         sip = self.sip

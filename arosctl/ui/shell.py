@@ -130,7 +130,7 @@ class Shell:
         if rest:
             return _run_unshared([rest[0], "--help"])
         print("shell words: connect [PORT], disconnect, teleop [--ros] [--latched], view "
-              "all|position|sonar|bumpers|io|flags|config|log, get FIELD, wait SECONDS, help [COMMAND], exit")
+              "all|position|sonar|laser|bumpers|io|flags|config|log, get FIELD, wait SECONDS, help [COMMAND], exit")
         print("commands:    " + " ".join(cli_command_names()))
         print("keys:        Tab completes, Ctrl-R searches history, Ctrl-C stops the robot (twice: exit), Ctrl-D exits")
         return ExitStatus.OK
