@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import sys
 import traceback
 
@@ -9,12 +10,13 @@ from arosctl import errors
 from arosctl.cli.exitcodes import ExitStatus
 
 EXIT_FOR: tuple[tuple[type[BaseException], ExitStatus], ...] = (
-    (errors.BadArgument, ExitStatus.USAGE),
-    (errors.CannotOpen, ExitStatus.CANNOT_OPEN),
+    (errors.UsageError, ExitStatus.USAGE),
+    (errors.PortError, ExitStatus.CANNOT_OPEN),
     (errors.NoSync, ExitStatus.NO_SYNC),
     (errors.LinkLost, ExitStatus.LINK_LOST),
     (errors.RobotRefused, ExitStatus.ROBOT_REFUSED),
     (errors.BadFile, ExitStatus.BAD_FILE),
+    (errors.MotionIncomplete, ExitStatus.MOTION_INCOMPLETE),
     (errors.Interrupted, ExitStatus.INTERRUPTED),
     (errors.ArosError, ExitStatus.ERROR),
 )
@@ -33,8 +35,24 @@ def report(exc: BaseException, *, debug: bool = False) -> ExitStatus:
     if debug:
         traceback.print_exception(exc, file=sys.stderr)
     message = str(exc) or type(exc).__name__
-    print(f"arosctl: error: {message}", file=sys.stderr)
+    print(f"arosctl: {getattr(exc, 'report_as', 'error')}: {message}", file=sys.stderr)
     hint = getattr(exc, "hint", None)
     if hint:
         print(f"  hint: {hint}", file=sys.stderr)
     return status
+
+
+def stdout_closed() -> ExitStatus:
+    """The reader of stdout left (`arosctl … | head -1`): normal in a pipeline, so no message.
+
+    Whatever is still buffered can never be delivered; stdout is pointed at /dev/null so that
+    nothing else (the interpreter's flush at exit included) trips over the closed pipe again.
+    The robot was already stopped and its session closed by the `with` blocks unwound on the way
+    here."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+    except (OSError, ValueError, AttributeError):
+        pass
+    return ExitStatus.PIPE_CLOSED
