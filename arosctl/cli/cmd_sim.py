@@ -25,11 +25,14 @@ def sim(
     model: Annotated[str, typer.Option("--model", "-m", help="Robot model to simulate.",
                                        autocompletion=model_names)] = "p3dx-sh",
     map_file: Annotated[str | None, typer.Option("--map", help="A MobileSim/Mapper3 .map file.")] = None,
-    start: Annotated[str | None, typer.Option("--start", help="Start pose X,Y,TH (mm, mm, deg); "
-                                              "default: the map's RobotHome, else the origin.")] = None,
-    seed: Annotated[int | None, typer.Option("--seed", help="Seed for sensor noise (repeatable runs).")] = None,
+    start: Annotated[str | None, typer.Option("--start", help="Start pose X,Y,TH (mm, mm, deg), outside (2 m left "
+                                              "of the map) or random; default: the map's RobotHome, else its Dock, "
+                                              "else the origin.")] = None,
+    seed: Annotated[int | None, typer.Option("--seed", help="Seed for sensor noise and --start random "
+                                             "(repeatable runs).")] = None,
     speed: Annotated[float, typer.Option("--speed", min=0.01, help="Simulation speed (2 = twice real time).")] = 1.0,
-    name: Annotated[str | None, typer.Option("--name", help="Robot name reported in SYNC2 and CONFIG.")] = None,
+    name: Annotated[str | None, typer.Option("--name", help="Robot name reported in SYNC2 and CONFIG ({n}: the "
+                                             "robot's number; several robots: NAME-1, NAME-2, …).")] = None,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="Log nothing but errors.")] = False,
 ) -> None:
     """Simulate robots that behave like the real firmware (the watchdog included)."""
@@ -40,7 +43,7 @@ def sim(
     from arosctl.sim.server import SimClock, SimServer
 
     get_model(model)
-    spec = SimSpec(model=model, map_file=map_file, start=parse_start(start), seed=seed, name=name)
+    spec = SimSpec(model=model, map_file=map_file, start=parse_start(start), seed=seed, name=name, robots=robots)
     if link and not pty:
         raise BadArgument("--link goes with --pty")
     if not pty:  # every robot's address is checked before the first is served

@@ -1,38 +1,107 @@
-"""Build a simulated robot from the user's choices (model, map, start pose, seed)."""
+"""Build a simulated robot from the user's choices (model, map, start pose, seed, name).
+
+Where a robot starts, as the vendor's simulator chooses (AMRISim's `--start`):
+
+* `X,Y,TH` (mm, mm, degrees): there, whatever the map says;
+* nothing: the map's first `RobotHome` cairn, else its first `Dock`, else (0, 0, 0); the heading
+  is taken in degrees as the map writes it (AMRISim reads it as radians somewhere, and ends up
+  facing elsewhere: not copied);
+* `outside`: 2 m beyond the map's left edge, level with its top;
+* `random`: a free place inside the map's bounds, heading too, drawn from `--seed`.
+
+Robot k (from 0) of `--robots N` starts 1000·k mm to the left of the first (random: each its
+own free place); with more than one robot each gets its own name: `NAME-k` (from 1), or `--name`
+with `{n}` where the number goes.
+"""
 
 from __future__ import annotations
 
+import math
+import random
 from dataclasses import dataclass
 
-from arosctl.maps import parse_pose
+from arosctl.errors import BadArgument
 from arosctl.protocol.models import get_model
 from arosctl.sim.firmware import SimFirmware, SimOptions
 from arosctl.sim.world import World, builtin_world, load_map
+
+Pose = tuple[float, float, float]
+START_MODES = ("outside", "random")
+OUTSIDE_MM = 2000.0
+RANDOM_TRIES = 2000
 
 
 @dataclass
 class SimSpec:
     model: str = "p3dx-sh"
     map_file: str | None = None
-    start: tuple[float, float, float] | None = None
+    start: Pose | str | None = None  # a pose, "outside" or "random"
     seed: int | None = None
     name: str | None = None
+    robots: int = 1
 
 
-def parse_start(text: str | None) -> tuple[float, float, float] | None:
-    return parse_pose(text)
+def parse_start(text: str | None) -> Pose | str | None:
+    """`X,Y,TH`, `outside` or `random`; anything else is a `BadArgument`."""
+    if text is None or not text.strip():
+        return None
+    word = text.strip().lower()
+    if word in START_MODES:
+        return word
+    hint = "use X,Y,TH (mm, mm, degrees, e.g. 1000,500,90), outside or random"
+    parts = text.replace(";", ",").split(",")
+    try:
+        values = [float(p) for p in parts]
+    except ValueError:
+        raise BadArgument(f"bad start pose {text!r}", hint) from None
+    if len(values) != 3 or not all(math.isfinite(v) for v in values):
+        raise BadArgument(f"bad start pose {text!r}: it needs three numbers, X,Y,TH", hint)
+    return (values[0], values[1], values[2])
 
 
 def load_world(map_file: str | None) -> World:
     return load_map(map_file) if map_file else builtin_world()
 
 
+def robot_name(spec: SimSpec, index: int) -> str:
+    base = spec.name or SimOptions.name
+    if "{n}" in base:
+        return base.replace("{n}", str(index + 1))
+    return f"{base}-{index + 1}" if spec.robots > 1 else base
+
+
+def start_pose(spec: SimSpec, world: World, index: int, radius: float) -> Pose:
+    if spec.start == "random":
+        rng = random.Random(None if spec.seed is None else f"start {spec.seed} {index}")
+        return random_free_pose(world, rng, radius)
+    if spec.start == "outside":
+        x0, _y0, _x1, y1 = world.bounds
+        base: Pose = (x0 - OUTSIDE_MM, y1, 0.0)
+    elif isinstance(spec.start, tuple):
+        base = spec.start
+    else:
+        base = world.home or (0.0, 0.0, 0.0)
+    return (base[0], base[1] + 1000.0 * index, base[2])  # further robots of `--robots N`: side by side
+
+
+def random_free_pose(world: World, rng: random.Random, radius: float) -> Pose:
+    """A place in the map's bounds where the robot touches no wall, point or other robot."""
+    x0, y0, x1, y1 = world.bounds
+    if x1 - x0 < 2 * radius or y1 - y0 < 2 * radius:
+        x0, y0, x1, y1 = x0 - 5000, y0 - 5000, x1 + 5000, y1 + 5000  # an empty or tiny map
+    for _ in range(RANDOM_TRIES):
+        x, y = rng.uniform(x0 + radius, x1 - radius), rng.uniform(y0 + radius, y1 - radius)
+        if not world.collides(x, y, radius) and all(math.hypot(b.x - x, b.y - y) >= b.radius + radius
+                                                    for b in world.bodies):
+            return (round(x), round(y), float(rng.randrange(-179, 181)))
+    raise BadArgument("--start random: found no free place in the map", "give --start X,Y,TH")
+
+
 def make_robot(spec: SimSpec, now: float, world: World | None = None, index: int = 0) -> SimFirmware:
     model = get_model(spec.model)
     world = world if world is not None else load_world(spec.map_file)
-    start = spec.start or world.home or (0.0, 0.0, 0.0)
-    if index:  # further robots of `--robots N` start side by side
-        start = (start[0], start[1] + 1000.0 * index, start[2])
+    radius = max(model.width_mm, model.length_mm) / 2.0
+    start = start_pose(spec, world, index, radius)
     seed = None if spec.seed is None else spec.seed + index
-    options = SimOptions(name=spec.name or SimOptions.name)
+    options = SimOptions(name=robot_name(spec, index))
     return SimFirmware(model, world, start=start, now=now, seed=seed, options=options)

@@ -50,7 +50,7 @@ RayCell = tuple[list[tuple[float, float, float, float]], list[tuple[float, float
 class World:
     segments: list[Segment] = field(default_factory=list)
     points: list[tuple[float, float]] = field(default_factory=list)
-    home: tuple[float, float, float] | None = None  # x mm, y mm, th deg
+    home: tuple[float, float, float] | None = None  # where the map starts a robot (x mm, y mm, th deg)
     name: str = "built-in room"
     bodies: list[Body] = field(default_factory=list)
     _grid: dict[Cell, tuple[list[int], list[int]]] = field(default_factory=dict, repr=False)
@@ -386,4 +386,4 @@ def parse_map(lines: list[str], name: str = "<map>") -> World:
 
 
 def _world(m: maps.MapFile) -> World:
-    return World([Segment(*ln) for ln in m.lines], m.points, m.home, m.name)
+    return World([Segment(*ln) for ln in m.lines], m.points, m.start, m.name)  # RobotHome, else Dock

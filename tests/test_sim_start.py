@@ -1,0 +1,129 @@
+"""Where a simulated robot starts: the map's RobotHome, else its Dock, else the origin; outside;
+random (seeded); and the names robots of one simulator report."""
+
+from __future__ import annotations
+
+import subprocess
+
+import pytest
+
+from arosctl.errors import BadArgument
+from arosctl.sim.factory import SimSpec, make_robot, parse_start
+from arosctl.sim.world import parse_map
+from conftest import MAPS, arosctl_exe
+
+WALLS = """LINES
+-4000 -3000 6000 -3000
+6000 -3000 6000 5000
+6000 5000 -4000 5000
+-4000 5000 -4000 -3000
+0 1000 2000 1000
+DATA
+3000 3000
+"""
+HOME_AND_DOCK = """2D-Map
+Cairn: Goal 100 100 0 "" ICON "elsewhere"
+Cairn: Dock -2822 -2937 -91.9 "" ICON "Dock"
+Cairn: RobotHome 1500 -500 45 "" ICON "Home"
+Cairn: RobotHome 9 9 9 "" ICON "second home"
+""" + WALLS
+DOCK_ONLY = """2D-Map
+Cairn: Dock -2822 -2937 -91.9 "" ICON "Dock"
+Cairn: Dock 1 1 1 "" ICON "second dock"
+""" + WALLS
+NEITHER = "2D-Map\nCairn: Goal 100 100 0 \"\" ICON \"g\"\n" + WALLS
+
+
+def robot_on(text: str, start: str | None = None, seed: int | None = None, index: int = 0, world=None):
+    world = world or parse_map(text.splitlines(), "test.map")
+    spec = SimSpec(start=parse_start(start), seed=seed, robots=index + 1)
+    return make_robot(spec, now=0.0, world=world, index=index), world
+
+
+def test_a_robothome_comes_first():
+    fw, _ = robot_on(HOME_AND_DOCK)
+    assert fw.pose == pytest.approx((1500, -500, 45))
+
+
+def test_without_robothome_the_first_dock_heading_in_degrees():
+    fw, _ = robot_on(DOCK_ONLY)
+    assert fw.pose == pytest.approx((-2822, -2937, -91.9))  # degrees as written, not read as radians
+
+
+def test_with_neither_the_origin():
+    fw, _ = robot_on(NEITHER)
+    assert fw.pose == pytest.approx((0, 0, 0))
+
+
+def test_an_explicit_pose_wins_over_the_map():
+    fw, _ = robot_on(HOME_AND_DOCK, "10,20,30")
+    assert fw.pose == pytest.approx((10, 20, 30))
+
+
+def test_outside_is_two_metres_beyond_the_left_edge_at_the_top():
+    fw, world = robot_on(HOME_AND_DOCK, "outside")
+    x0, _y0, _x1, y1 = world.bounds
+    assert (x0, y1) == (-4000, 5000)
+    assert fw.pose == pytest.approx((-6000, 5000, 0))
+    assert not world.collides(fw.pose[0], fw.pose[1], fw.radius)
+
+
+def test_random_is_free_inside_the_map_and_follows_the_seed():
+    poses = []
+    for seed in (1, 1, 2):
+        fw, world = robot_on(NEITHER, "random", seed=seed)
+        x, y, _th = fw.pose
+        x0, y0, x1, y1 = world.bounds
+        assert x0 < x < x1 and y0 < y < y1 and not world.collides(x, y, fw.radius)
+        poses.append(fw.pose)
+    assert poses[0] == poses[1] != poses[2]
+
+
+def test_random_robots_of_one_simulator_do_not_overlap():
+    world = parse_map(NEITHER.splitlines(), "test.map")
+    robots = [robot_on(NEITHER, "random", seed=5, index=k, world=world)[0] for k in range(6)]
+    for i, a in enumerate(robots):
+        for b in robots[i + 1:]:
+            assert ((a.pose[0] - b.pose[0]) ** 2 + (a.pose[1] - b.pose[1]) ** 2) ** 0.5 >= a.radius + b.radius
+
+
+@pytest.mark.parametrize("text", ["1,2", "1,2,3,4", "north", "1,x,3", "nan,0,0"])
+def test_anything_else_is_refused(text):
+    with pytest.raises(BadArgument) as err:
+        parse_start(text)
+    assert "X,Y,TH" in (err.value.hint or "") and "outside" in (err.value.hint or "")
+
+
+def test_sim_start_with_two_numbers_is_a_usage_error():
+    r = subprocess.run([*arosctl_exe(), "sim", "--start", "1,2", "--listen", "127.0.0.1:0"], capture_output=True,
+                       text=True, timeout=30)
+    assert r.returncode == 2 and "bad start pose '1,2'" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_sim_url_takes_the_start_modes():
+    from arosctl.links.protocol_sim import _build
+
+    fw, _speed = _build("sim://?start=outside")
+    assert fw.pose == pytest.approx((-7000, 5000, 0))  # the built-in room spans ±5 m
+    fw, _speed = _build("sim://p3at-sh?start=random&seed=4")
+    again, _speed = _build("sim://p3at-sh?start=random&seed=4")
+    assert fw.pose == again.pose and fw.pose != (0.0, 0.0, 0.0)
+
+
+def test_robots_of_one_simulator_have_distinct_names():
+    world = parse_map(NEITHER.splitlines(), "test.map")
+    names = [make_robot(SimSpec(robots=3), 0.0, world, k).options.name for k in range(3)]
+    assert names == ["arosctl-sim-1", "arosctl-sim-2", "arosctl-sim-3"]
+    named = [make_robot(SimSpec(robots=2, name="bot{n}x"), 0.0, world, k).options.name for k in range(2)]
+    assert named == ["bot1x", "bot2x"]
+    assert make_robot(SimSpec(), 0.0, world).options.name == "arosctl-sim"
+
+
+@pytest.mark.skipif(not MAPS.is_dir(), reason="../shared/maps is not beside this checkout (third-party maps "
+                    "are not committed)")
+def test_amroffice_starts_at_its_dock():
+    from arosctl.sim.world import load_map
+
+    world = load_map(MAPS / "AMROffice.map")
+    fw = make_robot(SimSpec(), 0.0, world)
+    assert fw.pose == pytest.approx((-2822, -2937, -91.9))
