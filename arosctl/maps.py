@@ -106,6 +106,15 @@ def _cairn(out: MapFile, line: str, name: str, number: int) -> None:
         out.dock = pose
 
 
+def builtin_room() -> MapFile:
+    """The simulator's map when none is given: a 10 m × 10 m room around the origin with two boxes."""
+    lines = [(-5000.0, -5000.0, 5000.0, -5000.0), (5000.0, -5000.0, 5000.0, 5000.0),
+             (5000.0, 5000.0, -5000.0, 5000.0), (-5000.0, 5000.0, -5000.0, -5000.0)]
+    for (x0, y0, x1, y1) in ((2500.0, 2000.0, 3500.0, 3000.0), (-3500.0, -3000.0, -2500.0, -2000.0)):
+        lines += [(x0, y0, x1, y0), (x1, y0, x1, y1), (x1, y1, x0, y1), (x0, y1, x0, y0)]
+    return MapFile(lines, [], (0.0, 0.0, 0.0), None, "built-in room")
+
+
 def parse_pose(text: str | None) -> Pose | None:
     """`X,Y[,TH]` (mm, mm, degrees) as the command line gives it; None for nothing given."""
     if text is None or not text.strip():

@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
-SHARED = ROOT.parent / "shared"
+SHARED = Path(os.environ.get("AROSCTL_SHARED") or ROOT.parent / "shared")  # beside the checkout
 LOCAL = ROOT / "tests" / "data"
 
 

@@ -35,12 +35,15 @@ class ScriptedRobot:
     transport: str = "tcp"  # or "pty"
     mute: bool = False
     start_open: bool = False  # a robot left open by an earlier client: SIPs before any SYNC
+    world: object = None  # a sim World (default: the built-in room)
+    start: tuple[float, float, float] = (0.0, 0.0, 0.0)
     received: list[Seen] = field(default_factory=list)
     sent: list[Seen] = field(default_factory=list)
     raw_sent: bytearray = field(default_factory=bytearray)
 
     def __post_init__(self) -> None:
-        self.firmware = SimFirmware(get_model(self.model), builtin_world(), now=0.0, seed=1)
+        self.firmware = SimFirmware(get_model(self.model), self.world or builtin_world(), start=self.start, now=0.0,
+                                    seed=1)
         self._t0 = time.monotonic()
         self._cond = threading.Condition()
         self._stop = threading.Event()

@@ -12,7 +12,8 @@ from arosctl.cli.output import stdin_is_terminal
 
 
 @app.command(epilog="Examples: arosctl shell --port sim://   |   arosctl shell --cmd 'drive --enable --turn 90; "
-             "status'   |   echo 'status --json' | arosctl shell --port sim://")
+             "status'   |   echo 'status --json' | arosctl shell --port sim://   |   "
+             "arosctl shell --map lab.map --start 1000,1500,0 --cmd 'view map 5m'")
 @connection_options
 def shell(
     conn: Connection,
@@ -26,17 +27,25 @@ def shell(
     ros: Annotated[bool, typer.Option("--ros", help="Teleop: ROS keyboard layout (u i o / j k l / m , .).")] = False,
     offline: Annotated[bool, typer.Option("--offline", help="Start without connecting (use 'connect' later).")]
     = False,
+    map_file: Annotated[str | None, typer.Option("--map", help="A .map file to draw under the map view ('view map').")]
+    = None,
+    start: Annotated[str | None, typer.Option("--start", help="With --map: the robot's pose on the map at connect, "
+                                              "X,Y,TH (mm, mm, degrees; default the map's RobotHome or Dock).")] = None,
 ) -> None:
     """An interactive shell: every command, a live dashboard, and keyboard teleop."""
     import sys
 
+    from arosctl.maps import load_map, parse_pose
     from arosctl.runtime.signals import terminate_on_signals
     from arosctl.ui.shell import Shell
+
+    start_pose = parse_pose(start)
+    walls = load_map(map_file) if map_file is not None else None  # a bad map fails now, not at the first draw
 
     interactive = stdin_is_terminal() and sys.stdout.isatty()  # piped: no prompt session, no escape codes
     sh = Shell(conn, max_vel=max_vel if max_vel is not None else conn.limits.get("max_vel"),
                max_rvel=max_rvel if max_rvel is not None else conn.limits.get("max_rvel"),
-               deadman_s=deadman, latched=latched, ros=ros)
+               deadman_s=deadman, latched=latched, ros=ros, walls=walls, start=start_pose)
     sh.interactive = interactive
     initial = [c.strip() for c in (cmd or "").split(";") if c.strip()]
     code = 0

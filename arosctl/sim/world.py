@@ -181,11 +181,7 @@ def _segment_in_cone(s: Segment, x: float, y: float, heading: float, half: float
 
 def builtin_world() -> World:
     """A 10 m × 10 m room around the origin with two boxes, so no map file is needed."""
-    segs = [Segment(-5000, -5000, 5000, -5000), Segment(5000, -5000, 5000, 5000),
-            Segment(5000, 5000, -5000, 5000), Segment(-5000, 5000, -5000, -5000)]
-    for (x0, y0, x1, y1) in ((2500, 2000, 3500, 3000), (-3500, -3000, -2500, -2000)):
-        segs += [Segment(x0, y0, x1, y0), Segment(x1, y0, x1, y1), Segment(x1, y1, x0, y1), Segment(x0, y1, x0, y0)]
-    return World(segs, [], (0.0, 0.0, 0.0), "built-in room")
+    return _world(maps.builtin_room())
 
 
 def load_map(path: str | Path) -> World:

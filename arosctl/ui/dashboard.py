@@ -2,7 +2,8 @@
 
 `Dashboard` listens to a `Robot`, keeps the latest values (and when each changed, so fresh
 changes can be highlighted, and how old each sonar reading is) and renders one of its views:
-all, position, sonar, bumpers, io, flags, config, log. The same object drives `status --watch`,
+all, position, sonar, bumpers, io, flags, config, log, and map when a `MapView` is attached
+(`board.map`, see `mapview.py`). The same object drives `status --watch`,
 `sonar-poll` on a terminal and the shell's panel; the renderers never print themselves.
 """
 
@@ -21,7 +22,7 @@ from rich.text import Text
 from arosctl.protocol import session as s
 from arosctl.protocol.sip import Sip
 
-VIEWS = ("all", "position", "sonar", "bumpers", "io", "flags", "config", "log")
+VIEWS = ("all", "position", "sonar", "bumpers", "io", "flags", "config", "log", "map")
 HIGHLIGHT_S = 0.6
 
 
@@ -36,6 +37,8 @@ class Dashboard:
         self.changed: dict[str, float] = {}
         self.log: deque[str] = deque(maxlen=200)
         self.teleop_line = ""
+        self.map: Any = None  # a MapView, drawn by the map view
+        self.view_chosen = False  # the user picked a view (teleop then keeps it)
         self._lock = threading.Lock()
         self._remove = robot.add_listener(self.on_event)
         if robot.latest_sip is not None:
@@ -104,7 +107,18 @@ class Dashboard:
                 parts.append(self._config())
             if view == "log":
                 parts.append(Text("\n".join(list(self.log)[-15:]) or "(no packets yet)"))
+        if view == "map":
+            parts.append(self._map(width, height, parts))
         return Group(*parts)
+
+    def _map(self, width: int, height: int | None, above: list[RenderableType]) -> RenderableType:
+        """The map in the rows the lines above leave, less two: the prompt's line and one spare (a screen
+        filled to its last line scrolls, and the next redraw starts one line off)."""
+        if self.map is None:
+            return Text("(no map view)")
+        used = sum(_lines(p, width) for p in above)
+        rendered: RenderableType = self.map.render(width, (height or 24) - used - 2)
+        return rendered
 
     def _hl(self, key: str, text: str) -> Text:
         fresh = self.clock() - self.changed.get(key, -1e9) < HIGHLIGHT_S
@@ -216,3 +230,13 @@ class Dashboard:
         for (k1, v1), right in zip(items[:half], [*items[half:], ("", "")], strict=False):
             t.add_row(k1, str(v1), right[0], str(right[1]))
         return t
+
+
+def _lines(part: RenderableType, width: int) -> int:
+    """How many terminal lines `part` takes at `width` columns (rich wraps at word boundaries)."""
+    import io
+
+    from rich.console import Console
+
+    console = Console(file=io.StringIO(), width=max(20, width), force_terminal=True, legacy_windows=False)
+    return len(console.render_lines(part, console.options, pad=False))

@@ -35,7 +35,8 @@ def history_path() -> Path:
 
 class Shell:
     def __init__(self, conn: Any, *, max_vel: float | None = None, max_rvel: float | None = None,
-                 deadman_s: float = 0.6, latched: bool = False, ros: bool = False) -> None:
+                 deadman_s: float = 0.6, latched: bool = False, ros: bool = False, walls: Any = None,
+                 start: tuple[float, float, float] | None = None) -> None:
         self.conn = conn
         self.robot: Any = None
         self.board: Any = None
@@ -43,6 +44,7 @@ class Shell:
         self.teleop_options: dict[str, Any] = dict(max_vel=max_vel, max_rvel=max_rvel, deadman_s=deadman_s,
                                                    latched=latched, ros=ros)
         self.interactive = False
+        self.walls, self.start = walls, start  # for the map view
 
     # ---- session --------------------------------------------------------------------------------
 
@@ -58,13 +60,17 @@ class Shell:
         self.conn.say(f"arosctl: connected to {ident.name!r} ({ident.subclass}) on {self.robot.link.description}")
         if self.interactive:
             from arosctl.ui.dashboard import Dashboard
+            from arosctl.ui.mapview import for_session
 
             self.board = Dashboard(self.robot)
+            self.board.map = for_session(self.robot, self.walls, self.start)
 
     def disconnect(self) -> None:
         """The safe close: stop, disable motors we enabled, CLOSE."""
         if self.board is not None:
             self.board.close()
+            if self.board.map is not None:
+                self.board.map.close()
             self.board = None
         if self.robot is not None:
             robot, self.robot = self.robot, None
@@ -130,7 +136,7 @@ class Shell:
         if rest:
             return _run_unshared([rest[0], "--help"])
         print("shell words: connect [PORT], disconnect, teleop [--ros] [--latched], view "
-              "all|position|sonar|bumpers|io|flags|config|log, get FIELD, wait SECONDS, help [COMMAND], exit")
+              "all|position|sonar|bumpers|io|flags|config|log|map [5m], get FIELD, wait SECONDS, help [COMMAND], exit")
         print("commands:    " + " ".join(cli_command_names()))
         print("keys:        Tab completes, Ctrl-R searches history, Ctrl-C stops the robot (twice: exit), Ctrl-D exits")
         return ExitStatus.OK
@@ -138,11 +144,23 @@ class Shell:
     def set_view(self, rest: list[str]) -> int:
         from arosctl.ui.dashboard import VIEWS
 
-        if not rest or rest[0] not in VIEWS:
-            print(f"arosctl: error: usage: view {'|'.join(VIEWS)}", file=sys.stderr)
+        if not rest or rest[0] not in VIEWS or len(rest) > (2 if rest[0] == "map" else 1):
+            print(f"arosctl: error: usage: view {'|'.join(VIEWS)} (map takes a span, e.g. 'view map 5m')",
+                  file=sys.stderr)
             return ExitStatus.USAGE
+        if len(rest) == 2:
+            from arosctl.ui.mapview import parse_span
+
+            try:
+                span = parse_span(rest[1])
+            except ValueError:
+                print(f"arosctl: error: bad map span {rest[1]!r} (e.g. 5m, 500cm, 20)", file=sys.stderr)
+                return ExitStatus.USAGE
+            if self.board is not None and self.board.map is not None:
+                self.board.map.set_span(span)
         if self.board is not None:
             self.board.view = rest[0]
+            self.board.view_chosen = True
         return ExitStatus.OK
 
     def get(self, rest: list[str]) -> int:

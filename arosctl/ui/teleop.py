@@ -4,8 +4,9 @@ Two layouts. Arrows (default): ↑/↓ add or take a step of speed (below zero i
 step of turn rate. ROS keyboard teleop (`--ros` or `L` to switch): u i o / j k l / m , . set
 forward/turn directly, k stops, q/z scale the speeds. In both: Space always stops, e enables
 the motors, E disables them, Esc leaves teleop (stopped), ? shows the keys; the dashboard views
-are on 1–8, and in the arrow layout also on the vendor demo's letters (s sonar, p position,
-b bumpers, i I/O, o config, f flags, r packet log, a all).
+are on 1–9, and in the arrow layout also on the vendor demo's letters (s sonar, p position,
+b bumpers, i I/O, o config, f flags, r packet log, a all, m map); + and - zoom the map. The map
+is the view teleop starts in when there is a map or sonar to show (unless a view was chosen).
 
 Terminals send no key-release, so unless `latched` the robot is stopped when no drive key has
 arrived for `deadman_s` (default 0.6 s: longer than the keyboard's auto-repeat delay, so holding
@@ -22,15 +23,16 @@ from arosctl.ui.dashboard import VIEWS
 
 DEADMAN_S = 0.6
 VIEW_KEYS = {"s": "sonar", "p": "position", "b": "bumpers", "i": "io", "o": "config", "f": "flags", "r": "log",
-             "a": "all"}
+             "a": "all", "m": "map"}
 DIGIT_VIEWS = {str(n + 1): v for n, v in enumerate(("all", "position", "sonar", "bumpers", "io", "flags", "config",
-                                                     "log"))}
+                                                     "log", "map"))}
+ZOOM_KEYS = {"+": 1, "=": 1, "-": -1}
 ROS_KEYS = {"u": (1, 1), "i": (1, 0), "o": (1, -1), "j": (0, 1), "k": (0, 0), "l": (0, -1), "m": (-1, -1),
             ",": (-1, 0), ".": (-1, 1)}
 HELP = ("arrows: ↑/↓ speed ±, ←/→ turn ±   Space: stop   e/E: motors on/off   L: ROS layout   "
-        "views: 1-8 (s p b i o f r a)   Esc: leave")
+        "views: 1-9 (s p b i o f r a m)  +/-: zoom   Esc: leave")
 HELP_ROS = ("ROS: u i o / j k l / m , .  k: stop   q/z: speeds ±10%   Space: stop   e/E: motors   L: arrows   "
-            "views: 1-8   Esc: leave")
+            "views: 1-9 (9 map)  +/-: zoom   Esc: leave")
 
 
 @dataclass
@@ -185,6 +187,8 @@ def run_teleop(robot: Any, board: Any, controller: TeleopController, *, input: A
 
     def handle(name: str) -> None:
         controller.key(name, time.monotonic())
+        if name in ZOOM_KEYS and board.map is not None:
+            board.map.zoom(ZOOM_KEYS[name])
         if controller.view:
             board.view = controller.view
         if controller.leave:
@@ -193,7 +197,7 @@ def run_teleop(robot: Any, board: Any, controller: TeleopController, *, input: A
     for key_name, key in (("up", Keys.Up), ("down", Keys.Down), ("left", Keys.Left), ("right", Keys.Right),
                           ("space", " "), ("escape", Keys.Escape)):
         kb.add(key)(lambda _e, n=key_name: handle(n))
-    for ch in dict.fromkeys("eE?L12345678spbiofraujklm,.qz"):
+    for ch in dict.fromkeys("eE?L123456789spbiofraujklm,.qz+=-"):
         kb.add(ch)(lambda _e, c=ch: handle(c))
 
     @kb.add("c-c")
@@ -224,9 +228,14 @@ def run_teleop(robot: Any, board: Any, controller: TeleopController, *, input: A
     def start() -> None:
         app.create_background_task(deadman())
 
+    before = board.view
+    if not board.view_chosen and board.map is not None and board.map.useful:
+        board.view = "map"
     try:
         app.run(pre_run=start)
     finally:
+        if not board.view_chosen and controller.view is None:
+            board.view = before
         board.teleop_line = ""
         if robot.lost is None:
             controller.stop()

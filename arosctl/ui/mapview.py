@@ -1,0 +1,332 @@
+"""The map view: a top-down braille map centred on the robot, drawn for rich.
+
+`MapView` listens to a `Robot` and keeps, in world coordinates (mm, y up):
+
+* the path so far (a point whenever the robot has moved a little);
+* the sonar returns, each placed at its transducer's pose from the model table, fresh ones bright,
+  older ones dimmer, dropped after `SONAR_KEEP_S`;
+* the latest laser scan, when the robot sends simulator laser packets (`take_scan` is the hook);
+* optionally a map's walls and points, drawn dim underneath.
+
+World coordinates are the odometry's unless a map is given: then the first SIP's pose is taken to
+be the start pose (`--start`, else the map's RobotHome or Dock), as a simulator starting the robot
+there does. `render(width, height)` fits whatever size it gets: one title line with the span, a
+scale bar and the pose, then the map; the zoom is the span across the view's width.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from collections import deque
+from collections.abc import Callable
+from typing import Any
+
+from rich.text import Text
+
+from arosctl.maps import MapFile, Pose
+from arosctl.protocol import session as s
+from arosctl.protocol.server_packets import SimLaser, SimLaserExtended
+from arosctl.protocol.sip import Sip
+from arosctl.ui.braille import Canvas
+
+NO_ECHO_MM = 5000  # a Pioneer sonar reports its maximum range when nothing answered
+SONAR_FRESH_S = 2.0
+SONAR_KEEP_S = 20.0
+SONAR_MAX_POINTS = 4000
+LASER_KEEP_S = 2.0
+PATH_STEP_MM = 20.0
+PATH_MAX_POINTS = 20000
+DEFAULT_SPAN_M = 8.0
+MIN_SPAN_M, MAX_SPAN_M = 1.0, 500.0
+ZOOM_FACTOR = 1.5
+BUCKET_MM = 1000.0  # map points filed by metre square, so a frame visits only the visible ones
+
+# Layers, lowest first: a cell shows the colour of the highest layer among its dots.
+WALL, PATH, SONAR_OLD, SONAR, LASER, ROBOT = 1, 2, 3, 4, 5, 6
+STYLES = {WALL: "bright_black", PATH: "green", SONAR_OLD: "yellow", SONAR: "bright_yellow", LASER: "bright_red",
+          ROBOT: "bold bright_cyan"}
+NICE_LENGTHS_M = (0.1, 0.2, 0.5, 1, 2, 5, 10, 20, 50, 100, 200)
+
+
+class Frame:
+    """Odometry → world: the rigid motion that puts the first odometry pose on the start pose."""
+
+    def __init__(self, start: Pose | None) -> None:
+        self.start = start
+        self._set = start is None
+        self._c, self._s, self._tx, self._ty, self._dth = 1.0, 0.0, 0.0, 0.0, 0.0
+
+    def anchor(self, x: float, y: float, th_deg: float) -> None:
+        if self._set or self.start is None:
+            return
+        sx, sy, sth = self.start
+        self._dth = sth - th_deg
+        a = math.radians(self._dth)
+        self._c, self._s = math.cos(a), math.sin(a)
+        self._tx = sx - (self._c * x - self._s * y)
+        self._ty = sy - (self._s * x + self._c * y)
+        self._set = True
+
+    def pose(self, x: float, y: float, th_deg: float) -> tuple[float, float, float]:
+        self.anchor(x, y, th_deg)
+        return (self._c * x - self._s * y + self._tx, self._s * x + self._c * y + self._ty,
+                math.radians(th_deg + self._dth))
+
+
+class MapView:
+    def __init__(self, robot: Any = None, *, walls: MapFile | None = None, start: Pose | None = None,
+                 clock: Callable[[], float] = time.monotonic, span_m: float = DEFAULT_SPAN_M) -> None:
+        self.robot = robot
+        self.walls = walls
+        self.frame = Frame((start or (walls.start if walls else None) or (0.0, 0.0, 0.0)) if walls else start)
+        self.clock = clock
+        self.span_m = span_m
+        self.pose: tuple[float, float, float] | None = None  # world x mm, y mm, heading rad
+        self.path: list[tuple[float, float]] = []
+        self.sonar: deque[tuple[float, float, float]] = deque(maxlen=SONAR_MAX_POINTS)  # x, y, time
+        self.scan: list[tuple[float, float]] = []
+        self.scan_at = -1e9
+        self.laser_mount: Pose = (0.0, 0.0, 0.0)  # the laser on the robot (x forward, y left; mm, degrees)
+        self.laser_fov_deg = (-90.0, 90.0)
+        self._laser_parts: dict[int, int] = {}
+        self._buckets = _bucket_points(walls.points) if walls else {}
+        self._lock = threading.Lock()
+        self._remove: Callable[[], None] | None = None
+        if robot is not None:
+            self._remove = robot.add_listener(self.on_event)
+            if robot.latest_sip is not None:
+                self.take_sip(robot.latest_sip)
+
+    def close(self) -> None:
+        if self._remove is not None:
+            self._remove()
+            self._remove = None
+
+    @property
+    def useful(self) -> bool:
+        """Is there anything to see beyond the robot itself (a map, sonar, a laser)?"""
+        return bool(self.walls) or bool(self.robot is not None and self.robot.model.sonar_num) or bool(self.scan)
+
+    # ---- zoom --------------------------------------------------------------------------------
+
+    def zoom(self, steps: int) -> None:
+        """Positive steps zoom in (a smaller span), negative out."""
+        self.set_span(self.span_m / ZOOM_FACTOR ** steps)
+
+    def set_span(self, metres: float) -> None:
+        self.span_m = max(MIN_SPAN_M, min(MAX_SPAN_M, metres))
+
+    # ---- input -------------------------------------------------------------------------------
+
+    def on_event(self, ev: Any) -> None:
+        e = ev.event
+        if isinstance(e, s.PacketReceived):
+            if isinstance(e.decoded, Sip):
+                self.take_sip(e.decoded)
+            elif isinstance(e.decoded, SimLaserExtended):
+                self._take_laser_part(e.decoded.total_readings, e.decoded.first_index,
+                                      [r.range for r in e.decoded.readings])
+            elif isinstance(e.decoded, SimLaser):
+                self._take_laser_part(e.decoded.total_readings, e.decoded.first_index, list(e.decoded.ranges))
+
+    def take_sip(self, sip: Sip) -> None:
+        odo = self.robot.pose if self.robot is not None else None
+        x, y = (odo.x_mm, odo.y_mm) if odo is not None else (float(sip.x_mm), float(sip.y_mm))
+        th = odo.th_deg if odo is not None else sip.th_deg
+        now = self.clock()
+        with self._lock:
+            wx, wy, wth = self.frame.pose(x, y, th)
+            self.pose = (wx, wy, wth)
+            if not self.path or math.hypot(wx - self.path[-1][0], wy - self.path[-1][1]) >= PATH_STEP_MM:
+                self.path.append((wx, wy))
+                if len(self.path) > PATH_MAX_POINTS:
+                    self.path = self.path[::2]
+            model = self.robot.model if self.robot is not None else None
+            if model is None:
+                return
+            c, sn = math.cos(wth), math.sin(wth)
+            for index, rng in sip.sonar:
+                pose = model.sonar_pose(index)
+                if pose is None or not pose.is_transducer or rng <= 0 or rng >= NO_ECHO_MM:
+                    continue
+                h = math.radians(pose.heading_deg)
+                rx, ry = pose.x_mm + rng * math.cos(h), pose.y_mm + rng * math.sin(h)
+                self.sonar.append((wx + c * rx - sn * ry, wy + sn * rx + c * ry, now))
+
+    def take_scan(self, ranges_mm: list[int], start_deg: float, step_deg: float) -> None:
+        """A laser scan: reading k at `start_deg + k·step_deg` from the laser's mount, in mm (0 = none)."""
+        with self._lock:
+            if self.pose is None:
+                return
+            wx, wy, wth = self.pose
+            mx, my, mth = self.laser_mount
+            c, sn = math.cos(wth), math.sin(wth)
+            lx, ly = wx + c * mx - sn * my, wy + sn * mx + c * my
+            points = []
+            for k, r in enumerate(ranges_mm):
+                if r <= 0:
+                    continue
+                a = wth + math.radians(mth + start_deg + k * step_deg)
+                points.append((lx + r * math.cos(a), ly + r * math.sin(a)))
+            self.scan, self.scan_at = points, self.clock()
+
+    def _take_laser_part(self, total: int, first: int, ranges: list[int]) -> None:
+        """Simulator scans come in packets of up to 32 readings; draw a scan once it is whole."""
+        for k, r in enumerate(ranges):
+            self._laser_parts[first + k] = r
+        if total and first + len(ranges) >= total:
+            parts, self._laser_parts = self._laser_parts, {}
+            lo, hi = self.laser_fov_deg
+            self.take_scan([parts.get(k, 0) for k in range(total)], lo, (hi - lo) / max(1, total - 1))
+
+    # ---- drawing -----------------------------------------------------------------------------
+
+    def render(self, width: int, height: int) -> Text:
+        """The title line and as many map rows as fit in `height` lines of `width` columns."""
+        columns = max(1, width - 1)  # never the terminal's last column: some terminals wrap there
+        rows = height - 1
+        mm_per_dot = self.span_m * 1000.0 / (2 * columns)
+        now = self.clock()
+        with self._lock:
+            title = self._title(columns, mm_per_dot)
+            if rows < 2 or columns < 8:
+                return title
+            canvas = Canvas(columns, rows)
+            if self.pose is not None:
+                self._draw(canvas, mm_per_dot, now)
+        out = title
+        for r in range(canvas.rows):
+            out.append("\n")
+            for text, layer in canvas.runs(r):
+                out.append(text, style=STYLES.get(layer))
+        return out
+
+    def _title(self, columns: int, mm_per_dot: float) -> Text:
+        span = f"{self.span_m:.3g} m across"
+        length, cells = scale_bar(mm_per_dot * 2)
+        bar = f"{_metres(length)} ├{'─' * max(0, cells - 2)}┤"
+        parts = [f"map {span}", bar]
+        if self.pose is not None:
+            x, y, th = self.pose
+            parts.append(f"({x / 1000:.2f}, {y / 1000:.2f}) m {math.degrees(th):.0f}°")
+        parts.append(f"sonar {len(self.sonar)}")
+        if self.walls is not None:
+            parts.append(self.walls.name.rsplit("/", 1)[-1])
+        text = ""
+        for p in parts:  # what does not fit is left off, most important first
+            candidate = f"{text}  {p}" if text else p
+            if len(candidate) > columns:
+                break
+            text = candidate
+        out = Text()
+        out.append(text or "map"[:columns], style="bold")
+        return out
+
+    def _draw(self, canvas: Canvas, mpd: float, now: float) -> None:
+        assert self.pose is not None
+        cx, cy, th = self.pose
+        ox, oy = canvas.width / 2, canvas.height / 2
+        half_w, half_h = ox * mpd, oy * mpd
+
+        def to_dot(x: float, y: float) -> tuple[float, float]:
+            return ox + (x - cx) / mpd, oy - (y - cy) / mpd
+
+        if self.walls is not None:
+            for x1, y1, x2, y2 in self.walls.lines:
+                if max(x1, x2) < cx - half_w or min(x1, x2) > cx + half_w or \
+                        max(y1, y2) < cy - half_h or min(y1, y2) > cy + half_h:
+                    continue
+                a, b = to_dot(x1, y1)
+                c, d = to_dot(x2, y2)
+                canvas.line(a, b, c, d, WALL)
+            for bx in range(math.floor((cx - half_w) / BUCKET_MM), math.floor((cx + half_w) / BUCKET_MM) + 1):
+                for by in range(math.floor((cy - half_h) / BUCKET_MM), math.floor((cy + half_h) / BUCKET_MM) + 1):
+                    for x, y in self._buckets.get((bx, by), ()):
+                        px, py = to_dot(x, y)
+                        canvas.dot(math.floor(px), math.floor(py), WALL)
+        last: tuple[float, float] | None = None
+        for x, y in self.path:
+            p = to_dot(x, y)
+            if last is not None:
+                canvas.line(last[0], last[1], p[0], p[1], PATH)
+            last = p
+        while self.sonar and now - self.sonar[0][2] > SONAR_KEEP_S:
+            self.sonar.popleft()
+        for x, y, t in self.sonar:
+            px, py = to_dot(x, y)
+            canvas.dot(math.floor(px), math.floor(py), SONAR if now - t <= SONAR_FRESH_S else SONAR_OLD)
+        if now - self.scan_at <= LASER_KEEP_S:
+            for x, y in self.scan:
+                px, py = to_dot(x, y)
+                canvas.dot(math.floor(px), math.floor(py), LASER)
+        self._draw_robot(canvas, to_dot, cx, cy, th)
+
+    def _draw_robot(self, canvas: Canvas, to_dot: Callable[[float, float], tuple[float, float]], cx: float,
+                    cy: float, th: float) -> None:
+        model = self.robot.model if self.robot is not None else None
+        half_l = (model.length_mm if model else 450.0) / 2
+        half_w = (model.width_mm if model else 380.0) / 2
+        c, sn = math.cos(th), math.sin(th)
+
+        def at(fx: float, fy: float) -> tuple[float, float]:
+            return to_dot(cx + c * fx - sn * fy, cy + sn * fx + c * fy)
+
+        corners = [at(half_l, half_w), at(-half_l, half_w), at(-half_l, -half_w), at(half_l, -half_w)]
+        for (a, b), (p, q) in zip(corners, corners[1:] + corners[:1], strict=True):
+            canvas.line(a, b, p, q, ROBOT)
+        (x0, y0), (x1, y1) = at(0.0, 0.0), at(half_l * 1.6, 0.0)
+        canvas.line(x0, y0, x1, y1, ROBOT)
+
+
+def scale_bar(mm_per_cell: float, target_cells: int = 8) -> tuple[float, int]:
+    """A round length (m) whose bar is near `target_cells` cells long, and that length in cells."""
+    best = NICE_LENGTHS_M[0]
+    for length in NICE_LENGTHS_M:
+        if length * 1000.0 / mm_per_cell <= target_cells * 1.5:
+            best = length
+    return best, max(2, round(best * 1000.0 / mm_per_cell))
+
+
+def _metres(length: float) -> str:
+    return f"{length:g} m" if length >= 1 else f"{length * 100:g} cm"
+
+
+def _bucket_points(points: list[tuple[float, float]]) -> dict[tuple[int, int], list[tuple[float, float]]]:
+    out: dict[tuple[int, int], list[tuple[float, float]]] = {}
+    for x, y in points:
+        out.setdefault((math.floor(x / BUCKET_MM), math.floor(y / BUCKET_MM)), []).append((x, y))
+    return out
+
+
+def parse_span(text: str) -> float:
+    """`5m`, `5`, `500mm`, `50cm` → metres; ValueError for anything else."""
+    t = text.strip().lower()
+    for suffix, scale in (("mm", 0.001), ("cm", 0.01), ("m", 1.0), ("", 1.0)):
+        if t.endswith(suffix):
+            number = t[: len(t) - len(suffix)] if suffix else t
+            value = float(number) * scale
+            if not math.isfinite(value) or value <= 0:
+                raise ValueError(text)
+            return value
+    raise ValueError(text)  # pragma: no cover - the empty suffix always matches
+
+
+def for_session(robot: Any, walls: MapFile | None = None, start: Pose | None = None) -> MapView:
+    """The map view for a session: the `walls` given, or those the in-process simulator uses.
+
+    A `sim://` robot's map is the URL's `map=` (else the simulator's built-in room) and it starts at
+    the URL's `start=` (else the map's RobotHome or Dock), so the view shows the simulated world.
+    """
+    from arosctl.maps import builtin_room, load_map, parse_pose
+
+    if walls is None:
+        url = str(getattr(robot.link, "description", ""))
+        if url.startswith("sim://"):
+            import urllib.parse
+
+            query = dict(urllib.parse.parse_qsl(urllib.parse.urlsplit(url).query))
+            walls = load_map(query["map"]) if query.get("map") else builtin_room()
+            start = start or parse_pose(query.get("start"))
+    return MapView(robot, walls=walls, start=start)
