@@ -99,6 +99,24 @@ def test_sonar_returns_land_on_the_wall_in_world_coordinates(corridor_robot):
         view.close()
 
 
+def test_a_simulated_laser_scan_is_drawn_on_the_walls(corridor_robot):
+    robot = corridor_robot
+    view = MapView(robot)
+    try:
+        robot.wait_for_sip(timeout=2)
+        robot.send("SIM_LRF_ENABLE", 2)
+        robot.wait_for_scan(timeout=5)
+        robot.wait_for_scan(timeout=5)
+        assert len(view.scan) > 100
+        # Every return is on a wall of the corridor (y = -1000 or 3000, or its far ends).
+        for x, y in view.scan:
+            assert min(abs(y + 1000), abs(y - 3000), abs(x - 8000), abs(x + 3000)) < 60, (x, y)
+        text = view.render(80, 20)
+        assert any(span.style == "bright_red" for span in text.spans)
+    finally:
+        view.close()
+
+
 def test_the_map_fits_small_and_large_terminals(corridor_robot):
     robot = corridor_robot
     view = MapView(robot, walls=None)

@@ -6,11 +6,12 @@ from typing import Annotated
 
 import typer
 
-from arosctl.cli.main import app
+from arosctl.cli.main import app, standalone
 from arosctl.cli.options import Connection, connection_options
 from arosctl.cli.output import stdin_is_terminal
 
 
+@standalone
 @app.command(epilog="Examples: arosctl shell --port sim://   |   arosctl shell --cmd 'drive --enable --turn 90; "
              "status'   |   echo 'status --json' | arosctl shell --port sim://   |   "
              "arosctl shell --map lab.map --start 1000,1500,0 --cmd 'view map 5m'")
@@ -35,9 +36,9 @@ def shell(
     """An interactive shell: every command, a live dashboard, and keyboard teleop."""
     import sys
 
+    from arosctl.cli.shell import Shell
     from arosctl.maps import load_map, parse_pose
     from arosctl.runtime.signals import terminate_on_signals
-    from arosctl.ui.shell import Shell
 
     start_pose = parse_pose(start)
     walls = load_map(map_file) if map_file is not None else None  # a bad map fails now, not at the first draw

@@ -16,3 +16,4 @@ class ExitStatus(IntEnum):
     BAD_FILE = 7  # a capture, map or config file could not be read
     MOTION_INCOMPLETE = 8  # the motion did not complete (stall, bumper, timeout); the robot was stopped
     INTERRUPTED = 130  # Ctrl-C, SIGTERM, SIGHUP
+    PIPE_CLOSED = 141  # stdout's reader left early (`| head -1`), as SIGPIPE ends coreutils: 128 + 13

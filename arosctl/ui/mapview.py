@@ -5,7 +5,7 @@
 * the path so far (a point whenever the robot has moved a little);
 * the sonar returns, each placed at its transducer's pose from the model table, fresh ones bright,
   older ones dimmer, dropped after `SONAR_KEEP_S`;
-* the latest laser scan, when the robot sends simulator laser packets (`take_scan` is the hook);
+* the latest laser scan, when a simulator's laser is on (the session's `LaserScanReceived`);
 * optionally a map's walls and points, drawn dim underneath.
 
 World coordinates are the odometry's unless a map is given: then the first SIP's pose is taken to
@@ -27,7 +27,7 @@ from rich.text import Text
 
 from arosctl.maps import MapFile, Pose
 from arosctl.protocol import session as s
-from arosctl.protocol.server_packets import SimLaser, SimLaserExtended
+from arosctl.protocol.laser_scan import LASER_MAX_MM
 from arosctl.protocol.sip import Sip
 from arosctl.ui.braille import Canvas
 
@@ -89,8 +89,6 @@ class MapView:
         self.scan: list[tuple[float, float]] = []
         self.scan_at = -1e9
         self.laser_mount: Pose = (0.0, 0.0, 0.0)  # the laser on the robot (x forward, y left; mm, degrees)
-        self.laser_fov_deg = (-90.0, 90.0)
-        self._laser_parts: dict[int, int] = {}
         self._buckets = _bucket_points(walls.points) if walls else {}
         self._lock = threading.Lock()
         self._remove: Callable[[], None] | None = None
@@ -125,11 +123,9 @@ class MapView:
         if isinstance(e, s.PacketReceived):
             if isinstance(e.decoded, Sip):
                 self.take_sip(e.decoded)
-            elif isinstance(e.decoded, SimLaserExtended):
-                self._take_laser_part(e.decoded.total_readings, e.decoded.first_index,
-                                      [r.range for r in e.decoded.readings])
-            elif isinstance(e.decoded, SimLaser):
-                self._take_laser_part(e.decoded.total_readings, e.decoded.first_index, list(e.decoded.ranges))
+        elif isinstance(e, s.LaserScanReceived):
+            self.take_scan([r if r < LASER_MAX_MM else 0 for r in e.scan.ranges_mm], e.scan.start_deg,
+                           e.scan.step_deg)
 
     def take_sip(self, sip: Sip) -> None:
         odo = self.robot.pose if self.robot is not None else None
@@ -171,15 +167,6 @@ class MapView:
                 a = wth + math.radians(mth + start_deg + k * step_deg)
                 points.append((lx + r * math.cos(a), ly + r * math.sin(a)))
             self.scan, self.scan_at = points, self.clock()
-
-    def _take_laser_part(self, total: int, first: int, ranges: list[int]) -> None:
-        """Simulator scans come in packets of up to 32 readings; draw a scan once it is whole."""
-        for k, r in enumerate(ranges):
-            self._laser_parts[first + k] = r
-        if total and first + len(ranges) >= total:
-            parts, self._laser_parts = self._laser_parts, {}
-            lo, hi = self.laser_fov_deg
-            self.take_scan([parts.get(k, 0) for k in range(total)], lo, (hi - lo) / max(1, total - 1))
 
     # ---- drawing -----------------------------------------------------------------------------
 
