@@ -6,18 +6,19 @@ with `name`, `number` and `arg`) and its text line. Names follow the session's c
 (`protocol.command_view.CommandNamer`). The robot model for SIPs comes from the SYNC2 reply seen,
 unless one is forced. It also keeps the end-of-run summary.
 
-Also here: readers for pyserial `spy://` hexdump logs and raw binary dumps.
+`TrafficPrinter` is what `sniff` and `replay` show: it applies the filters (names, direction,
+count, junk), records every event to a capture, and hands each shown record to the output.
+The files it reads are in `arosctl.io`.
 """
 
 from __future__ import annotations
 
-import re
 from collections import Counter
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-from arosctl.capture import CaptureEvent, Record
+from arosctl.io.records import CaptureEvent
 from arosctl.protocol.command_view import CommandNamer
 from arosctl.protocol.decode import decode_packet
 from arosctl.protocol.models import RobotModel, get_model, model_for_subclass
@@ -113,40 +114,38 @@ class SniffDecoder:
         return SniffRecord(ev.t, "rx", name, obj, packet_line(decoded), packet.wire)
 
 
-# ---- other input formats -----------------------------------------------------------------------
+class TrafficPrinter:
+    """Shows decoded traffic: applies the filters, hands each shown record to the output, and
+    records every event (shown or not) to a capture."""
 
-_SPY = re.compile(r"^(?P<t>\d+\.\d+)\s+(?P<dir>TX|RX)\s+(?P<off>[0-9A-Fa-f]{4})  (?P<rest>.*)$")
+    def __init__(self, decoder: SniffDecoder, *, emit_json: Callable[[Any], None], emit_line: Callable[[str], None],
+                 wanted: set[str] | None = None, direction: str | None = None, count: int | None = None,
+                 raw: bool = False, json_out: bool = False, junk: bool = True, capture: Any = None) -> None:
+        self.decoder, self.wanted, self.direction = decoder, wanted or set(), direction
+        self.count, self.raw, self.json_out, self.junk, self.capture = count, raw, json_out, junk, capture
+        self.emit_json, self.emit_line = emit_json, emit_line
+        self.shown = 0
+        self.t0: float | None = None
 
+    @property
+    def done(self) -> bool:
+        return self.count is not None and self.shown >= self.count
 
-def read_spy_log(lines: Iterable[str]) -> Iterator[Record]:
-    """pyserial `spy://` hexdump lines → records (`000000.002 TX   0000  FA FB 03 …  ascii`)."""
-    for number, line in enumerate(lines, 1):
-        m = _SPY.match(line.rstrip("\n"))
-        if not m:
-            continue
-        rest = m.group("rest")
-        data = _spy_row(rest)
-        if data:
-            yield Record(float(m.group("t")), m.group("dir").lower(), data, number)
-
-
-def _spy_row(rest: str) -> bytes:
-    # A row of n bytes is n × "XX ", one more space after the 8th, a space, then n ascii characters.
-    for n in range(16, 0, -1):
-        width = 3 * n + (1 if n >= 8 else 0)
-        if len(rest) == width + 1 + n:
-            try:
-                return bytes.fromhex(rest[:width])
-            except ValueError:
-                continue
-    tokens: list[str] = []
-    for tok in rest.split():
-        if len(tok) == 2 and all(c in "0123456789ABCDEFabcdef" for c in tok) and len(tokens) < 16:
-            tokens.append(tok)
-        else:
-            break
-    return bytes.fromhex("".join(tokens))
-
-
-def read_raw_binary(data: bytes, direction: str, t: float = 0.0) -> Iterator[Record]:
-    yield Record(t, direction, data, 0)
+    def handle(self, ev: CaptureEvent) -> None:
+        if self.capture:
+            self.capture.write_item(ev.t, ev.direction, ev.item)
+        rec = self.decoder.record(ev)
+        if self.done or (self.direction and rec.direction != self.direction):
+            return
+        if rec.name == "JUNK":
+            if not self.junk or self.wanted:
+                return
+        elif self.wanted and rec.name not in self.wanted:
+            return
+        self.shown += 1
+        if self.json_out:
+            self.emit_json({**rec.obj, "hex": rec.wire.hex(" ").upper()} if self.raw else rec.obj)
+            return
+        self.t0 = rec.t if self.t0 is None else self.t0
+        line = f"{rec.t - self.t0:9.3f} {rec.direction} {rec.line}"
+        self.emit_line(line + (f"  [{rec.wire.hex(' ').upper()}]" if self.raw else ""))

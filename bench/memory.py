@@ -48,7 +48,7 @@ def _shell_peak_kb(seconds: float) -> int:
 
 
 def write_capture(path: Path, seconds: int) -> None:
-    from arosctl.capture import HEADER, format_line
+    from arosctl.io.aroslog import HEADER, format_line
     from arosctl.protocol.models import get_model
     from arosctl.protocol.packet import Packet, PacketParser
     from arosctl.sim.firmware import SimFirmware

@@ -139,7 +139,7 @@ def _other_bodies() -> list[bytes]:
 
 
 def write_mixed() -> None:
-    from arosctl.capture import HEADER, format_line
+    from arosctl.io.aroslog import HEADER, format_line
 
     lines = [HEADER, "# golden sample: every packet kind arosctl decodes"]
     t = 1765584000.0

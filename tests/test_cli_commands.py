@@ -182,7 +182,8 @@ def test_sniff_input_of_a_capture_from_another_command(sim, tmp_path):
     r = run("drive", "--port", port, "--enable", "--distance", "100", "--capture", str(cap))
     assert r.returncode == 0, r.stderr
     sniffed = objects(run("sniff", "--input", str(cap), "--json").stdout)
-    from arosctl.capture import capture_events, open_text, read_records
+    from arosctl.io.aroslog import open_text, read_records
+    from arosctl.io.records import capture_events
     from arosctl.protocol.packet import Packet
 
     wires = [e.item.wire.hex(" ").upper() for e in capture_events(read_records(open_text(cap)))
@@ -263,7 +264,8 @@ def test_sniff_proxy_relays_a_full_session_unchanged(tmp_path):
             if proc.poll() is None:
                 proc.kill()
         assert proc.returncode == 0, err
-        from arosctl.capture import capture_events, open_text, read_records
+        from arosctl.io.aroslog import open_text, read_records
+        from arosctl.io.records import capture_events
         from arosctl.protocol.packet import Packet
 
         events = [e for e in capture_events(read_records(open_text(cap))) if isinstance(e.item, Packet)]

@@ -8,8 +8,9 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from arosctl.capture import capture_events, read_records
 from arosctl.cli.main import main
+from arosctl.io.aroslog import read_records
+from arosctl.io.records import capture_events
 from arosctl.links.fault import Faults, FaultyLink
 from arosctl.links.resolve import open_link, parse_port
 from arosctl.protocol.decode import decode_payload

@@ -6,8 +6,9 @@ import itertools
 
 import pytest
 
-from arosctl.capture import capture_events, open_text, read_records
 from arosctl.errors import LinkLost, NoSync
+from arosctl.io.aroslog import open_text, read_records
+from arosctl.io.records import capture_events
 from arosctl.links.resolve import open_link, parse_port
 from arosctl.protocol.commands import encode
 from arosctl.protocol.packet import Packet

@@ -64,3 +64,29 @@ def test_sniff_passive_tap_only_listens():
         out = [json.loads(x) for x in r.stdout.splitlines()]
         assert len(out) == 5 and all(o["dir"] == "rx" and o["type"] == "sip" for o in out)
         assert peer.received == []  # a tap never sends a byte
+
+
+def test_replay_reads_every_format_sniff_reads(tmp_path):
+    spy = tmp_path / "client.log"
+    spy.write_text("000000.002 TX   0000  FA FB 03 00 00 00                                ......\n")
+    raw = tmp_path / "client.bin"
+    raw.write_bytes(bytes.fromhex("FAFB03000000"))  # SYNC0, with no framing or times: the client's side
+    for capture in (spy, raw):
+        r = run("replay", str(capture), "--to", "sim://", "--json")
+        assert r.returncode == 0, r.stderr
+        out = [json.loads(x) for x in r.stdout.splitlines()]
+        assert ("tx", "SYNC0") in [(o["dir"], o.get("name")) for o in out]
+        assert ("rx", "sync0") in [(o["dir"], o.get("type")) for o in out]  # the simulator echoed it
+
+
+def test_open_records_knows_the_format_by_name_then_by_content(tmp_path):
+    from arosctl.io.reader import guess_format
+
+    log = tmp_path / "noname"
+    log.write_text("# comment\n(1.0) tx FAFB03000000\n")
+    spy = tmp_path / "spy.txt"
+    spy.write_text("000000.002 TX   0000  FA FB 03 00 00 00                                ......\n")
+    named = tmp_path / "dump.bin"
+    named.write_text("(1.0) tx FAFB03000000\n")  # the suffix decides
+    assert [guess_format(str(p)) for p in (log, spy, named)] == ["aroslog", "spy", "raw"]
+    assert guess_format("x.aroslog.gz") == "aroslog" and guess_format("-") == "aroslog"

@@ -18,30 +18,35 @@ from arosctl.errors import BadArgument
 @connection_options
 def replay(
     conn: Connection,
-    file: Annotated[str, typer.Argument(help="A capture (.aroslog, .aroslog.gz).")],
+    file: Annotated[str, typer.Argument(
+        help="A capture: .aroslog(.gz), a spy:// hexdump log, or raw bytes (- = stdin).")],
     to: Annotated[str | None, typer.Option("--to", help="Send the recorded client packets to this port.")] = None,
     serve: Annotated[str | None, typer.Option("--serve", help="Play the recorded robot packets to a client that "
                                               "connects to HOST:PORT.")] = None,
     speed: Annotated[float, typer.Option("--speed", min=0.01, help="Playback speed (2 = twice as fast).")] = 1.0,
+    fmt: Annotated[str | None, typer.Option("--format", help="Input format: aroslog, spy or raw (default: guess).")]
+    = None,
     json_out: JsonOpt = False,
 ) -> None:
     """Replay a capture at its recorded timing (scaled by --speed), decoding what goes both ways."""
-    from arosctl.capture import capture_events, open_text, read_records
+    from arosctl.io.reader import open_records
+    from arosctl.io.records import capture_events
     from arosctl.protocol.packet import Packet
 
     if bool(to) == bool(serve):
         raise BadArgument("choose --to PORT or --serve HOST:PORT")
     side = "tx" if to else "rx"
-    events = [e for e in capture_events(read_records(open_text(file))) if e.direction == side
+    events = [e for e in capture_events(open_records(file, fmt, direction=side)) if e.direction == side
               and isinstance(e.item, Packet)]
     if not events:
         raise BadArgument(f"{file} has no {'client' if to else 'robot'} packets to replay")
-    from arosctl.capture import CaptureWriter
-    from arosctl.cli.cmd_sniff import _Printer
-    from arosctl.sniffing import SniffDecoder
+    from arosctl.cli.output import emit_json, emit_line
+    from arosctl.io.aroslog import CaptureWriter
+    from arosctl.sniffing import SniffDecoder, TrafficPrinter
 
     capture = CaptureWriter(conn.capture) if conn.capture else None
-    printer = _Printer(SniffDecoder(conn.model), set(), None, None, False, json_out, False, capture)
+    printer = TrafficPrinter(SniffDecoder(conn.model), emit_json=emit_json, emit_line=emit_line, json_out=json_out,
+                             junk=False, capture=capture)
     try:
         if to:
             _to_robot(conn, to, events, speed, printer)
@@ -55,14 +60,14 @@ def replay(
 
 def _to_robot(conn: Connection, port: str, events: list[Any], speed: float, printer: Any) -> None:
     """The recorded commands, to a real link; whatever happens, the robot is left stopped and closed."""
-    from arosctl.capture import CaptureEvent
-    from arosctl.links.resolve import open_link, parse_baud, parse_port
+    from arosctl.io.records import CaptureEvent
     from arosctl.protocol.command_view import describe_command
     from arosctl.protocol.commands import encode
     from arosctl.protocol.packet import PacketParser
+    from arosctl.runtime.connect import open_port
     from arosctl.runtime.signals import terminate_on_signals
 
-    link = open_link(parse_port(port), parse_baud(conn.baud) or 9600)
+    link, _spec = open_port(conn.settings(port=port), conn.say)
     conn.say(f"arosctl: replaying {len(events)} packets to {link.description}")
     parser = PacketParser()
     enabled = closed = False
@@ -106,68 +111,43 @@ def _to_robot(conn: Connection, port: str, events: list[Any], speed: float, prin
 
 def _to_client(conn: Connection, serve: str, events: list[Any], speed: float, printer: Any) -> None:
     """Wait for one client, then send it the recorded robot packets at their timing."""
-    import select
-    import socket
-
-    from arosctl.capture import CaptureEvent
-    from arosctl.links.resolve import parse_listen
+    from arosctl.io.records import CaptureEvent
+    from arosctl.links.base import LinkClosed
+    from arosctl.links.listen import Listener
     from arosctl.protocol.packet import PacketParser
 
-    host, port = parse_listen(serve)
-    listener = socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET)
-    listener.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-    listener.bind((host, port))
-    listener.listen(1)
-    where = "{}:{}".format(*listener.getsockname()[:2])
-    print(f"tcp://{where}", flush=True)
-    conn.say(f"arosctl: replay: waiting for a client on {where}")
-    try:
-        client, _ = listener.accept()
-    finally:
-        listener.close()
+    with Listener(serve) as listener:
+        print(listener.url, flush=True)
+        conn.say(f"arosctl: replay: waiting for a client on {listener.address}")
+        client = listener.accept()
+    assert client is not None
     parser = PacketParser()
-    with client:
+
+    def heard(data: bytes) -> None:
+        for item in parser.feed(data):
+            printer.handle(CaptureEvent(time.time(), "tx", item))
+
+    try:
         # A robot speaks only when spoken to: the recording's clock starts with the client's first bytes.
-        ready, _, _ = select.select([client], [], [], 10.0)
-        if ready:
-            first = client.recv(65536)
-            if not first:
-                conn.say("arosctl: replay: the client left")
-                return
-            for item in parser.feed(first):
-                printer.handle(CaptureEvent(time.time(), "tx", item))
+        heard(client.read(65536, 10.0))
         start, t0 = time.monotonic(), events[0].t
-        client.setblocking(False)
         for ev in events:
             due = start + (ev.t - t0) / speed
             while (left := due - time.monotonic()) > 0:
-                ready, _, _ = select.select([client], [], [], left)
-                if ready:
-                    try:
-                        data = client.recv(65536)
-                    except BlockingIOError:
-                        continue
-                    if not data:
-                        conn.say("arosctl: replay: the client left")
-                        return
-                    for item in parser.feed(data):
-                        printer.handle(CaptureEvent(time.time(), "tx", item))
-            try:
-                client.sendall(ev.item.wire)
-            except OSError:
-                return
+                heard(client.read(65536, left))
+            client.write(ev.item.wire)
             printer.handle(CaptureEvent(time.time(), ev.direction, ev.item))
+    except LinkClosed:
+        conn.say("arosctl: replay: the client left")
+        client.close()
+        return
+    try:
         # The recording ends with the robot's last packet, but a client running slower than the
         # recording is still closing: hang up only once it has (or has gone quiet for a while).
-        while select.select([client], [], [], 5.0)[0]:
-            try:
-                data = client.recv(65536)
-            except BlockingIOError:
-                continue
-            except OSError:
-                break
-            if not data:
-                break
-            for item in parser.feed(data):
-                printer.handle(CaptureEvent(time.time(), "tx", item))
+        while data := client.read(65536, 5.0):
+            heard(data)
+    except LinkClosed:
+        pass
+    finally:
+        client.close()
     sys.stdout.flush()

@@ -11,10 +11,13 @@ from arosctl.links.base import LinkClosed
 class TcpLink:
     kind = "tcp"
 
-    def __init__(self, host: str, port: int, *, connect_timeout: float = 2.0) -> None:
+    def __init__(self, host: str, port: int, *, connect_timeout: float = 2.0,
+                 sock: socket.socket | None = None) -> None:
+        """Connect to HOST:PORT, or (with `sock`) take over a connection already made, such as one
+        a listener accepted from HOST:PORT."""
         self.host, self.port = host, port
         self.description = f"tcp://{host}:{port}"
-        self._sock = socket.create_connection((host, port), timeout=connect_timeout)
+        self._sock = sock if sock is not None else socket.create_connection((host, port), timeout=connect_timeout)
         self._sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
         self._sock.setblocking(False)
         self._closed = False

@@ -5,8 +5,8 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from arosctl.capture import CaptureWriter
 from arosctl.errors import NoSync
+from arosctl.io.aroslog import CaptureWriter
 from arosctl.links.base import Link, LinkClosed
 from arosctl.links.resolve import BAUD_RATES, PortSpec, open_link, parse_baud, parse_port
 from arosctl.protocol.commands import encode
@@ -28,18 +28,22 @@ class ConnectSettings:
     keepalive: float = 0.4
 
 
-def open_port(settings: ConnectSettings, say: Callable[[str], None]) -> tuple[Link, PortSpec]:
+def open_port(settings: ConnectSettings, say: Callable[[str], None], *, passive: bool = False) -> tuple[Link, PortSpec]:
+    """The one way every command opens its --port, `--baud auto` included: the rate is found by
+    SYNC0 echoes, or, for a `passive` listener that must never send, by hearing whole packets."""
     spec = parse_port(settings.port)
     baud = parse_baud(settings.baud)
     link = open_link(spec, baud or 9600)
     say(f"arosctl: link {link.description}" + (" (auto-detected)" if spec.kind == "auto" else ""))
     if baud is None:
         if link.kind == "serial":
-            rate = find_baud(link)
+            rate = hear_baud(link) if passive else find_baud(link)
             if rate is None:
                 link.close()
+                if passive:
+                    raise NoSync("heard no packets at any baud rate", "is the robot on? is the tap wired right?")
                 raise NoSync("no robot echoed SYNC0 at any baud rate", "is the robot on? is the cable right?")
-            say(f"arosctl: robot answers at {rate} baud")
+            say(f"arosctl: robot {'heard' if passive else 'answers'} at {rate} baud")
         else:
             say("arosctl: --baud auto: not a serial line, ignored")
     return link, spec
@@ -63,6 +67,26 @@ def find_baud(link: Link, per_rate: float = 0.3) -> int | None:
             for item in parser.feed(data):
                 if isinstance(item, Packet) and (item.type == SYNC0_ECHO or item.type in STILL_OPEN_TYPES):
                     return rate
+    return None
+
+
+def hear_baud(link: Link, per_rate: float = 0.6) -> int | None:
+    """Listen at each baud rate until a whole packet (good checksum) arrives; sends nothing.
+    A robot that is open sends a SIP every 100 ms, so a rate's window hears several."""
+    import time
+
+    for rate in BAUD_RATES:
+        link.set_baud(rate)
+        link.discard_input()
+        parser = PacketParser()
+        end = time.monotonic() + per_rate
+        while time.monotonic() < end:
+            try:
+                data = link.read(256, end - time.monotonic())
+            except LinkClosed:
+                return None
+            if any(isinstance(item, Packet) for item in parser.feed(data)):
+                return rate
     return None
 
 

@@ -19,8 +19,8 @@ from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from arosctl.capture import CaptureWriter
 from arosctl.errors import LinkLost, NoSync, RobotRefused
+from arosctl.io.aroslog import CaptureWriter
 from arosctl.links.base import Link, LinkClosed
 from arosctl.protocol import session as s
 from arosctl.protocol.commands import ArgValue, encode

@@ -11,7 +11,7 @@ bytes that were not part of a valid packet (line noise, failed checksums), so a 
 what the wire really carried. The writer flushes every line, so nothing is lost if the process
 dies. The reader also takes raw chunk logs (a line holding part of a packet, or several) and
 `.gz` files; readers must therefore re-join each direction and parse it as a stream, which
-`capture_events` does. Bad lines are reported with their line number and skipped.
+`arosctl.io.records.capture_events` does. Bad lines are reported with their line number and skipped.
 """
 
 from __future__ import annotations
@@ -25,19 +25,12 @@ from pathlib import Path
 from typing import IO
 
 from arosctl.errors import BadFile
-from arosctl.protocol.packet import Junk, JunkReason, Packet, PacketParser
+from arosctl.io.records import Record
+from arosctl.protocol.packet import Junk, JunkReason, Packet
 
 DIRECTIONS = ("tx", "rx", "rx-junk", "rx-bad", "tx-junk", "tx-bad")
 HEADER = "# arosctl capture v1: (EPOCH.MICROS) tx|rx|rx-junk|rx-bad HEX  (tx = client to robot)"
 _LINE = re.compile(r"^\((?P<t>[0-9]+(?:\.[0-9]*)?)\)\s+(?P<dir>[a-z-]+)\s+(?P<hex>[0-9A-Fa-f\s]*)$")
-
-
-@dataclass(frozen=True, slots=True)
-class Record:
-    t: float
-    direction: str  # one of DIRECTIONS
-    data: bytes
-    line: int = 0
 
 
 @dataclass(frozen=True, slots=True)
@@ -102,27 +95,6 @@ def read_records(lines: Iterable[str], on_problem: Callable[[LineProblem], None]
                 on_problem(item)
             continue
         yield item
-
-
-@dataclass(frozen=True, slots=True)
-class CaptureEvent:
-    t: float
-    direction: str  # "tx" or "rx"
-    item: Packet | Junk
-
-
-def capture_events(records: Iterable[Record]) -> Iterator[CaptureEvent]:
-    """Re-join each direction's chunks and parse them as a stream (packets and junk, in order)."""
-    parsers = {"tx": PacketParser(), "rx": PacketParser()}
-    last_t = {"tx": 0.0, "rx": 0.0}
-    for rec in records:
-        side = rec.direction.split("-")[0]
-        last_t[side] = rec.t
-        for item in parsers[side].feed(rec.data):
-            yield CaptureEvent(rec.t, side, item)
-    for side, parser in parsers.items():
-        for item in parser.flush():
-            yield CaptureEvent(last_t[side], side, item)
 
 
 class CaptureWriter:

@@ -1,0 +1,46 @@
+"""What every traffic format reads into: timed chunks of bytes per direction, and the events parsed
+from them.
+
+A `Record` is one chunk as a file (or a live tap) holds it: a time, a direction and some bytes,
+which may be a whole packet, part of one, or several. `capture_events` re-joins each direction
+and parses it as a stream, so packets split across chunks come out whole and junk is kept in order.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass
+
+from arosctl.protocol.packet import Junk, Packet, PacketParser
+
+
+@dataclass(frozen=True, slots=True)
+class Record:
+    t: float
+    direction: str  # tx or rx, optionally with -junk / -bad (see arosctl.io.aroslog.DIRECTIONS)
+    data: bytes
+    line: int = 0
+
+
+@dataclass(frozen=True, slots=True)
+class CaptureEvent:
+    t: float
+    direction: str  # "tx" or "rx"
+    item: Packet | Junk
+
+
+def capture_events(records: Iterable[Record]) -> Iterator[CaptureEvent]:
+    """Re-join each direction's chunks and parse them as a stream (packets and junk, in order).
+
+    `records` may be a file's records or a live source (a queue read until its end); a tail
+    that never completed a packet comes out as junk when the records end."""
+    parsers = {"tx": PacketParser(), "rx": PacketParser()}
+    last_t = {"tx": 0.0, "rx": 0.0}
+    for rec in records:
+        side = rec.direction.split("-")[0]
+        last_t[side] = rec.t
+        for item in parsers[side].feed(rec.data):
+            yield CaptureEvent(rec.t, side, item)
+    for side, parser in parsers.items():
+        for item in parser.flush():
+            yield CaptureEvent(last_t[side], side, item)
