@@ -11,7 +11,9 @@ bytes that were not part of a valid packet (line noise, failed checksums), so a 
 what the wire really carried. The writer flushes every line, so nothing is lost if the process
 dies. The reader also takes raw chunk logs (a line holding part of a packet, or several) and
 `.gz` files; readers must therefore re-join each direction and parse it as a stream, which
-`arosctl.io.records.capture_events` does. Bad lines are reported with their line number and skipped.
+`arosctl.io.records.capture_events` does. Bad lines are reported with their line number and skipped;
+a file that cannot be read on (a truncated or corrupt `.gz`, a read error) ends the stream with
+`BadFile`, naming the file and how many packets came before the damage, which were already yielded.
 """
 
 from __future__ import annotations
@@ -19,13 +21,14 @@ from __future__ import annotations
 import gzip
 import io
 import re
+import zlib
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import IO
 
 from arosctl.errors import BadFile
-from arosctl.io.records import Record
+from arosctl.io.records import DamagedFile, Record
 from arosctl.protocol.packet import Junk, JunkReason, Packet
 
 DIRECTIONS = ("tx", "rx", "rx-junk", "rx-bad", "tx-junk", "tx-bad")
@@ -63,22 +66,42 @@ def parse_line(text: str, number: int = 0) -> Record | LineProblem | None:
     return Record(float(m.group("t")), m.group("dir"), bytes.fromhex(digits), number)
 
 
-def open_text(path: str | Path) -> IO[str]:
-    """A capture for reading: `-` is stdin, `.gz` is decompressed on the fly."""
+class _Lines:
+    """A capture's lines; the ways a file can fail while being read become one `DamagedFile`."""
+
+    def __init__(self, name: str, text: IO[str]) -> None:
+        self.name, self._text = name, text
+
+    def __iter__(self) -> Iterator[str]:
+        try:
+            yield from self._text
+        except EOFError:  # gzip's word for a stream cut short (click would take it for Ctrl-D)
+            raise DamagedFile(self.name, "truncated gzip stream") from None
+        except (gzip.BadGzipFile, zlib.error) as exc:
+            raise DamagedFile(self.name, f"corrupt gzip stream ({exc})") from None
+        except OSError as exc:
+            raise DamagedFile(self.name, exc.strerror or str(exc)) from None
+
+    def close(self) -> None:
+        self._text.close()
+
+
+def open_text(path: str | Path) -> Iterable[str]:
+    """A capture's lines for reading: `-` is stdin, `.gz` is decompressed on the fly."""
     import sys
 
     if str(path) == "-":
-        return sys.stdin
+        return _Lines("stdin", sys.stdin)
     p = Path(path)
     try:
         raw = p.open("rb")
+        head = raw.read(2)
+        raw.seek(0)
     except OSError as exc:
         raise BadFile(f"cannot read {path}: {exc.strerror or exc}") from None
-    head = raw.read(2)
-    raw.seek(0)
     if head == b"\x1f\x8b":
-        return io.TextIOWrapper(gzip.GzipFile(fileobj=raw), encoding="latin-1", errors="replace")
-    return io.TextIOWrapper(raw, encoding="latin-1", errors="replace")
+        return _Lines(str(path), io.TextIOWrapper(gzip.GzipFile(fileobj=raw), encoding="latin-1", errors="replace"))
+    return _Lines(str(path), io.TextIOWrapper(raw, encoding="latin-1", errors="replace"))
 
 
 def read_records(lines: Iterable[str], on_problem: Callable[[LineProblem], None] | None = None) -> Iterator[Record]:
