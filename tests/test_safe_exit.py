@@ -49,6 +49,9 @@ def test_signal_stops_the_robot_and_closes(sig, transport):
         assert close_at - stop_at < 0.2  # stop and CLOSE on the wire within 200 ms of the signal
         assert proc.returncode == 130, err
         assert "Traceback" not in err
+        # Every signal, Ctrl-C's too, says in one line what was done.
+        said = [line for line in err.splitlines() if "interrupted" in line]
+        assert said == [f"arosctl: interrupted ({sig.name}); the robot was stopped and the session closed"], err
 
 
 def test_sigkill_leaves_the_robot_to_its_watchdog():

@@ -27,11 +27,24 @@ def exit_status_for(exc: BaseException) -> ExitStatus:
     return ExitStatus.ERROR
 
 
+def is_internal(exc: BaseException) -> bool:
+    """Not one of our documented errors, nor the system's (a file, a socket): a bug."""
+    return not isinstance(exc, (errors.ArosError, OSError))
+
+
 def report(exc: BaseException, *, debug: bool = False) -> ExitStatus:
     """Print `exc` for a person (stderr) and return the exit status it maps to."""
     status = exit_status_for(exc)
     if debug:
         traceback.print_exception(exc, file=sys.stderr)
+    if is_internal(exc):
+        # A bug of ours (an assertion, a TypeError…): never dress it up as the robot's or the user's fault.
+        detail = f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__
+        print(f"arosctl: error: internal error, please report: {detail}", file=sys.stderr)
+        if not debug:
+            print("  hint: run it again with --debug for the traceback, and include it in the report",
+                  file=sys.stderr)
+        return ExitStatus.ERROR
     message = str(exc) or type(exc).__name__
     print(f"arosctl: error: {message}", file=sys.stderr)
     hint = getattr(exc, "hint", None)

@@ -46,7 +46,10 @@ def sonar_poll(
     """Sonar readings: a live table on a terminal, lines, CSV or JSON Lines otherwise."""
     from arosctl.cli.session import first_sip, robot_session
     from arosctl.protocol.commands import polling
+    from arosctl.protocol.models import get_model
 
+    # Its form before any port is opened (and the numbers too when --model names the robot).
+    parse_sequence(sequence, get_model(conn.model).sonar_num if conn.model else 1 << 16)
     with robot_session(conn) as robot:
         model = robot.model
         seq = parse_sequence(sequence, model.sonar_num)

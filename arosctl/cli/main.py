@@ -102,7 +102,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         if code == ExitStatus.USAGE:
             print("  hint: see 'arosctl --help' or 'arosctl COMMAND --help'", file=sys.stderr)
         return code
-    except typer.Abort:
+    except typer.Abort as exc:  # click turns Ctrl-C into Abort
+        if isinstance(exc.__cause__, KeyboardInterrupt):
+            return _interrupted(exc.__cause__)
         return ExitStatus.INTERRUPTED
     except BrokenPipeError:
         return ExitStatus.ERROR
@@ -112,8 +114,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         from arosctl.runtime.signals import Terminated
 
         if isinstance(exc, Terminated | KeyboardInterrupt):
-            print(f"arosctl: interrupted ({exc}); the robot was stopped and the session closed"
-                  if str(exc) else "arosctl: interrupted", file=sys.stderr)
-            return ExitStatus.INTERRUPTED
+            return _interrupted(exc)
         raise
     return int(result) if isinstance(result, int) else ExitStatus.OK
+
+
+def _interrupted(exc: BaseException) -> int:
+    """Print the signal's one line — unless a batch or the shell runs this command: then the
+    signal goes on up to it, which ends (or, at the shell's prompt, survives) it and says so."""
+    from arosctl.cli.session import in_shared_session, interrupted_line
+
+    if in_shared_session():
+        raise exc
+    print(interrupted_line(exc), file=sys.stderr)
+    return ExitStatus.INTERRUPTED

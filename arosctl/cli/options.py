@@ -46,11 +46,33 @@ class Connection:
 
         if self.profile is None and not config_path().is_file():
             return
+        path = config_path()
         for key, value in load_settings(self.profile).items():
             if key in LIMIT_KEYS:
-                self.limits[key] = float(value)
+                self.limits[key] = _limit(value, key, path)
             elif getattr(self, key) is None:
-                setattr(self, key, None if value is None else (str(value) if key != "timeout" else float(value)))
+                setattr(self, key, None if value is None else (str(value) if key != "timeout" else
+                                                               _limit(value, key, path)))
+
+    def check(self) -> None:
+        """Everything about the connection that can be wrong without opening it: raise now, so
+        that a bad value never costs a handshake (exit 2 for usage, 7 for files)."""
+        import os
+
+        from arosctl.errors import BadFile
+        from arosctl.links.resolve import parse_baud, parse_port
+        from arosctl.protocol.models import get_model
+
+        parse_port(self.port)
+        parse_baud(self.baud)
+        if self.model is not None:
+            get_model(self.model)
+        if self.capture:
+            where = os.path.dirname(os.path.abspath(self.capture))
+            if not os.path.isdir(where):
+                raise BadFile(f"cannot write capture {self.capture}: no directory {where}")
+            if not os.access(where, os.W_OK | os.X_OK) or os.path.isdir(self.capture):
+                raise BadFile(f"cannot write capture {self.capture}: not a writable file")
 
     def say(self, message: str) -> None:
         """A progress message on stderr (suppressed by -q)."""
@@ -104,12 +126,57 @@ def connection_options(fn: Callable[..., Any]) -> Callable[..., Any]:
     for name, (annotation, default) in _CONNECTION_PARAMS.items():
         params.append(inspect.Parameter(name, inspect.Parameter.KEYWORD_ONLY, default=default, annotation=annotation))
 
+    flags = {p.name: _flag_of(p) for p in params}
+
     @functools.wraps(fn)
     def wrapper(**kwargs: Any) -> Any:
+        _check_finite(kwargs, flags)
         conn = Connection(**{name: kwargs.pop(name) for name in _CONNECTION_PARAMS})
-        return fn(conn=conn, **kwargs)
+        conn.check()
+        try:
+            return fn(conn=conn, **kwargs)
+        except KeyboardInterrupt:
+            from arosctl.runtime.signals import sigint
+
+            raise sigint() from None
 
     wrapper.__signature__ = sig.replace(parameters=params)  # type: ignore[attr-defined]
     wrapper.__annotations__ = {p.name: p.annotation for p in params}
     del wrapper.__wrapped__  # typer must see the new signature, not the original
     return wrapper
+
+
+def _limit(value: Any, key: str, path: Any) -> float:
+    import math
+
+    from arosctl.errors import BadFile
+
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        number = math.nan
+    if not math.isfinite(number) or number <= 0 or isinstance(value, bool):
+        raise BadFile(f"{path}: {key} = {value!r}: give a positive number")
+    return number
+
+
+def _flag_of(param: inspect.Parameter) -> str:
+    for meta in getattr(param.annotation, "__metadata__", ()):
+        # Inside Annotated, typer.Option("--for", …) keeps its first name as `default`
+        names = [getattr(meta, "default", None), *(getattr(meta, "param_decls", None) or ())]
+        decls = [d for d in names if isinstance(d, str) and d.startswith("--")]
+        if decls:
+            return decls[0]
+    return "--" + param.name.replace("_", "-")
+
+
+def _check_finite(kwargs: dict[str, Any], flags: dict[str, str]) -> None:
+    """`nan` and `inf` parse as floats but are no distance, speed or time: a usage error, before
+    any port is opened."""
+    import math
+
+    from arosctl.errors import BadArgument
+
+    for name, value in kwargs.items():
+        if isinstance(value, float) and not math.isfinite(value):
+            raise BadArgument(f"{flags.get(name, name)}: {value} is not a finite number")

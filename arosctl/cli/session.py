@@ -11,6 +11,41 @@ from arosctl.cli.options import Connection
 from arosctl.runtime.robot import Robot, RobotEvent
 
 _SHARED: ContextVar[Robot | None] = ContextVar("arosctl_shared_robot", default=None)
+_CLOSED: list[str] = []  # what each closed session's safe close did, for the interrupt message
+
+
+def watchdog_s(robot: Robot) -> float:
+    """The robot's motion watchdog, from CONFIG when it said (PROTOCOL.md: 2 s by default)."""
+    cfg = robot.config
+    return cfg.watchdog_ms / 1000 if cfg is not None and cfg.watchdog_ms else 2.0
+
+
+def lost_outcome(robot: Robot) -> str:
+    """After a loss: a closed link carries nothing; a silent one took our stop, unanswered."""
+    done = "could not send stop" if robot.link_dead else "stop sent, not confirmed"
+    return f"link lost: {done}; the robot's watchdog stops it within {watchdog_s(robot):g} s"
+
+
+def close_outcome(robot: Robot) -> str:
+    """What closing `robot` did, said truthfully (nothing reaches a robot over a lost link)."""
+    return lost_outcome(robot) if robot.lost is not None else "the robot was stopped and the session closed"
+
+
+def note_closed(robot: Robot) -> None:
+    _CLOSED.append(close_outcome(robot))
+
+
+def interrupted_line(exc: BaseException) -> str:
+    """The one line every signal prints: which signal, and what was done about the robot."""
+    name = "SIGINT" if isinstance(exc, KeyboardInterrupt) else (str(exc) or type(exc).__name__)
+    shared = _SHARED.get()
+    if shared is not None:
+        done = lost_outcome(shared) if shared.lost is not None else "the robot was stopped"
+    elif _CLOSED:
+        done = _CLOSED[-1]
+    else:
+        done = "no robot session was open"
+    return f"arosctl: interrupted ({name}); {done}"
 
 
 @contextmanager
@@ -45,7 +80,7 @@ def robot_session(conn: Connection, **overrides: Any) -> Iterator[Robot]:
 
     with terminate_on_signals():
         robot = start_robot(conn.settings(**overrides), conn.say)
-        with robot:
+        with _noting_close(robot):
             if conn.verbose:
                 robot.add_listener(phases)
             ident = robot.identity
@@ -53,6 +88,15 @@ def robot_session(conn: Connection, **overrides: Any) -> Iterator[Robot]:
                 conn.say(f"arosctl: connected to {ident.name!r} ({ident.robot_class} {ident.subclass}), "
                          f"model {robot.model.subclass}")
             yield robot
+
+
+@contextmanager
+def _noting_close(robot: Robot) -> Iterator[Robot]:
+    try:
+        with robot:
+            yield robot
+    finally:
+        note_closed(robot)
 
 
 def first_sip(robot: Robot, timeout: float = 2.0) -> Any:

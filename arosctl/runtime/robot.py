@@ -71,7 +71,11 @@ class Robot:
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
         self._lost: str | None = None
+        self._lost_at: float | None = None
         self._closed = False
+        self._closing = False
+        self._link_dead = False  # the link itself closed or failed: nothing more can be written
+        self.stop_sent = False  # the close sequence (stop, CLOSE) was written
         self._sip_times: deque[float] = deque(maxlen=50)
         self._bytes_in = self._bytes_out = 0
         self.odometry: Odometry | None = None
@@ -121,11 +125,16 @@ class Robot:
         with _signals_blocked():
             try:
                 with self._lock:
-                    events = self.session.close(self._clock())
-                    self._write_events(events)
+                    self._closing = True  # the robot may hang up once it has our CLOSE: not a loss
+                    if not self._link_dead:
+                        events = self.session.close(self._clock())
+                        self._write_events(events)
+                        self.stop_sent = True
+                    else:
+                        events = []
                 self._dispatch(events)
             except LinkClosed:
-                pass
+                self._link_dead = True
             finally:
                 self._halt_thread()
                 try:
@@ -154,6 +163,7 @@ class Robot:
                 events = self.session.send_command(wire, self._clock())
                 self._write_events(events)
             except LinkClosed as exc:
+                self._link_dead = True
                 self._mark_lost(str(exc))
                 raise LinkLost(str(exc)) from None
         self._dispatch(events)
@@ -198,6 +208,16 @@ class Robot:
     @property
     def lost(self) -> str | None:
         return self._lost
+
+    @property
+    def lost_for(self) -> float | None:
+        """Seconds since the link was lost (None while it is up)."""
+        return None if self._lost_at is None else self._clock() - self._lost_at
+
+    @property
+    def link_dead(self) -> bool:
+        """The link itself closed or failed (not merely silent): nothing can reach the robot."""
+        return self._link_dead
 
     def stats(self) -> LinkStats:
         with self._lock:
@@ -262,11 +282,13 @@ class Robot:
             try:
                 data = self.link.read(4096, wait)
             except LinkClosed as exc:
-                if not self._stop.is_set():
+                if not self._stop.is_set() and not self._closing:
+                    self._link_dead = True
                     self._mark_lost(str(exc))
                 return
             except Exception as exc:  # a transport bug must not leave the robot without keep-alive
-                if not self._stop.is_set():
+                if not self._stop.is_set() and not self._closing:
+                    self._link_dead = True
                     self._mark_lost(f"read failed: {exc}")
                 return
             if self._stop.is_set():
@@ -281,6 +303,7 @@ class Robot:
                 try:
                     self._write_events(events)
                 except LinkClosed as exc:
+                    self._link_dead = True
                     self._mark_lost(str(exc))
                     return
             self._dispatch(events)
@@ -318,6 +341,8 @@ class Robot:
                 elif isinstance(e, s.Identified):
                     self.odometry = Odometry(e.model)
                 elif isinstance(e, s.LinkLost):
+                    if self._lost is None:
+                        self._lost_at = self._clock()
                     self._lost = e.reason
                 elif isinstance(e, s.SessionWarning):
                     self._say(f"warning: {e.message}")
@@ -334,6 +359,7 @@ class Robot:
         with self._changed:
             if self._lost is None:
                 self._lost = reason
+                self._lost_at = self._clock()
                 self.session.phase = s.Phase.LOST if self.session.phase is not s.Phase.CLOSED else s.Phase.CLOSED
             self._changed.notify_all()
         self._dispatch([s.LinkLost(reason)])

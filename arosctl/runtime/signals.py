@@ -28,6 +28,12 @@ class Terminated(SystemExit):
         return signal.Signals(self.signum).name
 
 
+def sigint() -> Terminated:
+    """Ctrl-C as a `Terminated`: Typer turns a KeyboardInterrupt into a silent exit 130, so the
+    commands re-raise it as this on their way out and the error boundary can say what was done."""
+    return Terminated(signal.SIGINT)
+
+
 def _raise(signum: int, _frame: FrameType | None) -> None:
     raise Terminated(signum)
 

@@ -67,9 +67,12 @@ class Shell:
             self.board.close()
             self.board = None
         if self.robot is not None:
+            from arosctl.cli.session import close_outcome, note_closed
+
             robot, self.robot = self.robot, None
             robot.close()
-            self.conn.say("arosctl: disconnected (robot stopped, session closed)")
+            note_closed(robot)
+            self.conn.say(f"arosctl: disconnected ({close_outcome(robot)})")
 
     def check_link(self) -> None:
         """A lost link ends the session: stop attempts and CLOSE go out, the port is closed."""
@@ -220,7 +223,7 @@ class Shell:
         try:
             for line in initial:
                 print(f"{self.prompt_text()}{line}")
-                self.execute(line)
+                self.execute_interruptible(line)
                 self.check_link()
         except ExitRequested as req:
             return req.code
@@ -241,9 +244,33 @@ class Shell:
             except EOFError:
                 return ExitStatus.OK
             try:
-                self.execute(line)
+                self.execute_interruptible(line)
             except ExitRequested as req:
                 return req.code
+
+    def execute_interruptible(self, line: str) -> int:
+        """At the prompt, Ctrl-C ends the command (the robot stopped), not the shell."""
+        from arosctl.runtime.signals import Terminated
+
+        try:
+            return self.execute(line)
+        except (KeyboardInterrupt, Terminated) as exc:
+            import signal
+
+            from arosctl.cli.session import lost_outcome
+
+            if isinstance(exc, Terminated) and exc.signum != signal.SIGINT:
+                raise  # SIGTERM, SIGHUP: the shell ends
+
+            done = "nothing was connected"
+            if self.robot is not None:
+                if self.robot.lost is None:
+                    self.robot.stop()
+                    done = "the robot was stopped"
+                else:
+                    done = lost_outcome(self.robot)
+            print(f"arosctl: interrupted (SIGINT); {done}", file=sys.stderr)
+            return ExitStatus.INTERRUPTED
 
 
 def _run_unshared(words: list[str]) -> int:

@@ -1,0 +1,191 @@
+"""What arosctl says is true: which robot, what it did, whether it stopped (seen on the wire)."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+
+from test_shell import Terminal
+
+from arosctl.protocol.commands import encode
+from conftest import arosctl_exe
+from peers import ScriptedRobot
+
+VEL_100 = encode("VEL", 100)
+CLOSE = 2
+SAFE_TAIL = [encode("VEL", 0), encode("RVEL", 0), encode("ENABLE", 0), encode("CLOSE", 1)]
+DRIVE = "drive --enable --vel 100 --for 60"
+
+
+def wires(peer: ScriptedRobot) -> list[bytes]:
+    return [s.wire for s in peer.received]
+
+
+def after_last(peer: ScriptedRobot, wire: bytes) -> list[bytes]:
+    w = wires(peer)
+    last = max(i for i, x in enumerate(w) if x == wire)
+    return [x for x in w[last + 1:] if x != encode("PULSE")]
+
+
+# ---- signals: one line, saying what was done ---------------------------------------------------
+
+
+def _interrupt_batch(args: list[str], sig: signal.Signals) -> tuple[ScriptedRobot, int, str]:
+    with ScriptedRobot() as peer:
+        proc = subprocess.Popen([*arosctl_exe(), *args, "--port", peer.port], stdin=subprocess.PIPE,
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        try:
+            proc.stdin.write(DRIVE + "\nstatus\n")
+            proc.stdin.close()
+            assert peer.wait_until(lambda p: VEL_100 in wires(p), timeout=20)
+            os.kill(proc.pid, sig)
+            err = proc.stderr.read()
+            code = proc.wait(timeout=10)
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+        assert peer.wait_until(lambda p: p.received[-1].type == CLOSE, timeout=10)
+        assert after_last(peer, VEL_100)[-4:] == SAFE_TAIL
+        return peer, code, err
+
+
+def test_sigint_in_run_and_piped_shell_says_what_was_done():
+    for args in (["run", "-"], ["shell"]):
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            _peer, code, err = _interrupt_batch(args, sig)
+            said = [line for line in err.splitlines() if "interrupted" in line]
+            assert said == [f"arosctl: interrupted ({sig.name}); the robot was stopped and the session closed"], \
+                (args, err)
+            assert code == 130 and "Traceback" not in err
+
+
+def test_ctrl_c_during_a_shell_drive_says_so_and_the_shell_goes_on(tmp_path):
+    os.environ["AROSCTL_TEST_HISTORY"] = str(tmp_path / "history")
+    with ScriptedRobot() as peer:
+        term = Terminal("shell", "--port", peer.port)
+        try:
+            assert term.wait_for("aros["), term.text()
+            term.type(DRIVE + "\r")
+            assert peer.wait_until(lambda p: VEL_100 in wires(p), timeout=20)
+            term.type("\x03")
+            assert term.wait_for("arosctl: interrupted (SIGINT); the robot was stopped"), term.text()
+            assert peer.wait_until(lambda p: after_last(p, VEL_100)[-2:] == SAFE_TAIL[:2], timeout=10)
+            term.type("get battery_v\r")
+            assert term.wait_for("battery_v = 13.0"), term.text()  # the session is still open
+            term.type("exit\r")
+            assert peer.wait_until(lambda p: p.received[-1].type == CLOSE, timeout=10)
+        finally:
+            code = term.close()
+        assert code == 0
+
+
+# ---- usage errors: checked before any port is opened --------------------------------------------
+
+
+class SimProcess:
+    """`arosctl sim` on a free TCP port; its log lines (stderr) collected as they come."""
+
+    def __init__(self, *args: str, listen: str = "127.0.0.1:0") -> None:
+        import threading
+
+        self.proc = subprocess.Popen([*arosctl_exe(), "sim", "--listen", listen, *args], stdout=subprocess.PIPE,
+                                     stderr=subprocess.PIPE, text=True)
+        self.port = self.proc.stdout.readline().strip().removeprefix("tcp://")
+        assert self.port, self.proc.stderr.read()
+        self.log: list[str] = []
+        self._cond = threading.Condition()
+        self._reader = threading.Thread(target=self._read, name="arosctl-test-simlog", daemon=True)
+        self._reader.start()
+
+    def _read(self) -> None:
+        for line in self.proc.stderr:
+            with self._cond:
+                self.log.append(line.rstrip("\n"))
+                self._cond.notify_all()
+
+    def wait_log(self, needle: str, timeout: float = 10.0) -> bool:
+        import time
+
+        end = time.monotonic() + timeout
+        with self._cond:
+            while not any(needle in line for line in self.log):
+                left = end - time.monotonic()
+                if left <= 0:
+                    return False
+                self._cond.wait(left)
+            return True
+
+    def clients(self) -> list[str]:
+        with self._cond:
+            return [line for line in self.log if "client connected" in line]
+
+    def close(self) -> None:
+        if self.proc.poll() is None:
+            self.proc.terminate()
+        self.proc.wait(timeout=10)
+        self._reader.join(timeout=5)
+
+    def __enter__(self) -> SimProcess:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+BAD_FORMS = [
+    (["sonar-poll", "--sequence", "a,b"], 2),
+    (["sonar-poll", "--sequence", "0,99", "--model", "p3dx-sh"], 2),
+    (["sonar-poll", "--duration", "inf"], 2),
+    (["status", "--model", "nosuchmodel"], 2),
+    (["status", "--capture", "/no/such/dir/x.aroslog"], 7),
+    (["status", "--baud", "fast"], 2),
+    (["status", "--timeout", "nan"], 2),
+    (["drive", "--enable", "--vel", "nan", "--for", "1"], 2),
+    (["drive", "--enable", "--vel", "inf", "--for", "1"], 2),
+    (["drive", "--enable", "--vel", "100", "--for", "nan"], 2),
+    (["drive", "--enable", "--vel", "99999", "--for", "1"], 2),
+    (["drive", "--enable", "--distance", "-inf"], 2),
+    (["send", "VEL", "99999"], 2),
+    (["status", "--profile", "nosuch"], 2),
+    (["shell", "--profile", "badlimit"], 7),
+    (["status", "--profile", "badtimeout"], 7),
+    (["shell", "--max-vel", "nan"], 2),
+    (["run", "/no/such/script.txt"], 7),
+]
+
+
+def test_bad_arguments_fail_before_any_port_is_opened(tmp_path):
+    cfg = tmp_path / "config.toml"
+    cfg.write_text('[profiles.badlimit]\nmax_vel = "fast"\n[profiles.badtimeout]\ntimeout = -3\n')
+    env = {**os.environ, "AROSCTL_CONFIG": str(cfg)}
+    with SimProcess() as sim:
+        for args, want in BAD_FORMS:
+            r = subprocess.run([*arosctl_exe(), *args, "--port", sim.port], input="status\n", capture_output=True,
+                               text=True, timeout=30, env=env)
+            assert r.returncode == want, (args, r.stderr)
+            lines = r.stderr.strip().splitlines()
+            assert lines and lines[0].startswith("arosctl: error: ") and "Traceback" not in r.stderr, (args, r.stderr)
+            assert not any("link " in line for line in lines), (args, r.stderr)
+        # The simulator logs every client: a good command shows up, the bad ones never did.
+        ok = subprocess.run([*arosctl_exe(), "status", "--port", sim.port], capture_output=True, text=True,
+                            timeout=30, env=env)
+        assert ok.returncode == 0, ok.stderr
+        assert sim.wait_log("client disconnected")
+        assert len(sim.clients()) == 1, sim.log
+
+
+def test_an_unexpected_exception_is_an_internal_error_not_a_robot_error(monkeypatch, capsys):
+    from arosctl.cli.main import main
+    from arosctl.runtime.robot import Robot
+
+    def broken(self, timeout=5.0):
+        raise AssertionError("ident is None")
+
+    monkeypatch.setattr(Robot, "connect", broken)
+    with ScriptedRobot() as peer:
+        code = main(["status", "--port", peer.port])
+    err = capsys.readouterr().err.splitlines()
+    assert code == 1
+    assert err[-2] == "arosctl: error: internal error, please report: AssertionError: ident is None"
+    assert "--debug" in err[-1]
