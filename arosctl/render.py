@@ -13,6 +13,7 @@ from arosctl.protocol.sip import Sip
 if TYPE_CHECKING:
     from arosctl.protocol.config_packet import Config
     from arosctl.protocol.decode import Decoded
+    from arosctl.protocol.laser_scan import LaserScan, Sector
 
 
 def _flags(sip: Sip) -> str:
@@ -37,6 +38,15 @@ def sip_line(sip: Sip) -> str:
     )
 
 
+def laser_line(scan: LaserScan) -> str:
+    """A laser scan in one line: the nearest return per sector, right to left (as bearings grow)."""
+    def part(sec: Sector) -> str:
+        where = f"{sec.from_deg:.0f}..{sec.to_deg:.0f}°"
+        return f"{where} -" if sec.min_mm is None else f"{where} {sec.min_mm}@{sec.bearing_deg:.0f}°"
+
+    return f"LASER {len(scan.ranges_mm)} readings: " + ", ".join(part(s) for s in scan.sectors())
+
+
 def config_line(c: Config) -> str:
     return (
         f"CONFIG {c.robot_type}/{c.subtype} name={c.name!r} serial={c.serial!r} firmware={c.firmware_version!r} "
@@ -45,10 +55,11 @@ def config_line(c: Config) -> str:
     )
 
 
-def _fields(obj: Any) -> str:
+def _fields_line(obj: Any) -> str:
+    """`NAME key=value …`, from the packet's JSON object."""
     data = obj.to_json()
-    data.pop("type", None)
-    return " ".join(f"{k}={v}" for k, v in data.items())
+    name = str(data.pop("type", "raw")).upper()
+    return " ".join([name, *(f"{k}={v}" for k, v in data.items())])
 
 
 def packet_line(decoded: Decoded) -> str:
@@ -69,7 +80,7 @@ def packet_line(decoded: Decoded) -> str:
     if isinstance(decoded, sp.RawPacket):
         text = f"{decoded.name} (0x{decoded.packet_type:02X}) {decoded.data.hex(' ').upper()}".rstrip()
         return text + (f" [{decoded.error}]" if decoded.error else "")
-    return f"{decoded.type_name.upper()} {_fields(decoded)}"
+    return _fields_line(decoded)
 
 
 def command_line(name: str, number: int, arg: object) -> str:

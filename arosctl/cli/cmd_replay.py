@@ -10,7 +10,7 @@ import typer
 
 from arosctl.cli.main import app
 from arosctl.cli.options import Connection, JsonOpt, connection_options
-from arosctl.errors import BadArgument
+from arosctl.errors import BadArgument, BadFile
 
 
 @app.command(epilog="Examples: arosctl replay session.aroslog --to sim://   |   arosctl replay session.aroslog "
@@ -32,10 +32,13 @@ def replay(
     if bool(to) == bool(serve):
         raise BadArgument("choose --to PORT or --serve HOST:PORT")
     side = "tx" if to else "rx"
-    events = [e for e in capture_events(read_records(open_text(file))) if e.direction == side
-              and isinstance(e.item, Packet)]
+    problems: list[Any] = []
+    every = list(capture_events(read_records(open_text(file), problems.append)))
+    events = [e for e in every if e.direction == side and isinstance(e.item, Packet)]
+    if not every and problems:
+        raise BadFile(f"{file} is not an .aroslog capture ({problems[0]})")
     if not events:
-        raise BadArgument(f"{file} has no {'client' if to else 'robot'} packets to replay")
+        raise BadFile(f"{file} has no {'client' if to else 'robot'} packets to replay")
     from arosctl.capture import CaptureWriter
     from arosctl.cli.cmd_sniff import _Printer
     from arosctl.sniffing import SniffDecoder
@@ -157,4 +160,17 @@ def _to_client(conn: Connection, serve: str, events: list[Any], speed: float, pr
             except OSError:
                 return
             printer.handle(CaptureEvent(time.time(), ev.direction, ev.item))
+        # The recording ends with the robot's last packet, but a client running slower than the
+        # recording is still closing: hang up only once it has (or has gone quiet for a while).
+        while select.select([client], [], [], 5.0)[0]:
+            try:
+                data = client.recv(65536)
+            except BlockingIOError:
+                continue
+            except OSError:
+                break
+            if not data:
+                break
+            for item in parser.feed(data):
+                printer.handle(CaptureEvent(time.time(), "tx", item))
     sys.stdout.flush()
