@@ -19,12 +19,13 @@ from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from arosctl.capture import CaptureWriter
 from arosctl.errors import LinkLost, NoSync, RobotRefused
+from arosctl.io.aroslog import CaptureWriter
 from arosctl.links.base import Link, LinkClosed
 from arosctl.protocol import session as s
 from arosctl.protocol.commands import ArgValue, encode
 from arosctl.protocol.config_packet import Config
+from arosctl.protocol.laser_scan import LaserScan
 from arosctl.protocol.models import RobotModel
 from arosctl.protocol.odometry import Odometry, Pose
 from arosctl.protocol.packet import Packet
@@ -71,7 +72,11 @@ class Robot:
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
         self._lost: str | None = None
+        self._lost_at: float | None = None
         self._closed = False
+        self._closing = False
+        self._link_dead = False  # the link itself closed or failed: nothing more can be written
+        self.stop_sent = False  # the close sequence (stop, CLOSE) was written
         self._sip_times: deque[float] = deque(maxlen=50)
         self._bytes_in = self._bytes_out = 0
         self.odometry: Odometry | None = None
@@ -121,11 +126,16 @@ class Robot:
         with _signals_blocked():
             try:
                 with self._lock:
-                    events = self.session.close(self._clock())
-                    self._write_events(events)
+                    self._closing = True  # the robot may hang up once it has our CLOSE: not a loss
+                    if not self._link_dead:
+                        events = self.session.close(self._clock())
+                        self._write_events(events)
+                        self.stop_sent = True
+                    else:
+                        events = []
                 self._dispatch(events)
             except LinkClosed:
-                pass
+                self._link_dead = True
             finally:
                 self._halt_thread()
                 try:
@@ -154,6 +164,7 @@ class Robot:
                 events = self.session.send_command(wire, self._clock())
                 self._write_events(events)
             except LinkClosed as exc:
+                self._link_dead = True
                 self._mark_lost(str(exc))
                 raise LinkLost(str(exc)) from None
         self._dispatch(events)
@@ -192,12 +203,46 @@ class Robot:
         return self.session.last_sip
 
     @property
+    def latest_scan(self) -> LaserScan | None:
+        """The last complete laser scan (a simulator's laser, once started), or None."""
+        return self.session.last_scan
+
+    @property
+    def is_simulator(self) -> bool:
+        return self.session.is_simulator
+
+    def wait_for_scan(self, timeout: float = 2.0) -> LaserScan:
+        """Block until a laser scan newer than the call arrives; `TimeoutError` if none does."""
+        deadline = self._clock() + timeout
+        with self._changed:
+            seen = self.session.laser.scans
+            while self.session.laser.scans == seen:
+                self._check_alive()
+                left = deadline - self._clock()
+                if left <= 0:
+                    raise TimeoutError("no laser scan in time")
+                self._changed.wait(min(left, 0.1))
+            scan = self.session.last_scan
+            assert scan is not None
+            return scan
+
+    @property
     def pose(self) -> Pose | None:
         return self.odometry.pose if self.odometry else None
 
     @property
     def lost(self) -> str | None:
         return self._lost
+
+    @property
+    def lost_for(self) -> float | None:
+        """Seconds since the link was lost (None while it is up)."""
+        return None if self._lost_at is None else self._clock() - self._lost_at
+
+    @property
+    def link_dead(self) -> bool:
+        """The link itself closed or failed (not merely silent): nothing can reach the robot."""
+        return self._link_dead
 
     def stats(self) -> LinkStats:
         with self._lock:
@@ -262,11 +307,13 @@ class Robot:
             try:
                 data = self.link.read(4096, wait)
             except LinkClosed as exc:
-                if not self._stop.is_set():
+                if not self._stop.is_set() and not self._closing:
+                    self._link_dead = True
                     self._mark_lost(str(exc))
                 return
             except Exception as exc:  # a transport bug must not leave the robot without keep-alive
-                if not self._stop.is_set():
+                if not self._stop.is_set() and not self._closing:
+                    self._link_dead = True
                     self._mark_lost(f"read failed: {exc}")
                 return
             if self._stop.is_set():
@@ -281,6 +328,7 @@ class Robot:
                 try:
                     self._write_events(events)
                 except LinkClosed as exc:
+                    self._link_dead = True
                     self._mark_lost(str(exc))
                     return
             self._dispatch(events)
@@ -318,6 +366,8 @@ class Robot:
                 elif isinstance(e, s.Identified):
                     self.odometry = Odometry(e.model)
                 elif isinstance(e, s.LinkLost):
+                    if self._lost is None:
+                        self._lost_at = self._clock()
                     self._lost = e.reason
                 elif isinstance(e, s.SessionWarning):
                     self._say(f"warning: {e.message}")
@@ -334,6 +384,7 @@ class Robot:
         with self._changed:
             if self._lost is None:
                 self._lost = reason
+                self._lost_at = self._clock()
                 self.session.phase = s.Phase.LOST if self.session.phase is not s.Phase.CLOSED else s.Phase.CLOSED
             self._changed.notify_all()
         self._dispatch([s.LinkLost(reason)])
