@@ -15,6 +15,7 @@ shell and `plot` can read a map cheaply.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -43,6 +44,31 @@ class MapFile:
         if not xs:
             return (0.0, 0.0, 0.0, 0.0)
         return (min(xs), min(ys), max(xs), max(ys))
+
+
+class Frame:
+    """Odometry → world: the rigid motion that puts the first odometry pose on the start pose."""
+
+    def __init__(self, start: Pose | None) -> None:
+        self.start = start
+        self._set = start is None
+        self._c, self._s, self._tx, self._ty, self._dth = 1.0, 0.0, 0.0, 0.0, 0.0
+
+    def anchor(self, x: float, y: float, th_deg: float) -> None:
+        if self._set or self.start is None:
+            return
+        sx, sy, sth = self.start
+        self._dth = sth - th_deg
+        a = math.radians(self._dth)
+        self._c, self._s = math.cos(a), math.sin(a)
+        self._tx = sx - (self._c * x - self._s * y)
+        self._ty = sy - (self._s * x + self._c * y)
+        self._set = True
+
+    def pose(self, x: float, y: float, th_deg: float) -> tuple[float, float, float]:
+        self.anchor(x, y, th_deg)
+        return (self._c * x - self._s * y + self._tx, self._s * x + self._c * y + self._ty,
+                math.radians(th_deg + self._dth))
 
 
 def load_map(path: str | Path) -> MapFile:

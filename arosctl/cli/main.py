@@ -51,6 +51,7 @@ COMMAND_MODULES = {
     "sync": "cmd_sync", "status": "cmd_status", "config": "cmd_status", "ports": "cmd_status",
     "drive": "cmd_drive", "send": "cmd_send", "sonar-poll": "cmd_sonar", "say": "cmd_say", "sniff": "cmd_sniff",
     "decode": "cmd_decode", "replay": "cmd_replay", "run": "cmd_run", "shell": "cmd_shell", "sim": "cmd_sim",
+    "plot": "cmd_plot",
 }
 _built: dict[int, Any] = {}
 F = TypeVar("F", bound=Callable[..., Any])

@@ -25,7 +25,7 @@ from typing import Any
 
 from rich.text import Text
 
-from arosctl.maps import MapFile, Pose
+from arosctl.maps import Frame, MapFile, Pose
 from arosctl.protocol import session as s
 from arosctl.protocol.laser_scan import LASER_MAX_MM
 from arosctl.protocol.sip import Sip
@@ -48,31 +48,6 @@ WALL, PATH, SONAR_OLD, SONAR, LASER, ROBOT = 1, 2, 3, 4, 5, 6
 STYLES = {WALL: "bright_black", PATH: "green", SONAR_OLD: "yellow", SONAR: "bright_yellow", LASER: "bright_red",
           ROBOT: "bold bright_cyan"}
 NICE_LENGTHS_M = (0.1, 0.2, 0.5, 1, 2, 5, 10, 20, 50, 100, 200)
-
-
-class Frame:
-    """Odometry → world: the rigid motion that puts the first odometry pose on the start pose."""
-
-    def __init__(self, start: Pose | None) -> None:
-        self.start = start
-        self._set = start is None
-        self._c, self._s, self._tx, self._ty, self._dth = 1.0, 0.0, 0.0, 0.0, 0.0
-
-    def anchor(self, x: float, y: float, th_deg: float) -> None:
-        if self._set or self.start is None:
-            return
-        sx, sy, sth = self.start
-        self._dth = sth - th_deg
-        a = math.radians(self._dth)
-        self._c, self._s = math.cos(a), math.sin(a)
-        self._tx = sx - (self._c * x - self._s * y)
-        self._ty = sy - (self._s * x + self._c * y)
-        self._set = True
-
-    def pose(self, x: float, y: float, th_deg: float) -> tuple[float, float, float]:
-        self.anchor(x, y, th_deg)
-        return (self._c * x - self._s * y + self._tx, self._s * x + self._c * y + self._ty,
-                math.radians(th_deg + self._dth))
 
 
 class MapView:
