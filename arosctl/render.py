@@ -6,6 +6,7 @@ reads the same everywhere. No colour here: callers add it only on a terminal.
 
 from __future__ import annotations
 
+import sys
 from typing import TYPE_CHECKING, Any
 
 from arosctl.protocol.sip import Sip
@@ -56,11 +57,12 @@ def packet_line(decoded: Decoded) -> str:
     """One line for any decoded robot packet."""
     if isinstance(decoded, Sip):
         return sip_line(decoded)
-    from arosctl.protocol import server_packets as sp  # SIPs, the common case, need neither module
-    from arosctl.protocol.config_packet import Config
-
-    if isinstance(decoded, Config):
+    # A packet whose module was never imported cannot be here: look only at the loaded ones
+    # (decoding one SIP or one SYNC0 echo must not load every decoder).
+    config_packet = sys.modules.get("arosctl.protocol.config_packet")
+    if config_packet is not None and isinstance(decoded, config_packet.Config):
         return config_line(decoded)
+    from arosctl.protocol import session_packets as sp
     if isinstance(decoded, sp.Sync2):
         return f"SYNC2 name={decoded.name!r} class={decoded.robot_class!r} subclass={decoded.subclass!r}"
     if isinstance(decoded, sp.SyncEcho):

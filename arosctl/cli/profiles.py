@@ -18,7 +18,6 @@ $AROSCTL_PROFILE) > [defaults] > built-in defaults.
 from __future__ import annotations
 
 import os
-import tomllib
 from pathlib import Path
 from typing import Any
 
@@ -45,6 +44,8 @@ def load_settings(profile: str | None) -> dict[str, Any]:
             raise BadArgument(f"no profile {profile!r}: there is no config file at {path}",
                               "create it with a [profiles.NAME] table (see the README)")
         return {}
+    import tomllib  # only when there is a config file
+
     try:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
     except (OSError, tomllib.TOMLDecodeError) as exc:

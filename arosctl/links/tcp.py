@@ -14,7 +14,9 @@ class TcpLink:
     def __init__(self, host: str, port: int, *, connect_timeout: float = 2.0) -> None:
         self.host, self.port = host, port
         self.description = f"tcp://{host}:{port}"
-        self._sock = socket.create_connection((host, port), timeout=connect_timeout)
+        # An ASCII host goes as bytes: a str is IDNA-encoded first, which imports the idna codec.
+        address = host.encode("ascii") if host.isascii() else host
+        self._sock = socket.create_connection((address, port), timeout=connect_timeout)  # type: ignore[arg-type]
         self._sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
         self._sock.setblocking(False)
         self._closed = False

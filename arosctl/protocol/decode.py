@@ -67,23 +67,20 @@ else:
     Decoded = object
 
 _SERAUX_PORTS = {0xB0: 1, 0xB8: 2, 0xC8: 3}
+# The types server_packets decodes. A decoder's module is imported when its packet type first
+# arrives: a SIP stream needs none, a handshake only session_packets and CONFIG.
+_SERVER_TYPES = frozenset({0x60, 0x61, 0x62, 0x63, 0x66, 0x90, 0x96, 0x98, 0x9A, 0xA0, 0xA1, 0xC0, 0xE0, 0xF0,
+                           0xF8, 0xFA, *_SERAUX_PORTS})
 _DECODERS: dict[int, Callable[[bytes], Any]] = {}
 
 
-def _decoders() -> dict[int, Callable[[bytes], Any]]:
-    """The table of decoders, built on first use: a SIP stream never needs the other modules
-    (each holds many dataclasses, which cost start-up time to create)."""
-    if _DECODERS:
-        return _DECODERS
+def _load_server_packets() -> None:
     from arosctl.protocol import server_packets as sp
-    from arosctl.protocol.config_packet import decode_config
 
     def seraux(port: int) -> Callable[[bytes], sp.SerAux]:
         return lambda payload: sp.SerAux(port, payload)
 
     _DECODERS.update({
-        0x02: sp.decode_sync2,
-        CONFIG_TYPE: decode_config,
         0x60: sp.decode_sim_laser,
         0x61: sp.decode_sim_laser_ext,
         0x62: sp.decode_simstat,
@@ -100,10 +97,32 @@ def _decoders() -> dict[int, Callable[[bytes], Any]]:
         0xF0: sp.decode_io,
         0xF8: sp.decode_joystick,
         0xFA: sp.decode_battery_info,
-        RESET_WITH_DATA: lambda p: sp.Reset(p),
-        RESET: lambda p: sp.Reset(p),
         **{t: seraux(port) for t, port in _SERAUX_PORTS.items()},
     })
+
+
+def _decoder(ptype: int) -> Callable[[bytes], Any] | None:
+    decoder = _DECODERS.get(ptype)
+    if decoder is None:
+        if ptype in (0x02, RESET, RESET_WITH_DATA):
+            from arosctl.protocol.session_packets import Reset, decode_sync2
+
+            _DECODERS.update({0x02: decode_sync2, RESET: Reset, RESET_WITH_DATA: Reset})
+            decoder = _DECODERS[ptype]
+        elif ptype == CONFIG_TYPE:
+            from arosctl.protocol.config_packet import decode_config
+
+            decoder = _DECODERS[CONFIG_TYPE] = decode_config
+        elif ptype in _SERVER_TYPES:
+            _load_server_packets()
+            decoder = _DECODERS[ptype]
+    return decoder
+
+
+def _decoders() -> dict[int, Callable[[bytes], Any]]:
+    """Every decoder (loading them all)."""
+    for ptype in (0x02, RESET, CONFIG_TYPE, *_SERVER_TYPES):
+        _decoder(ptype)
     return _DECODERS
 
 
@@ -116,19 +135,21 @@ def decode_payload(ptype: int, payload: bytes, model: RobotModel | None = None) 
     try:
         if ptype in SIP_TYPES:
             return convert_sip(decode_sip_raw(ptype, payload), model or get_model("p3dx-sh"))
-        from arosctl.protocol import server_packets as sp_  # not needed for SIPs (see _decoders)
-
         if ptype in (0x00, 0x01) and not payload:
-            return sp_.SyncEcho(ptype)
-        decoder = _decoders().get(ptype)
+            from arosctl.protocol.session_packets import SyncEcho
+
+            return SyncEcho(ptype)
+        decoder = _decoder(ptype)
         if decoder is not None:
             result: Decoded = decoder(payload)
             return result
     except Truncated as exc:
-        from arosctl.protocol import server_packets as sp_
+        from arosctl.protocol.session_packets import RawPacket
 
-        return sp_.RawPacket(ptype, packet_name(ptype), payload, f"truncated {packet_name(ptype)}: {exc}")
-    return sp_.RawPacket(ptype, packet_name(ptype), payload)
+        return RawPacket(ptype, packet_name(ptype), payload, f"truncated {packet_name(ptype)}: {exc}")
+    from arosctl.protocol.session_packets import RawPacket
+
+    return RawPacket(ptype, packet_name(ptype), payload)
 
 
 def decode_packet(packet: Packet, model: RobotModel | None = None) -> Decoded:
@@ -139,6 +160,6 @@ def decode_packet(packet: Packet, model: RobotModel | None = None) -> Decoded:
 
 
 def is_reset(decoded: object) -> bool:
-    from arosctl.protocol import server_packets as sp_
+    from arosctl.protocol.session_packets import Reset
 
-    return isinstance(decoded, sp_.Reset)
+    return isinstance(decoded, Reset)

@@ -13,7 +13,7 @@ and wrap dθ into [−2048, 2047] units when counting turns, as the reference re
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from typing import NamedTuple
 
 from arosctl.protocol.models import RobotModel
 from arosctl.protocol.sip import POSITION_MASK, SipRaw
@@ -37,8 +37,7 @@ def wrap_angle_units(d: int, per_rev: int) -> int:
     return (d + half) % per_rev - half
 
 
-@dataclass(frozen=True, slots=True)
-class Pose:
+class Pose(NamedTuple):
     x_mm: float
     y_mm: float
     th_deg: float  # absolute heading, [−180, 180)

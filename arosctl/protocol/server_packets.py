@@ -1,4 +1,5 @@
-"""Decoders for the robot's packets other than the SIP and CONFIG (PROTOCOL.md §7.3–7.8).
+"""Decoders for the robot's packets other than the SIP and CONFIG (PROTOCOL.md §7.3–7.8); the SYNC
+replies, the reset and raw packets are in `session_packets` (and re-exported here).
 
 Layouts (offsets after the type byte; all integers little-endian):
 
@@ -34,6 +35,13 @@ from __future__ import annotations
 
 from typing import Any, NamedTuple
 
+# The packets every session sees live in session_packets (loaded without this module); here too.
+from arosctl.protocol.session_packets import RawPacket as RawPacket
+from arosctl.protocol.session_packets import Reset as Reset
+from arosctl.protocol.session_packets import Sync2 as Sync2
+from arosctl.protocol.session_packets import SyncEcho as SyncEcho
+from arosctl.protocol.session_packets import decode_sync2 as decode_sync2
+from arosctl.protocol.session_packets import hex_text
 from arosctl.protocol.wire import Reader
 
 ARIA_VOLTS_PER_COUNT = 0.0048828  # ARIA: (value & 0xFFF) × 5/1024 — UNCERTAIN scaling (§7.6)
@@ -41,35 +49,6 @@ ARIA_VOLTS_PER_COUNT = 0.0048828  # ARIA: (value & 0xFFF) × 5/1024 — UNCERTAI
 # Each packet is a NamedTuple with its own `to_json`, written out once here (JSON keys, float
 # rounding to 6 places, bytes as spaced hex) rather than found by introspection on every packet;
 # NamedTuple classes are also cheap to create, so `decode` of any packet starts as fast as a SIP's.
-
-
-def _hex(data: bytes) -> str:
-    return data.hex(" ").upper()
-
-
-class SyncEcho(NamedTuple):
-    step: int
-
-    def to_json(self) -> dict[str, Any]:
-        return {"type": f"sync{self.step}"}
-
-
-class Sync2(NamedTuple):
-    name: str
-    robot_class: str
-    subclass: str
-    subclass_normalized: str
-
-    def to_json(self) -> dict[str, Any]:
-        return {"type": "sync2", "name": self.name, "class": self.robot_class, "subclass": self.subclass,
-                "subclass_normalized": self.subclass_normalized}
-
-
-def decode_sync2(payload: bytes) -> Sync2:
-    parts = payload.split(b"\x00")
-    strings = [p.decode("latin-1") for p in parts[:3]] + ["", "", ""]
-    name, cls, sub = strings[:3]
-    return Sync2(name, cls, sub, sub.strip().lower())
 
 
 class Encoder(NamedTuple):
@@ -215,7 +194,7 @@ class SerAux(NamedTuple):
     data: bytes
 
     def to_json(self) -> dict[str, Any]:
-        return {"type": "seraux", "port": self.port, "data": _hex(self.data)}
+        return {"type": "seraux", "port": self.port, "data": hex_text(self.data)}
 
 
 class Arm(NamedTuple):
@@ -262,7 +241,7 @@ class SeekurImu(NamedTuple):
     data: bytes
 
     def to_json(self) -> dict[str, Any]:
-        return {"type": "imu", "time": self.time, "num_readings": self.num_readings, "data": _hex(self.data)}
+        return {"type": "imu", "time": self.time, "num_readings": self.num_readings, "data": hex_text(self.data)}
 
 
 def decode_imu(payload: bytes) -> SeekurImu:
@@ -393,31 +372,6 @@ class SimMapChanged(NamedTuple):
 def decode_sim_map_changed(payload: bytes) -> SimMapChanged:
     r = Reader(payload)
     return SimMapChanged(r.u8(), r.s8(), r.cstr() if r.remaining else "")
-
-
-class Reset(NamedTuple):
-    """The controller reset (0xFF) or reset with diagnostics (0xFE): the session is over."""
-
-    diagnostics: bytes = b""
-
-    def to_json(self) -> dict[str, Any]:
-        return {"type": "reset", "diagnostics": _hex(self.diagnostics)}
-
-
-class RawPacket(NamedTuple):
-    """A packet with no decoder (or one that could not be read); never an error."""
-
-    packet_type: int
-    name: str
-    data: bytes
-    error: str | None = None
-
-    def to_json(self) -> dict[str, Any]:
-        out: dict[str, Any] = {"type": "raw", "id": f"0x{self.packet_type:02X}", "name": self.name,
-                               "data": _hex(self.data)}
-        if self.error:
-            out["error"] = self.error
-        return out
 
 
 # ---- builders (the simulator's side, from the same layouts) ---------------------------------------

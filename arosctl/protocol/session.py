@@ -28,6 +28,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from enum import Enum
+from typing import NamedTuple
 
 from arosctl.protocol.command_table import lookup
 from arosctl.protocol.commands import decode_argument, encode
@@ -36,7 +37,7 @@ from arosctl.protocol.decode import Decoded, decode_packet
 from arosctl.protocol.models import DEFAULT_MODEL, RobotModel, get_model, model_for_subclass
 from arosctl.protocol.packet import Junk, Packet, PacketParser
 from arosctl.protocol.packet_types import CONFIG_TYPE, RESET, RESET_WITH_DATA, SIP_TYPES
-from arosctl.protocol.server_packets import Sync2
+from arosctl.protocol.session_packets import Sync2
 from arosctl.protocol.sip import Sip
 
 SYNC0, SYNC1, SYNC2 = 0, 1, 2
@@ -55,8 +56,7 @@ class Phase(Enum):
     FAILED = "failed"
 
 
-@dataclass(frozen=True)
-class SessionOptions:
+class SessionOptions(NamedTuple):
     sync_timeout: float = 1.0  # per handshake step (ARIA: 1000 ms)
     max_misses: int = 5  # unanswered steps before giving up (ARIA: > 5)
     max_attempts: int = 50
@@ -73,16 +73,15 @@ class SessionOptions:
 
 
 # ---- events -------------------------------------------------------------------------------
+# NamedTuples: they are made for every packet and command, and cost little to create at import.
 
 
-@dataclass(frozen=True)
-class PhaseChanged:
+class PhaseChanged(NamedTuple):
     phase: Phase
     detail: str = ""
 
 
-@dataclass(frozen=True)
-class Identified:
+class Identified(NamedTuple):
     name: str
     robot_class: str
     subclass: str
@@ -90,43 +89,36 @@ class Identified:
     model_matched: bool
 
 
-@dataclass(frozen=True)
-class ConfigReceived:
+class ConfigReceived(NamedTuple):
     config: Config
 
 
-@dataclass(frozen=True)
-class PacketReceived:
+class PacketReceived(NamedTuple):
     packet: Packet
     decoded: Decoded
 
 
-@dataclass(frozen=True)
-class JunkReceived:
+class JunkReceived(NamedTuple):
     junk: Junk
 
 
-@dataclass(frozen=True)
-class CommandSent:
+class CommandSent(NamedTuple):
     wire: bytes
     name: str
     keepalive: bool = False
 
 
-@dataclass(frozen=True)
-class SessionWarning:
+class SessionWarning(NamedTuple):
     message: str
 
 
-@dataclass(frozen=True)
-class ConnectFailed:
+class ConnectFailed(NamedTuple):
     reason: str
     attempts: int
     misses: int
 
 
-@dataclass(frozen=True)
-class LinkLost:
+class LinkLost(NamedTuple):
     reason: str
 
 

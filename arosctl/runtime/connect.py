@@ -5,7 +5,6 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from arosctl.capture import CaptureWriter
 from arosctl.errors import NoSync
 from arosctl.links.base import Link, LinkClosed
 from arosctl.links.resolve import BAUD_RATES, PortSpec, open_link, parse_baud, parse_port
@@ -69,7 +68,11 @@ def find_baud(link: Link, per_rate: float = 0.3) -> int | None:
 def start_robot(settings: ConnectSettings, say: Callable[[str], None]) -> Robot:
     """Open, handshake, OPEN and CONFIG; the caller owns the returned Robot (use it in `with`)."""
     link, _spec = open_port(settings, say)
-    capture = CaptureWriter(settings.capture, header=f"link {link.description}") if settings.capture else None
+    capture = None
+    if settings.capture:
+        from arosctl.capture import CaptureWriter
+
+        capture = CaptureWriter(settings.capture, header=f"link {link.description}")
     options = SessionOptions(open_session=settings.open_session, model=settings.model,
                              link_timeout=settings.link_timeout, keepalive=settings.keepalive)
     robot = Robot(link, options, capture=capture, on_message=lambda m: say(f"arosctl: {m}"))

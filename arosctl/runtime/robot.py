@@ -18,8 +18,8 @@ import time
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, NamedTuple
 
-from arosctl.capture import CaptureWriter
 from arosctl.errors import LinkLost, NoSync, RobotRefused
 from arosctl.links.base import Link, LinkClosed
 from arosctl.protocol import session as s
@@ -30,12 +30,14 @@ from arosctl.protocol.odometry import Odometry, Pose
 from arosctl.protocol.packet import Packet
 from arosctl.protocol.sip import Sip
 
+if TYPE_CHECKING:
+    from arosctl.capture import CaptureWriter  # only when --capture is given
+
 Listener = Callable[["RobotEvent"], None]
 SERIAL_COMMAND_GAP = 0.004  # the AROS manual: at most one command every 3–5 ms
 
 
-@dataclass(frozen=True)
-class RobotEvent:
+class RobotEvent(NamedTuple):
     """A session event with the wall-clock time it happened."""
 
     t: float

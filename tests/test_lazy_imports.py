@@ -1,0 +1,87 @@
+"""One-shot commands load only what they use: the real CLI in a subprocess, then a look at sys.modules.
+
+A live command over TCP needs no capture writer, simulator, serial, shell, sniffing or the decoders
+of packets that never arrived; `decode` of a non-SIP packet loads no more than a SIP's does."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+from arosctl.sim.factory import SimSpec, make_robot
+from arosctl.sim.server import SimClock, SimServer
+
+SIP = ("FA FB 2F 32 E8 03 D0 07 00 04 C8 00 FA 00 82 00 00 00 04 1F 00 00 03 00 DC 05 04 C4 09 07 88 13 00 00 00 FF "
+       "FF 81 00 00 96 00 00 00 00 00 81 00 C9 8A")
+
+# Run the console entry point as `arosctl ARGS`, then report the loaded modules on stderr's last line.
+_PROBE = """
+import json, sys
+sys.argv = ["arosctl", *sys.argv[1:]]
+from arosctl.cli.entry import run
+try:
+    run()
+except SystemExit as exc:
+    code = exc.code
+sys.stdout.flush()
+print("MODULES " + json.dumps({"rc": code, "modules": sorted(sys.modules)}), file=sys.stderr)
+"""
+
+NEVER_LIVE = ("arosctl.capture", "arosctl.sim", "arosctl.sniffing", "arosctl.protocol.server_packets", "serial",
+              "prompt_toolkit", "rich", "tomllib", "gzip", "arosctl.ui")
+
+
+def loaded(*args: str, env: dict[str, str] | None = None) -> tuple[int, set[str]]:
+    r = subprocess.run([sys.executable, "-c", _PROBE, *args], capture_output=True, text=True, timeout=60,
+                       env={**os.environ, "AROSCTL_CONFIG": os.devnull + ".none", **(env or {})})
+    last = [line for line in r.stderr.splitlines() if line.startswith("MODULES ")]
+    assert last, r.stderr
+    report = json.loads(last[-1][len("MODULES "):])
+    return report["rc"], set(report["modules"])
+
+
+@pytest.fixture(scope="module")
+def tcp_sim():
+    server = SimServer(SimClock())
+    ep = server.add_tcp(make_robot(SimSpec("p3dx-sh", seed=3), now=0.0), "127.0.0.1", 0)
+    with server:
+        yield f"tcp://{ep.label}"
+
+
+def _unwanted(modules: set[str]) -> list[str]:
+    return sorted(m for m in modules if any(m == n or m.startswith(n + ".") for n in NEVER_LIVE))
+
+
+@pytest.mark.parametrize("args", [["status", "--json"], ["sync", "--json"], ["send", "VEL", "0"]],
+                         ids=["status", "sync", "send"])
+def test_one_shot_commands_over_tcp_load_only_what_they_use(tcp_sim, args):
+    rc, modules = loaded(args[0], "--port", tcp_sim, *args[1:])
+    assert rc == 0
+    assert "arosctl.runtime.robot" in modules  # it did talk to the robot
+    assert _unwanted(modules) == []
+
+
+def test_capture_is_loaded_only_with_capture(tcp_sim, tmp_path):
+    rc, modules = loaded("status", "--port", tcp_sim, "--capture", str(tmp_path / "c.aroslog"))
+    assert rc == 0 and "arosctl.capture" in modules
+    assert (tmp_path / "c.aroslog").read_text().count(" rx ") > 0
+
+
+def test_decoding_a_non_sip_packet_loads_no_more_than_a_sip():
+    rc_sip, sip = loaded("decode", SIP)
+    rc_echo, echo = loaded("decode", "FA FB 03 00 00 00")
+    assert rc_sip == rc_echo == 0
+    ours = lambda mods: {m for m in mods if m.startswith("arosctl")}  # noqa: E731
+    assert ours(echo) - ours(sip) <= {"arosctl.protocol.session_packets"}
+    for modules in (sip, echo):
+        assert not {"arosctl.protocol.server_packets", "arosctl.protocol.config_packet", "typer"} & modules
+
+
+def test_a_packets_decoder_module_loads_when_that_packet_arrives():
+    rc, modules = loaded("decode", "FA FB 0B 90 40 E2 01 00 0F 04 F6 FF 77 B9")  # ENCODER
+    assert rc == 0 and "arosctl.protocol.server_packets" in modules
+    assert "arosctl.protocol.config_packet" not in modules
