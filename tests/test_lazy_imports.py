@@ -9,6 +9,7 @@ import json
 import os
 import subprocess
 import sys
+import tempfile
 
 import pytest
 
@@ -35,9 +36,13 @@ NEVER_LIVE = ("arosctl.capture", "arosctl.sim", "arosctl.sniffing", "arosctl.pro
               "prompt_toolkit", "rich", "tomllib", "gzip", "arosctl.ui")
 
 
-def loaded(*args: str, env: dict[str, str] | None = None) -> tuple[int, set[str]]:
-    r = subprocess.run([sys.executable, "-c", _PROBE, *args], capture_output=True, text=True, timeout=60,
-                       env={**os.environ, "AROSCTL_CONFIG": os.devnull + ".none", **(env or {})})
+_HOME = tempfile.mkdtemp(prefix="arosctl-lazy-")  # no config file there: no profile to read
+
+
+def loaded(*args: str) -> tuple[int, set[str]]:
+    env = {k: v for k, v in os.environ.items() if not k.startswith("AROSCTL_")}
+    env.update(HOME=_HOME, XDG_CONFIG_HOME=_HOME)
+    r = subprocess.run([sys.executable, "-c", _PROBE, *args], capture_output=True, text=True, timeout=60, env=env)
     last = [line for line in r.stderr.splitlines() if line.startswith("MODULES ")]
     assert last, r.stderr
     report = json.loads(last[-1][len("MODULES "):])
