@@ -32,7 +32,7 @@ sys.stdout.flush()
 print("MODULES " + json.dumps({"rc": code, "modules": sorted(sys.modules)}), file=sys.stderr)
 """
 
-NEVER_LIVE = ("arosctl.capture", "arosctl.sim", "arosctl.sniffing", "arosctl.protocol.server_packets", "serial",
+NEVER_LIVE = ("arosctl.io", "arosctl.sim", "arosctl.sniffing", "arosctl.protocol.server_packets", "serial",
               "prompt_toolkit", "rich", "tomllib", "gzip", "arosctl.ui")
 
 
@@ -72,7 +72,7 @@ def test_one_shot_commands_over_tcp_load_only_what_they_use(tcp_sim, args):
 
 def test_capture_is_loaded_only_with_capture(tcp_sim, tmp_path):
     rc, modules = loaded("status", "--port", tcp_sim, "--capture", str(tmp_path / "c.aroslog"))
-    assert rc == 0 and "arosctl.capture" in modules
+    assert rc == 0 and "arosctl.io.aroslog" in modules
     assert (tmp_path / "c.aroslog").read_text().count(" rx ") > 0
 
 

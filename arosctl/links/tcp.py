@@ -11,12 +11,17 @@ from arosctl.links.base import LinkClosed
 class TcpLink:
     kind = "tcp"
 
-    def __init__(self, host: str, port: int, *, connect_timeout: float = 2.0) -> None:
+    def __init__(self, host: str, port: int, *, connect_timeout: float = 2.0,
+                 sock: socket.socket | None = None) -> None:
+        """Connect to HOST:PORT, or (with `sock`) take over a connection already made, such as one
+        a listener accepted from HOST:PORT."""
         self.host, self.port = host, port
         self.description = f"tcp://{host}:{port}"
-        # An ASCII host goes as bytes: a str is IDNA-encoded first, which imports the idna codec.
-        address = host.encode("ascii") if host.isascii() else host
-        self._sock = socket.create_connection((address, port), timeout=connect_timeout)  # type: ignore[arg-type]
+        if sock is None:
+            # An ASCII host goes as bytes: a str is IDNA-encoded first, which imports the idna codec.
+            address = host.encode("ascii") if host.isascii() else host
+            sock = socket.create_connection((address, port), timeout=connect_timeout)  # type: ignore[arg-type]
+        self._sock = sock
         self._sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
         self._sock.setblocking(False)
         self._closed = False
