@@ -159,3 +159,32 @@ def test_packets_survive_arbitrary_junk_including_false_headers(chosen, noise):
     noise = [n + b"\xfa\xfb" if i % 3 == 0 else n for i, n in enumerate(noise)]
     stream = b"".join(n + w for n, w in zip(noise, chosen, strict=False)) + noise[-1]
     assert is_subsequence(chosen, packets(parse_all(stream)))
+
+
+@given(st.lists(st.one_of(st.sampled_from(ALL), st.binary(max_size=12)), max_size=12))
+def test_chunks_that_are_whole_packets_parse_as_one_stream_does(chunks):
+    """A chunk holding exactly one packet takes a shorter path; events and counters are the same."""
+    whole, chunked = PacketParser(), PacketParser()
+    expected = whole.feed(b"".join(chunks)) + whole.flush()
+    got = [e for c in chunks for e in chunked.feed(c)] + chunked.flush()
+    merged: list = []
+    for e in got:  # chunk boundaries may split a junk run in two
+        if merged and isinstance(e, Junk) and isinstance(merged[-1], Junk) and e.reason is merged[-1].reason:
+            merged[-1] = Junk(merged[-1].data + e.data, e.reason)
+        else:
+            merged.append(e)
+    assert packets(merged) == packets(expected)
+    assert junk_bytes(merged) == junk_bytes(expected)
+    assert (chunked.stats.packets, chunked.stats.junk_bytes, chunked.stats.checksum_failures) == (
+        whole.stats.packets, whole.stats.junk_bytes, whole.stats.checksum_failures)
+
+
+def test_a_whole_packet_after_junk_counts_a_resync_and_a_bad_one_is_junk():
+    wire = ALL[0]
+    p = PacketParser()
+    p.feed(b"\x13\x37")
+    assert packets(p.feed(wire)) == [wire] and p.stats.resyncs == 1
+    bad = wire[:-1] + bytes([wire[-1] ^ 1])
+    q = PacketParser()
+    events = q.feed(bad) + q.flush()
+    assert packets(events) == [] and q.stats.checksum_failures == 1

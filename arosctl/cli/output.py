@@ -6,16 +6,23 @@ import json
 import sys
 from typing import Any
 
-
-def emit_json(obj: Any) -> None:
-    """One JSON object per line, flushed so a pipe reader sees it at once."""
-    sys.stdout.write(json.dumps(obj, ensure_ascii=False, separators=(",", ":")) + "\n")
-    sys.stdout.flush()
+# One encoder made once: the bytes of json.dumps(obj, ensure_ascii=False, separators=(",", ":")),
+# without building an encoder for every object (a sniff prints hundreds of thousands of them).
+json_text = json.JSONEncoder(ensure_ascii=False, separators=(",", ":")).encode
 
 
-def emit_line(text: str) -> None:
+def emit_json(obj: Any, flush: bool = True) -> None:
+    """One JSON object per line, flushed so a pipe reader sees it at once (unless `flush` is False:
+    a file decoded offline, flushed at the end of the run)."""
+    sys.stdout.write(json_text(obj) + "\n")
+    if flush:
+        sys.stdout.flush()
+
+
+def emit_line(text: str, flush: bool = True) -> None:
     sys.stdout.write(text + "\n")
-    sys.stdout.flush()
+    if flush:
+        sys.stdout.flush()
 
 
 def info(text: str) -> None:

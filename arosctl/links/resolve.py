@@ -5,7 +5,7 @@ from __future__ import annotations
 import errno
 import re
 import socket
-from dataclasses import dataclass
+from typing import NamedTuple
 
 from arosctl.errors import ArosError, BadArgument, CannotOpen
 from arosctl.links.base import Link
@@ -17,8 +17,7 @@ _HOST_PORT = re.compile(r"^(?P<host>\[[0-9a-fA-F:]+\]|[A-Za-z0-9_.\-]+):(?P<port
 _HOST_COLON = re.compile(r"^(\[[0-9a-fA-F:]+\]|[A-Za-z0-9_.\-]+):[^:/]*$")
 
 
-@dataclass(frozen=True)
-class PortSpec:
+class PortSpec(NamedTuple):
     kind: str  # "auto", "tcp", "serial", "url", "sim"
     target: str  # device path, URL, or host
     tcp_port: int = 0

@@ -132,6 +132,14 @@ class PacketParser:
 
     def feed(self, data: bytes | bytearray | memoryview) -> list[ParseEvent]:
         """Add bytes; return the events they complete, in stream order."""
+        if not self._buf and not self._in_junk and type(data) is bytes:
+            # A chunk that is exactly one valid packet (a capture line, most reads of a quiet link):
+            # the packet as it is, without the trip through the buffer.
+            size = len(data)
+            if (size >= MIN_COUNT + 3 and data[0] == HEADER1 and data[1] == HEADER2 and data[2] + 3 == size
+                    and checksum_at(data, 3, size - 2) == (data[size - 2] << 8 | data[size - 1])):
+                self.stats.packets += 1
+                return [tuple.__new__(Packet, (data,))]
         self._buf += data
         return self._drain()
 

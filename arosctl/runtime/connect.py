@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from typing import NamedTuple
 
 from arosctl.errors import NoSync
 from arosctl.links.base import Link, LinkClosed
@@ -15,8 +15,7 @@ from arosctl.protocol.session import STILL_OPEN_TYPES, SessionOptions
 from arosctl.runtime.robot import Robot
 
 
-@dataclass
-class ConnectSettings:
+class ConnectSettings(NamedTuple):
     port: str | None = None
     baud: str | int | None = 9600
     timeout: float = 5.0
