@@ -17,7 +17,11 @@ class TcpLink:
         a listener accepted from HOST:PORT."""
         self.host, self.port = host, port
         self.description = f"tcp://{host}:{port}"
-        self._sock = sock if sock is not None else socket.create_connection((host, port), timeout=connect_timeout)
+        if sock is None:
+            # An ASCII host goes as bytes: a str is IDNA-encoded first, which imports the idna codec.
+            address = host.encode("ascii") if host.isascii() else host
+            sock = socket.create_connection((address, port), timeout=connect_timeout)  # type: ignore[arg-type]
+        self._sock = sock
         self._sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
         self._sock.setblocking(False)
         self._closed = False
