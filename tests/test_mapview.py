@@ -306,3 +306,22 @@ def test_pty_view_map_along_a_wall_of_office_map(tmp_path):
         finally:
             code = term.close()
     assert code == 0
+
+
+def test_view_map_spans_and_a_bad_map_file_from_the_command_line(tmp_path):
+    import subprocess
+
+    from conftest import arosctl_exe
+
+    r = subprocess.run([*arosctl_exe(), "shell", "--port", "sim://"], input="view map 5m\nview map\n",
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, r.stderr
+    r = subprocess.run([*arosctl_exe(), "shell", "--port", "sim://"], input="view map far\n", capture_output=True,
+                       text=True, timeout=60)
+    assert r.returncode == 2 and "bad map span 'far'" in r.stderr
+    r = subprocess.run([*arosctl_exe(), "shell", "--port", "sim://", "--map", str(tmp_path / "none.map")],
+                       input="", capture_output=True, text=True, timeout=60)
+    assert r.returncode == 7 and "cannot read map" in r.stderr and "Traceback" not in r.stderr
+    r = subprocess.run([*arosctl_exe(), "shell", "--port", "sim://", "--start", "north"], input="",
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and "bad start pose" in r.stderr
