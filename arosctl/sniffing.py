@@ -16,24 +16,24 @@ from __future__ import annotations
 from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, NamedTuple
 
 from arosctl.io.records import CaptureEvent
 from arosctl.protocol.command_view import CommandNamer
 from arosctl.protocol.decode import decode_packet
 from arosctl.protocol.models import RobotModel, get_model, model_for_subclass
 from arosctl.protocol.packet import Junk, JunkReason, Packet
-from arosctl.protocol.server_packets import Sync2
+from arosctl.protocol.session_packets import Sync2
+from arosctl.protocol.sip import Sip
 from arosctl.render import packet_line
 
 
-@dataclass(frozen=True)
-class SniffRecord:
+class SniffRecord(NamedTuple):
     t: float
     direction: str
     name: str  # command name, or packet type name (upper case), or JUNK
-    obj: dict[str, Any]
-    line: str
+    obj: dict[str, Any] | None  # None when only the text is wanted (SniffDecoder.shows)
+    line: str | None  # None when only the JSON is wanted
     wire: bytes
 
 
@@ -70,6 +70,12 @@ class SniffDecoder:
         self.model: RobotModel = self.forced or get_model("p3dx-sh")
         self.names = CommandNamer()
         self.summary = SniffSummary()
+        self._json = self._text = True
+
+    def shows(self, json_out: bool) -> None:
+        """Records carry only the form that will be printed: the JSON object or the text line
+        (building both costs every packet a serialisation that is thrown away)."""
+        self._json, self._text = json_out, not json_out
 
     def record(self, ev: CaptureEvent) -> SniffRecord:
         s = self.summary
@@ -99,8 +105,8 @@ class SniffDecoder:
     def _command(self, ev: CaptureEvent, packet: Packet) -> SniffRecord:
         view = self.names.command(packet)
         self.summary.counts["tx"][view.name] += 1
-        obj = {"t": ev.t, "dir": "tx", **view.to_json()}
-        return SniffRecord(ev.t, "tx", view.name, obj, view.line(), packet.wire)
+        obj = {"t": ev.t, "dir": "tx", **view.to_json()} if self._json else None
+        return SniffRecord(ev.t, "tx", view.name, obj, view.line() if self._text else None, packet.wire)
 
     def _robot(self, ev: CaptureEvent, packet: Packet) -> SniffRecord:
         decoded = decode_packet(packet, self.model)
@@ -108,10 +114,14 @@ class SniffDecoder:
         if isinstance(decoded, Sync2) and self.forced is None:
             self.model, _ = model_for_subclass(decoded.subclass)
             decoded = decode_packet(packet, self.model)
-        obj = {"t": ev.t, "dir": "rx", **decoded.to_json()}
-        name = str(obj.get("type", "raw")).upper()
+        obj: dict[str, Any] | None = None
+        if self._json:
+            obj = {"t": ev.t, "dir": "rx", **decoded.to_json()}
+            name = str(obj.get("type", "raw")).upper()
+        else:
+            name = "SIP" if isinstance(decoded, Sip) else str(decoded.to_json().get("type", "raw")).upper()
         self.summary.counts["rx"][name] += 1
-        return SniffRecord(ev.t, "rx", name, obj, packet_line(decoded), packet.wire)
+        return SniffRecord(ev.t, "rx", name, obj, packet_line(decoded) if self._text else None, packet.wire)
 
 
 class TrafficPrinter:
@@ -124,6 +134,7 @@ class TrafficPrinter:
         self.decoder, self.wanted, self.direction = decoder, wanted or set(), direction
         self.count, self.raw, self.json_out, self.junk, self.capture = count, raw, json_out, junk, capture
         self.emit_json, self.emit_line = emit_json, emit_line
+        decoder.shows(json_out)
         self.shown = 0
         self.t0: float | None = None
 
@@ -144,6 +155,7 @@ class TrafficPrinter:
             return
         self.shown += 1
         if self.json_out:
+            assert rec.obj is not None
             self.emit_json({**rec.obj, "hex": rec.wire.hex(" ").upper()} if self.raw else rec.obj)
             return
         self.t0 = rec.t if self.t0 is None else self.t0

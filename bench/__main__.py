@@ -9,7 +9,7 @@ import time
 
 from bench.common import Row
 
-SUITES = ("codec", "startup", "roundtrip", "latency", "simulator", "mapview", "memory")
+SUITES = ("codec", "offline", "startup", "roundtrip", "latency", "simulator", "mapview", "memory")
 
 
 def main() -> int:

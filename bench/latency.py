@@ -1,5 +1,10 @@
 """Runtime latency: command-to-wire (send() called → bytes arrive at the robot) and SIP-to-listener
-(the robot writes a SIP → a listener is called), medians and p99, over TCP on 127.0.0.1."""
+(the robot writes a SIP → a listener is called), medians and p99, over TCP on 127.0.0.1.
+
+These are host-side figures on loopback: the time arosctl itself adds. A real serial link adds
+the wire time of every byte (10 bits each at 8N1), stated beside the rows. The simulated robot
+sends its SIPs ten times faster than the firmware's 100 ms cycle, so that a run collects enough
+of them (at least 300) for a p99 that is not just the maximum."""
 
 from __future__ import annotations
 
@@ -8,12 +13,26 @@ import socket
 import threading
 import time
 
+import arosctl.sim.firmware as firmware
 from arosctl.protocol.commands import encode
 from arosctl.protocol.models import get_model
 from arosctl.protocol.packet import Packet, PacketParser
 from arosctl.sim.firmware import SimFirmware
 from arosctl.sim.world import builtin_world
 from bench.common import Row, median, p99
+
+MIN_SAMPLES = 300
+FAST_SIP_CYCLE_S = 0.01
+
+
+def wire_ms(n_bytes: int, baud: int) -> float:
+    """How long `n_bytes` take on a serial line at `baud` (8N1: 10 bits a byte)."""
+    return n_bytes * 10 / baud * 1000
+
+
+def wire_note(what: str, n_bytes: int) -> str:
+    return (f"+ wire on serial: {n_bytes}-byte {what} {wire_ms(n_bytes, 9600):.0f} ms at 9600 baud, "
+            f"{wire_ms(n_bytes, 115200):.1f} ms at 115200")
 
 
 class _TimedRobot:
@@ -71,6 +90,15 @@ def _delays(starts: list[tuple[float, bytes]], ends: list[tuple[float, bytes]]) 
 
 
 def run(quick: bool = False) -> list[Row]:
+    normal_cycle = firmware.SIP_CYCLE_S
+    firmware.SIP_CYCLE_S = FAST_SIP_CYCLE_S  # 100 SIPs a second: enough samples in a few seconds
+    try:
+        return _measure(quick)
+    finally:
+        firmware.SIP_CYCLE_S = normal_cycle
+
+
+def _measure(quick: bool) -> list[Row]:
     from arosctl.links.resolve import open_link, parse_port
     from arosctl.protocol import session as s
     from arosctl.runtime.robot import Robot
@@ -81,7 +109,7 @@ def run(quick: bool = False) -> list[Row]:
     heard: list[tuple[float, bytes]] = []
     robot.add_listener(lambda ev: heard.append((time.perf_counter(), ev.event.packet.wire))
                        if isinstance(ev.event, s.PacketReceived) and ev.event.packet.type in (0x32, 0x33) else None)
-    n = 200 if quick else 1000
+    n = MIN_SAMPLES if quick else 1000
     calls: list[tuple[float, bytes]] = []
     for i in range(n):
         wire = encode("VEL", i % 500)
@@ -89,17 +117,24 @@ def run(quick: bool = False) -> list[Row]:
         robot.send_packet(wire)
         calls.append((t, wire))
         time.sleep(0.002)  # a paced command stream, as a teleop loop would send it
-    time.sleep(0.2)
+    deadline = time.monotonic() + 30
+    while (len(heard) < MIN_SAMPLES + 10 or len(peer.received) < len(calls)) and time.monotonic() < deadline:
+        time.sleep(0.05)
     robot.close()
     peer.stop.set()
     peer.thread.join(timeout=2)
     cmd_lat = _delays(calls, peer.received)
     sip_lat = _delays(peer.sip_sent, heard)
+    sip_bytes = len(peer.sip_sent[0][1]) if peer.sip_sent else 50
     rows = []
-    for label, values in (("command-to-wire", cmd_lat), ("SIP-to-listener", sip_lat)):
+    for label, values, note in (("command-to-wire", cmd_lat, wire_note("VEL", len(encode("VEL", 0)))),
+                                ("SIP-to-listener", sip_lat, wire_note("SIP", 50)
+                                 + (f" (these SIPs: {sip_bytes} bytes)" if sip_bytes != 50 else ""))):
         if not values:
             continue
         ms = [v * 1000 for v in values]
-        rows.append(Row(f"{label} median", median(ms), "ms", "", f"{len(ms)} samples"))
-        rows.append(Row(f"{label} p99", p99(ms), "ms", "< 5 ms", "", p99(ms) < 5))
+        rows.append(Row(f"{label} median (host-side, loopback)", median(ms), "ms", "", f"{len(ms)} samples; {note}"))
+        rows.append(Row(f"{label} p99 (host-side, loopback)", p99(ms), "ms", "< 5 ms",
+                        f"{len(ms)} samples" + ("" if len(ms) >= MIN_SAMPLES else f" (fewer than {MIN_SAMPLES})"),
+                        p99(ms) < 5))
     return rows

@@ -1,44 +1,57 @@
-"""One-shot round trips against a running simulator on TCP: `sync` and `send VEL 0` per invocation,
-and the share of each spent before the first byte reaches the robot."""
+"""One-shot commands against `arosctl sim` on TCP: `status --json`, `sync --json` and `send VEL 0`,
+each a whole invocation (start-up, connect, handshake, work, close), against `python -c pass`
+timed in the same run (medians of 9, the runs interleaved)."""
 
 from __future__ import annotations
 
+import os
 import subprocess
+import sys
 import time
 
 from bench.common import Row, arosctl_cmd, median
 
+TARGET = 8.0  # × python -c pass
+
+
+class SimProcess:
+    """`arosctl sim` in its own process, on a free port, as a user runs it."""
+
+    def __init__(self) -> None:
+        self.proc = subprocess.Popen(arosctl_cmd("sim", "--listen", "127.0.0.1:0", "-q"), stdout=subprocess.PIPE,
+                                     stderr=subprocess.DEVNULL, text=True)
+        assert self.proc.stdout is not None
+        self.port = self.proc.stdout.readline().strip()  # tcp://127.0.0.1:PORT, once it listens
+
+    def __enter__(self) -> SimProcess:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.proc.terminate()
+        self.proc.wait(timeout=10)
+
 
 def run(quick: bool = False) -> list[Row]:
-    from arosctl.sim.factory import SimSpec, make_robot
-    from arosctl.sim.server import SimClock, SimServer
-
-    connects: list[float] = []
-
-    def log(message: str) -> None:
-        if "client connected" in message:
-            connects.append(time.perf_counter())
-
-    server = SimServer(SimClock(), log)
-    ep = server.add_tcp(make_robot(SimSpec(), now=0.0), "127.0.0.1", 0)
+    runs = 9
+    env = {**os.environ, "COLUMNS": "100"}
     rows = []
-    runs = 5 if quick else 15
-    with server:
-        port = f"tcp://{ep.label}"
-        for label, args, target in (("arosctl sync (connect + CONFIG + close)", ["sync", "-q", "--port", port], 0.5),
-                                    ("arosctl send VEL 0", ["send", "-q", "--port", port, "VEL", "0"], None)):
-            walls, before = [], []
-            for _ in range(runs):
-                connects.clear()
+    with SimProcess() as sim:
+        commands = {
+            "arosctl status --json": ["status", "--json", "-q", "--port", sim.port],
+            "arosctl sync --json": ["sync", "--json", "-q", "--port", sim.port],
+            "arosctl send VEL 0": ["send", "-q", "--port", sim.port, "VEL", "0"],
+        }
+        times: dict[str, list[float]] = {label: [] for label in ["python -c pass", *commands]}
+        for _ in range(runs + 1):  # the first round warms the caches and is dropped
+            for label, cmd in [("python -c pass", [sys.executable, "-c", "pass"]),
+                               *((k, arosctl_cmd(*v)) for k, v in commands.items())]:
                 t0 = time.perf_counter()
-                subprocess.run(arosctl_cmd(*args), capture_output=True, check=False)
-                t1 = time.perf_counter()
-                walls.append(t1 - t0)
-                if connects:
-                    before.append((connects[0] - t0) / (t1 - t0))
-            wall = median(walls)
-            share = median(before) if before else float("nan")
-            rows.append(Row(label, wall * 1000, "ms", f"< {target * 1000:.0f} ms" if target else "",
-                            f"{share:.0%} before the first byte (vendor library: ~1600 ms for sync)",
-                            wall < target if target else None))
+                subprocess.run(cmd, capture_output=True, env=env, check=False)
+                times[label].append(time.perf_counter() - t0)
+        bare = median(times.pop("python -c pass")[1:])
+        rows.append(Row("python -c pass (one-shot baseline)", bare * 1000, "ms", "", f"median of {runs}"))
+        for label, values in times.items():
+            t = median(values[1:])
+            rows.append(Row(f"{label} (TCP to arosctl sim)", t * 1000, "ms", f"<= {TARGET:.0f}x python -c pass",
+                            f"{t / bare:.1f}x bare ({bare * 1000:.0f} ms), median of {runs}", t <= TARGET * bare))
     return rows

@@ -4,7 +4,12 @@ robots one process can serve at 10 Hz SIPs in real time."""
 
 from __future__ import annotations
 
+import os
 import random
+import select
+import socket
+import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -12,7 +17,7 @@ from arosctl.protocol.commands import encode
 from arosctl.protocol.models import get_model
 from arosctl.sim.firmware import SimFirmware
 from arosctl.sim.world import Segment, World, load_map
-from bench.common import Row
+from bench.common import Row, arosctl_cmd
 
 SHARED_MAP = Path(__file__).resolve().parent.parent.parent / "shared" / "maps" / "AMROffice.map"
 
@@ -24,7 +29,8 @@ def big_world() -> tuple[World, tuple[float, float, float], str]:
     segs = [Segment(x, -20000, x, 20000) for x in range(-20000, 20001, 4000)]
     segs += [Segment(-20000, y, 20000, y) for y in range(-20000, 20001, 4000)]
     pts = [(rng.uniform(-20000, 20000), rng.uniform(-20000, 20000)) for _ in range(24000)]
-    return World(segs, pts, None, "synthetic"), (2000.0, 2000.0, 0.0), "synthetic 24,000-point map"
+    print(f"bench: {SHARED_MAP} is absent: a synthetic 24,000-point map stands in", file=sys.stderr)
+    return World(segs, pts, None, "synthetic"), (2000.0, 2000.0, 0.0), "synthetic 24,000-point map (no ../shared/maps)"
 
 
 def robot_in(world: World, start: tuple[float, float, float], laser: bool = False) -> SimFirmware:
@@ -62,10 +68,19 @@ def run(quick: bool = False) -> list[Row]:
     n, kept, busy = _many_in_real_time(world, start, max(1, int(rtf * 0.8)), 3.0 if quick else 8.0)
     _, kept50, busy50 = _many_in_real_time(World(world.segments, world.points, None, world.name), start, 50,
                                            3.0 if quick else 8.0)
+    tcp_map = SHARED_MAP if SHARED_MAP.is_file() else None
+    where = "AMROffice.map" if tcp_map else "built-in room (no ../shared/maps)"
+    tcp_rows = []
+    for robots in (1, 10, 50):
+        per_robot, got = _tcp_cost(robots, 4.0 if quick else 10.0, tcp_map)
+        tcp_rows.append(Row(f"arosctl sim over TCP, {robots} robot{'s' if robots > 1 else ''} driven: CPU per robot",
+                            per_robot, "% of a core", "", f"{where}; its clients got {got:.0%} of the SIPs due"))
     return [
+        *tcp_rows,
         Row(f"simulator real-time factor ({name}, {points:,} points, sonar on)", rtf, "x real time", ">= 50x",
             "vendor C simulator: ~0.6 % of a core", rtf >= 50),
-        Row("simulator CPU per robot in real time", share * 100, "% of a core", "<= 2 %", "", share <= 0.02),
+        Row("simulator CPU per robot in real time (in-process, no TCP)", share * 100, "% of a core", "<= 2 %",
+            "firmware model only: the TCP rows are what a served robot costs", share <= 0.02),
         Row("simulator CPU per robot with laser and sonar in real time", laser_share * 100, "% of a core", "<= 3 %",
             f"{scans} scans of 181 rays in {sim_seconds:.0f} s simulated ({name})", laser_share <= 0.03),
         Row("robots one process serves at 10 Hz in real time", n, "robots", ">= 40",
@@ -94,3 +109,50 @@ def _many_in_real_time(world: World, start: tuple[float, float, float], n: int,
     made = sum(fw.sips_sent for fw in robots) - before
     busy = (time.process_time() - cpu0) / seconds
     return n, made / (n * seconds * 10), busy
+
+
+def _tcp_cost(n: int, seconds: float, map_file: Path | None) -> tuple[float, float]:
+    """`arosctl sim --robots N` in its own process, each robot driven by a client over TCP: the server's
+    CPU per robot (% of one core) and the share of the SIPs due that the clients received."""
+    args = ["sim", "--listen", "127.0.0.1:0", "--robots", str(n), "-q"] + (["--map", str(map_file)] if map_file else [])
+    proc = subprocess.Popen(arosctl_cmd(*args), stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+    socks: list[socket.socket] = []
+    try:
+        assert proc.stdout is not None
+        for _ in range(n):
+            host, port = proc.stdout.readline().strip().removeprefix("tcp://").rsplit(":", 1)
+            sock = socket.create_connection((host, int(port)))
+            sock.sendall(b"".join(encode(c) for c in ("SYNC0", "SYNC1", "SYNC2")) + encode("OPEN") + encode("ENABLE", 1)
+                         + encode("VEL", 150) + encode("RVEL", 15))
+            sock.setblocking(False)
+            socks.append(sock)
+        counts = [0] * n
+
+        def pump(until: float) -> None:
+            next_pulse = 0.0
+            while (now := time.monotonic()) < until:
+                if now >= next_pulse:  # the client's keep-alive, so the watchdog lets the robots drive
+                    for sock in socks:
+                        sock.sendall(encode("PULSE"))
+                    next_pulse = now + 0.3
+                ready, _, _ = select.select(socks, [], [], 0.05)
+                for sock in ready:
+                    counts[socks.index(sock)] += sock.recv(65536).count(b"\xfa\xfb")
+
+        pump(time.monotonic() + 1.0)  # connected, opened and driving
+        before, cpu0, counts[:] = _cpu_seconds(proc.pid), time.monotonic(), [0] * n
+        pump(time.monotonic() + seconds)
+        cpu = _cpu_seconds(proc.pid) - before
+        wall = time.monotonic() - cpu0
+        return cpu / wall / n * 100, sum(counts) / (n * wall * 10)
+    finally:
+        for sock in socks:
+            sock.close()
+        proc.terminate()
+        proc.wait(timeout=10)
+
+
+def _cpu_seconds(pid: int) -> float:
+    """User + system CPU time of a process so far (Linux /proc)."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")

@@ -26,11 +26,16 @@ def test_sniff_output_matches_the_golden_sample(capture, mode, extra):
 
 
 def test_the_sample_covers_every_decoder():
-    from arosctl.protocol.decode import _decoders
+    from arosctl.protocol.decode import JSON_TYPES, _decoders
 
     text = expected(MIXED, "json").decode()
     types = {line.split('"type":"', 1)[1].split('"', 1)[0] for line in text.splitlines() if '"type":"' in line}
-    assert {"sip", "config", "sync0", "sync1", "sync2", "encoder", "io", "gyro", "joystick", "batteryinfo", "gripper",
-            "tcm2", "seraux", "arm", "arminfo", "imu", "loops", "sim_laser", "sim_laser_ext", "simstat", "siminfo",
-            "sim_map_changed", "reset", "raw", "junk"} <= types
+    assert types - {"junk", "command"} == set(JSON_TYPES)  # every decoded robot packet type, and no other
     assert len(_decoders()) >= 20
+
+
+@pytest.mark.parametrize("name", ["encoder", "SIM_LASER_EXT", "reset", "raw", "sync2"])
+def test_sniff_type_filter_takes_every_decoded_type(name):
+    out, _err = run_sniff(arosctl_exe(), MIXED, ["--json", "--dir", "rx", "--type", name])
+    types = {line.split('"type":"', 1)[1].split('"', 1)[0] for line in out.decode().splitlines()}
+    assert types == {name.lower()}

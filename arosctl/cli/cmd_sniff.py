@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 import sys
+from functools import partial
 from typing import Annotated, Any
 
 import typer
 
 from arosctl.cli.main import app
 from arosctl.cli.options import Connection, JsonOpt, connection_options
-from arosctl.cli.output import emit_json, emit_line
+from arosctl.cli.output import emit_json, emit_line, stdout_is_terminal
 from arosctl.errors import BadArgument
 
 
@@ -49,7 +50,12 @@ def sniff(
     decoder = SniffDecoder(conn.model)
     wanted = packet_names([t for spec in (types or []) for t in spec.split(",") if t.strip()])
     capture = CaptureWriter(conn.capture) if conn.capture else None
-    printer = TrafficPrinter(decoder, emit_json=emit_json, emit_line=emit_line, wanted=wanted, direction=direction,
+    out_json, out_line = emit_json, emit_line
+    if input_file not in (None, "-") and not stdout_is_terminal():
+        # A file read offline into a file or pipe: no flush per line (the run's end flushes; a
+        # terminal, or stdin that may be a live tail, still gets every line at once).
+        out_json, out_line = partial(emit_json, flush=False), partial(emit_line, flush=False)
+    printer = TrafficPrinter(decoder, emit_json=out_json, emit_line=out_line, wanted=wanted, direction=direction,
                              count=count, raw=raw, json_out=json_out, junk=junk, capture=capture)
     try:
         if input_file is not None:
@@ -65,18 +71,18 @@ def sniff(
         if capture:
             capture.close()
         if not conn.quiet:
+            try:
+                sys.stdout.flush()  # the data before the summary, where both go to one terminal
+            except BrokenPipeError:
+                pass
             print(f"arosctl: sniff: {decoder.summary.text()}", file=sys.stderr)
 
 
 def robot_packet_names() -> list[str]:
     """The names robot packets are shown under (SIP, CONFIG, SYNC2, ENCODER, …), upper case."""
-    from arosctl.protocol import server_packets
+    from arosctl.protocol.decode import JSON_TYPES
 
-    names = {"SIP", "CONFIG", "SYNC0", "SYNC1", "RAW"}
-    for cls in vars(server_packets).values():
-        if isinstance(cls, type) and isinstance(cls.__dict__.get("type_name"), str):
-            names.add(cls.__dict__["type_name"].upper())
-    return sorted(names)
+    return sorted(t.upper() for t in JSON_TYPES)
 
 
 def packet_names(given: list[str]) -> set[str]:

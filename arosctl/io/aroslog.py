@@ -52,6 +52,16 @@ def format_line(t: float, direction: str, data: bytes) -> str:
 
 def parse_line(text: str, number: int = 0) -> Record | LineProblem | None:
     """One capture line: a record, a problem, or None for a comment/blank line."""
+    if text[:1] == "(":  # the shape the writer writes, `(T) dir HEX`, read without the regex
+        close = text.find(") ", 2)
+        t, parts = text[1:close], text[close + 2:].split()
+        if close > 0 and len(parts) == 2 and parts[0] in DIRECTIONS and t.isascii() and t.replace(".", "", 1).isdigit():
+            try:
+                data = bytes.fromhex(parts[1])
+            except ValueError:
+                pass  # odd digits, not hex: the full check below says which
+            else:
+                return Record(float(t), parts[0], data, number)
     stripped = text.strip()
     if not stripped or stripped.startswith("#"):
         return None

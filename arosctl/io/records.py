@@ -9,14 +9,13 @@ and parses it as a stream, so packets split across chunks come out whole and jun
 from __future__ import annotations
 
 from collections.abc import Iterable, Iterator
-from dataclasses import dataclass
+from typing import NamedTuple
 
 from arosctl.errors import BadFile
 from arosctl.protocol.packet import Junk, Packet, PacketParser
 
 
-@dataclass(frozen=True, slots=True)
-class Record:
+class Record(NamedTuple):
     t: float
     direction: str  # tx or rx, optionally with -junk / -bad (see arosctl.io.aroslog.DIRECTIONS)
     data: bytes
@@ -31,11 +30,13 @@ class DamagedFile(BadFile):
         self.name, self.reason = name, reason
 
 
-@dataclass(frozen=True, slots=True)
-class CaptureEvent:
+class CaptureEvent(NamedTuple):
     t: float
     direction: str  # "tx" or "rx"
     item: Packet | Junk
+
+
+_SIDE = {"tx": "tx", "rx": "rx", "rx-junk": "rx", "rx-bad": "rx", "tx-junk": "tx", "tx-bad": "tx"}
 
 
 def capture_events(records: Iterable[Record]) -> Iterator[CaptureEvent]:
@@ -49,7 +50,7 @@ def capture_events(records: Iterable[Record]) -> Iterator[CaptureEvent]:
     packets = 0
     try:
         for rec in records:
-            side = rec.direction.split("-")[0]
+            side = _SIDE.get(rec.direction) or rec.direction.split("-")[0]
             last_t[side] = rec.t
             for item in parsers[side].feed(rec.data):
                 packets += isinstance(item, Packet)

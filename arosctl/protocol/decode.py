@@ -19,7 +19,8 @@ if TYPE_CHECKING:
     from arosctl.protocol import server_packets as sp
     from arosctl.protocol.config_packet import Config
 
-__all__ = ["PACKET_NAMES", "RESET", "RESET_WITH_DATA", "Decoded", "decode_packet", "decode_payload", "packet_name"]
+__all__ = ["JSON_TYPES", "PACKET_NAMES", "RESET", "RESET_WITH_DATA", "Decoded", "decode_packet", "decode_payload",
+           "packet_name"]
 
 PACKET_NAMES: dict[int, str] = {
     0x00: "SYNC0",
@@ -56,6 +57,11 @@ PACKET_NAMES: dict[int, str] = {
     RESET_WITH_DATA: "RESET",
     RESET: "RESET",
 }
+
+# The "type" of each decoded packet's JSON object, as its to_json writes it (sniff --type takes them).
+JSON_TYPES = ("sip", "config", "sync0", "sync1", "sync2", "encoder", "io", "gyro", "joystick", "batteryinfo", "gripper",
+              "tcm2", "seraux", "arm", "arminfo", "imu", "loops", "sim_laser", "sim_laser_ext", "simstat", "siminfo",
+              "sim_map_changed", "reset", "raw")
 
 if TYPE_CHECKING:
     Decoded: TypeAlias = (
