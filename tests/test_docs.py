@@ -43,6 +43,23 @@ def test_dynamic_completion_of_values():
     assert complete("arosctl sonar", 1) == ["sonar-poll"]
 
 
+def python_api_example() -> str:
+    """The ```python block of the README's "Python API" section."""
+    section = README.split("## Python API", 1)[1].split("\n## ", 1)[0]
+    (block,) = re.findall(r"```python\n(.*?)```", section, flags=re.S)
+    return block
+
+
+def test_the_readme_python_api_example_runs_against_sim(tmp_path):
+    script = tmp_path / "example.py"
+    script.write_text(python_api_example())
+    r = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=120, cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert "connected to arosctl-sim p3dx-sh" in r.stdout
+    assert "drove 1000 mm, stopped by done" in r.stdout
+    assert r.stdout.count("battery") == 3 and "sonar: {0:" in r.stdout
+
+
 def readme_blocks() -> list[str]:
     """The ```console blocks outside the quickstart (that one is run by .ci/run, verbatim)."""
     text = re.sub(r"<!-- quickstart -->.*?<!-- /quickstart -->", "", README, flags=re.S)

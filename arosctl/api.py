@@ -1,0 +1,411 @@
+"""The Python API: `import arosctl`, a layer over the runtime the command-line tool uses.
+
+Offline and pure: `encode`, `decode`, `read_capture`. Live: `connect(port)` returns a `Robot`,
+which is a context manager: leaving the `with` block in any way (return, exception, Ctrl-C,
+SIGTERM, SIGHUP) stops the robot and closes the session. The motions (`drive`, `turn`,
+`heading`) are the library's own (`arosctl.runtime.motion`), the same code `arosctl drive`,
+`run` and the shell call, so a script and the CLI cannot disagree about what a stall is.
+
+Keep-alive runs in the background (the runtime's I/O thread) whatever the script is doing.
+Blocking calls wait in short slices, so Ctrl-C interrupts them, and the robot is stopped on
+the way out. The handle holds no state of its own beyond the runtime session, so an asyncio
+flavour can be written over the same runtime and motion code later.
+"""
+
+from __future__ import annotations
+
+import atexit
+import signal
+import threading
+import time
+import warnings
+import weakref
+from collections.abc import Callable, Iterable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from types import FrameType, TracebackType
+from typing import TYPE_CHECKING, Any, Literal, TypeAlias
+
+from arosctl.errors import LinkLost, RobotRefused, UsageError
+from arosctl.protocol.commands import ArgValue
+from arosctl.protocol.config_packet import Config
+from arosctl.protocol.decode import Decoded
+from arosctl.protocol.models import RobotModel
+from arosctl.protocol.odometry import Pose
+from arosctl.protocol.sip import Sip
+from arosctl.runtime.motion import Goal, Motion
+
+if TYPE_CHECKING:
+    from arosctl.protocol.command_view import CommandView
+    from arosctl.protocol.packet import Junk
+    from arosctl.runtime import robot as rt
+
+__all__ = ["Captured", "Identity", "Robot", "connect", "decode", "encode", "read_capture"]
+
+Baud: TypeAlias = int | Literal["auto"]
+
+
+# ---- offline ---------------------------------------------------------------------------------
+
+
+def encode(command: str | int, *args: ArgValue) -> bytes:
+    """The complete packet for a client command, e.g. `encode("VEL", 200)`.
+
+    `command` is a name (case-insensitive, aliases too) or a number; arguments are checked
+    against the command table. Raises `UsageError` (a `BadArgument`) for an unknown command or a
+    value out of range."""
+    from arosctl.protocol.commands import encode as _encode
+
+    return _encode(command, *args)
+
+
+def decode(data: bytes | str, direction: Literal["rx", "tx"] = "rx",
+           model: str | None = None) -> list[Decoded | CommandView]:
+    """Every valid packet in `data` (bytes, or hex text such as `"FA FB 03 00 00 00"`), decoded.
+
+    `direction="rx"` reads robot packets (`Sip`, `Config`, `Sync2`…, or `RawPacket` for types
+    without a decoder) with the unit conversions of `model` (default `p3dx-sh`); `"tx"` reads
+    client commands as `CommandView`s. Bytes that are not a valid packet are skipped, as on the
+    wire; `UsageError` if the hex text does not parse or the direction or model is unknown."""
+    from arosctl.protocol.decode import decode_packet
+    from arosctl.protocol.models import DEFAULT_MODEL, get_model
+    from arosctl.protocol.packet import Packet, PacketParser, parse_hex
+
+    if direction not in ("rx", "tx"):
+        raise UsageError(f"direction must be 'rx' or 'tx', not {direction!r}")
+    robot_model = get_model(model or DEFAULT_MODEL)
+    if isinstance(data, str):
+        try:
+            data = parse_hex(data)
+        except ValueError as exc:
+            raise UsageError(f"bad hex input: {exc}") from None
+    parser = PacketParser()
+    packets = [p for p in parser.feed(bytes(data)) + parser.flush() if isinstance(p, Packet)]
+    if direction == "tx":
+        from arosctl.protocol.command_view import describe_command
+
+        return [describe_command(p, handshake=False) for p in packets]
+    return [decode_packet(p, robot_model) for p in packets]
+
+
+@dataclass(frozen=True)
+class Captured:
+    """One item of a capture: when (`t`, seconds since the epoch), which way (`tx` = client to
+    robot), and what: a decoded robot packet, a `CommandView` for a command, or the `Junk` the
+    parser skipped. `wire` is the item's bytes as they were on the line."""
+
+    t: float
+    direction: Literal["rx", "tx"]
+    packet: Decoded | CommandView | Junk
+    wire: bytes
+
+
+def read_capture(path: str | Path, model: str | None = None) -> Iterator[Captured]:
+    """The packets of an `.aroslog` capture (`.gz` too), decoded both ways, streaming.
+
+    Robot packets are decoded for `model`, or for the model the capture's SYNC2 names (as
+    `arosctl sniff --input` does). Malformed lines are skipped; `BadFile` if the file cannot be
+    read."""
+    from arosctl.capture import capture_events, open_text, read_records
+    from arosctl.protocol.command_view import CommandNamer
+    from arosctl.protocol.decode import decode_packet
+    from arosctl.protocol.models import DEFAULT_MODEL, get_model, model_for_subclass
+    from arosctl.protocol.packet import Junk
+    from arosctl.protocol.server_packets import Sync2
+
+    forced = get_model(model) if model else None
+    current = forced or get_model(DEFAULT_MODEL)
+    names = CommandNamer()
+    with open_text(path) as lines:
+        for ev in capture_events(read_records(lines)):
+            item = ev.item
+            side: Literal["rx", "tx"] = "tx" if ev.direction == "tx" else "rx"
+            if isinstance(item, Junk):
+                yield Captured(ev.t, side, item, item.data)
+            elif side == "tx":
+                yield Captured(ev.t, side, names.command(item), item.wire)
+            else:
+                names.robot_packet(item.type)
+                decoded = decode_packet(item, current)
+                if isinstance(decoded, Sync2) and forced is None:
+                    current, _ = model_for_subclass(decoded.subclass)
+                yield Captured(ev.t, side, decoded, item.wire)
+
+
+# ---- live ------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Identity:
+    """Who answered the handshake: the robot's name, class and subclass (from SYNC2), and the
+    model whose conversion factors are used (`model_matched` False: a default was assumed)."""
+
+    name: str
+    robot_class: str
+    subclass: str
+    model: str
+    model_matched: bool
+
+
+def connect(port: str | None = None, *, timeout: float = 5.0, baud: Baud | None = None, model: str | None = None,
+            profile: str | None = None, capture: str | Path | None = None, open_session: bool = True) -> Robot:
+    """Open `port`, handshake, OPEN and read CONFIG; return the live `Robot` (use it in `with`).
+
+    `port` takes every `--port` form: a serial device, `HOST:PORT`, `tcp://HOST:PORT`, a pyserial
+    URL, or `sim://[MODEL][?map=…&start=X,Y,TH]` for the built-in simulator; None auto-detects
+    (localhost:8101, else the only USB serial port). `baud` is a rate or `"auto"` (default 9600);
+    `model` forces the unit conversions; `profile` reads `[profiles.NAME]` (and `[defaults]`)
+    from the config file for whatever is not given here; `capture` records every packet.
+
+    Raises `PortError`, `NoSync`, `UsageError` or `BadFile`."""
+    settings = _settings(port, timeout, baud, model, profile, capture, open_session)
+    from arosctl.runtime.connect import start_robot
+
+    restore = _raise_on_termination()
+    try:
+        runtime = start_robot(settings, lambda _m: None)
+    except BaseException:
+        restore()
+        raise
+    return Robot(runtime, restore)
+
+
+def _settings(port: str | None, timeout: float, baud: Baud | None, model: str | None, profile: str | None,
+              capture: str | Path | None, open_session: bool) -> Any:
+    from arosctl.runtime.connect import ConnectSettings
+
+    given: dict[str, Any] = {"port": port, "baud": baud, "model": model}
+    if profile is not None:
+        from arosctl.cli.profiles import load_settings
+
+        for key, value in load_settings(profile).items():
+            if key in given and given[key] is None:
+                given[key] = value
+    if not isinstance(timeout, int | float) or not timeout > 0:
+        raise UsageError(f"timeout must be a positive number of seconds, not {timeout!r}")
+    if given["model"] is not None:
+        from arosctl.protocol.models import get_model
+
+        get_model(given["model"])  # UnknownModel (a UsageError) before any port is opened
+    return ConnectSettings(port=given["port"], baud=str(given["baud"] or 9600), timeout=float(timeout),
+                           model=given["model"], capture=str(capture) if capture is not None else None,
+                           open_session=open_session)
+
+
+class Robot:
+    """A live session with one robot; made by `connect`. Use it as a context manager.
+
+    Every method that moves the robot blocks until the motion ends and the robot is stopped, and
+    returns a `Motion`; by default a motion that did not reach its goal raises
+    `MotionIncomplete` (whose `.motion` says where the robot got to). `close()` (or leaving the
+    `with` block) stops the robot, disables the motors if this session enabled them, and closes
+    the session."""
+
+    def __init__(self, runtime: rt.Robot, restore_signals: Callable[[], None] = lambda: None) -> None:
+        self._rt = runtime
+        self._restore = restore_signals
+        _OPEN.add(self)
+
+    def __enter__(self) -> Robot:
+        return self
+
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
+                 tb: TracebackType | None) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Stop the robot and close the session (idempotent; never raises for a dead link)."""
+        try:
+            self._rt.close()
+        finally:
+            _OPEN.discard(self)
+            self._restore()
+            self._restore = lambda: None
+
+    # ---- who and what ------------------------------------------------------------------------
+
+    @property
+    def identity(self) -> Identity:
+        """The robot's name, class and subclass as its SYNC2 gave them."""
+        ident = self._rt.identity
+        assert ident is not None  # connect() returns only after the handshake
+        return Identity(ident.name, ident.robot_class, ident.subclass, ident.model.subclass, ident.model_matched)
+
+    @property
+    def model(self) -> RobotModel:
+        """The robot model whose parameters convert units (sonar positions, bumpers, limits)."""
+        return self._rt.model
+
+    @property
+    def config(self) -> Config | None:
+        """The decoded CONFIG packet, or None if the robot sent none."""
+        return self._rt.config
+
+    @property
+    def sip(self) -> Sip | None:
+        """The latest decoded SIP, or None before the first."""
+        return self._rt.latest_sip
+
+    @property
+    def pose(self) -> Pose | None:
+        """The odometry pose (mm, degrees; unbounded distance and turn totals), None before the first SIP."""
+        return self._rt.pose
+
+    @property
+    def link_lost(self) -> str | None:
+        """Why the link was lost, or None while it is up."""
+        return self._rt.lost
+
+    # ---- commands ----------------------------------------------------------------------------
+
+    def send(self, command: str | int, *args: ArgValue) -> bytes:
+        """Send any protocol command by name or number, range-checked; returns the bytes sent.
+
+        `UsageError` if the command or a value is invalid (nothing is sent); `LinkLost` if the
+        link has gone."""
+        return self._rt.send(command, *args)
+
+    def stop(self) -> None:
+        """Set both velocities to zero (VEL 0, RVEL 0) at the normal deceleration."""
+        self._rt.stop()
+
+    def enable_motors(self, timeout: float = 1.0) -> None:
+        """Enable the motors (ENABLE 1) and wait until a SIP shows them on.
+
+        Raises `RobotRefused` if the e-stop is pressed or the motors stay off."""
+        sip = self.sip or self._rt.wait_for_sip(timeout=2.0, newer_than=0)
+        if sip.estop:
+            raise RobotRefused("cannot enable the motors: the e-stop is pressed", "release the STOP button")
+        self._rt.enable_motors(timeout)
+
+    def drive(self, distance: float | None = None, *, vel: float | None = None, rvel: float | None = None,
+              duration: float | None = None, timeout: float | None = None, check: bool = True) -> Motion:
+        """Drive `distance` mm (+ forward), or at `vel` mm/s and `rvel` deg/s for `duration` seconds.
+
+        Blocks until the motion ends, stops the robot, and returns the `Motion`. A stall, a bumper
+        in the direction of travel, or (for a distance) `timeout` seconds passing first ends it
+        early: `MotionIncomplete` then, or the `Motion` itself with `check=False`. Velocities
+        above the robot's CONFIG maxima are limited to them (with a `RuntimeWarning`)."""
+        if distance is not None:
+            if vel is not None or rvel is not None or duration is not None:
+                raise UsageError("give a distance, or vel/rvel with a duration, not both")
+            return self._move(Goal.distance(distance), timeout, check)
+        if vel is None and rvel is None:
+            raise UsageError("nothing to do: give a distance, or vel and/or rvel with a duration")
+        if duration is None:
+            raise UsageError("vel/rvel need a duration (seconds)")
+        return self._move(Goal.velocity(vel or 0.0, rvel or 0.0, duration=duration), timeout, check)
+
+    def turn(self, degrees: float, *, timeout: float | None = None, check: bool = True) -> Motion:
+        """Turn by `degrees` (+ left) and stop; as `drive` for the result and errors."""
+        return self._move(Goal.turn(degrees), timeout, check)
+
+    def heading(self, degrees: float, *, timeout: float | None = None, check: bool = True) -> Motion:
+        """Turn to the absolute heading `degrees` (odometry frame) and stop; as `drive`."""
+        return self._move(Goal.heading(degrees), timeout, check)
+
+    def _move(self, goal: Goal, timeout: float | None, check: bool) -> Motion:
+        from arosctl.runtime.motion import perform
+
+        motion = perform(self._rt, goal, timeout=timeout,
+                         warn=lambda m: warnings.warn(m, RuntimeWarning, stacklevel=4))
+        return motion.check() if check else motion
+
+    def say(self, tune: str | Iterable[str]) -> None:
+        """Play `tune`: `DURATION_MS:TONE` pairs or note names (`"C5:200 E5:200 G5:400"`), rests
+        (`rest:100`); long tunes are split into SAY packets of 20 tones and timed. Returns when
+        the last packet is sent. `UsageError` for a word that is not a tone."""
+        from arosctl.protocol.tones import parse_tune, say_packets
+
+        words = tune.split() if isinstance(tune, str) else list(tune)
+        packets = say_packets(parse_tune(words))
+        for i, (wire, seconds) in enumerate(packets):
+            self._rt.send_packet(wire)
+            if i + 1 < len(packets) and self._rt.wait_closed_or_lost(seconds):
+                raise LinkLost(f"link lost: {self._rt.lost}")
+
+    # ---- what the robot reports --------------------------------------------------------------
+
+    def sips(self, count: int | None = None, timeout: float | None = None) -> Iterator[Sip]:
+        """New SIPs as they arrive: at most `count` of them, for at most `timeout` seconds
+        (None: no limit). Raises `LinkLost` if the link goes."""
+        end = None if timeout is None else time.monotonic() + timeout
+        seen, n = self._rt.sip_count, 0
+        while count is None or n < count:
+            left = 1.0 if end is None else end - time.monotonic()
+            if left <= 0:
+                return
+            try:
+                sip = self._rt.wait_for_sip(timeout=min(left, 1.0), newer_than=seen)
+            except TimeoutError:
+                continue
+            seen = self._rt.sip_count
+            n += 1
+            yield sip
+
+    def on_sip(self, callback: Callable[[Sip], None]) -> Callable[[], None]:
+        """Call `callback(sip)` for every SIP from now on; returns a function that unsubscribes.
+
+        The callback runs in the session's I/O thread: keep it short, and do not block in it (an
+        exception it raises is reported as a warning and does not stop the session)."""
+        from arosctl.protocol.session import PacketReceived
+
+        def listener(ev: rt.RobotEvent) -> None:
+            if isinstance(ev.event, PacketReceived) and isinstance(ev.event.decoded, Sip):
+                callback(ev.event.decoded)
+
+        return self._rt.add_listener(listener)
+
+    def sonar(self, timeout: float = 2.0) -> dict[int, int]:
+        """Fresh sonar ranges, `{transducer: mm}`, read from the SIPs after this call until every
+        transducer of the model has reported once (or `timeout` seconds have passed: then the
+        ones that did). Sonar must be on (it is after OPEN; `send("SONAR", 1)` otherwise)."""
+        wanted = set(self.model.transducers)
+        readings: dict[int, int] = {}
+        for sip in self.sips(timeout=timeout):
+            readings.update((i, r) for i, r in sip.sonar if i in wanted)
+            if wanted <= set(readings):
+                break
+        return dict(sorted(readings.items()))
+
+    def __repr__(self) -> str:
+        ident = self._rt.identity
+        who = f"{ident.name!r} ({ident.subclass})" if ident else "?"
+        return f"<arosctl.Robot {who} on {self._rt.link.description}>"
+
+
+# ---- safety nets -----------------------------------------------------------------------------
+
+_OPEN: weakref.WeakSet[Robot] = weakref.WeakSet()
+
+
+@atexit.register
+def _close_all() -> None:
+    """A script that never closed its robot still stops it when the interpreter exits."""
+    for robot in list(_OPEN):
+        robot.close()
+
+
+def _raise_on_termination() -> Callable[[], None]:
+    """While a session is open, SIGTERM and SIGHUP unwind like Ctrl-C (so `with` stops the robot).
+
+    Only signals still at their default action are taken (a script's own handler is left alone),
+    and only from the main thread; the returned function puts the old handlers back."""
+    if threading.current_thread() is not threading.main_thread():
+        return lambda: None
+    from arosctl.runtime.signals import Terminated
+
+    def handler(signum: int, _frame: FrameType | None) -> None:
+        raise Terminated(signum)
+
+    taken = [sig for sig in (signal.SIGTERM, signal.SIGHUP) if signal.getsignal(sig) is signal.SIG_DFL]
+    for sig in taken:
+        signal.signal(sig, handler)
+
+    def restore() -> None:
+        if threading.current_thread() is threading.main_thread():
+            for sig in taken:
+                if signal.getsignal(sig) is handler:
+                    signal.signal(sig, signal.SIG_DFL)
+
+    return restore
