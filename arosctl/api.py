@@ -116,7 +116,8 @@ def read_capture(path: str | Path, model: str | None = None) -> Iterator[Capture
     forced = get_model(model) if model else None
     current = forced or get_model(DEFAULT_MODEL)
     names = CommandNamer()
-    with open_text(path) as lines:
+    lines = open_text(path)
+    try:
         for ev in capture_events(read_records(lines)):
             item = ev.item
             side: Literal["rx", "tx"] = "tx" if ev.direction == "tx" else "rx"
@@ -130,6 +131,10 @@ def read_capture(path: str | Path, model: str | None = None) -> Iterator[Capture
                 if isinstance(decoded, Sync2) and forced is None:
                     current, _ = model_for_subclass(decoded.subclass)
                 yield Captured(ev.t, side, decoded, item.wire)
+    finally:
+        close = getattr(lines, "close", None)
+        if close is not None:
+            close()
 
 
 # ---- live ------------------------------------------------------------------------------------
@@ -163,11 +168,19 @@ def connect(port: str | None = None, *, timeout: float = 5.0, baud: Baud | None 
 
     restore = _raise_on_termination()
     try:
-        runtime = start_robot(settings, lambda _m: None)
+        runtime = start_robot(settings, _warn_only)
     except BaseException:
         restore()
         raise
     return Robot(runtime, restore)
+
+
+def _warn_only(message: str) -> None:
+    """The runtime's messages: its warnings (a listener failed, a session oddity) as
+    `RuntimeWarning`s; what the CLI says on stderr as a matter of course (which link) is dropped."""
+    _, sep, rest = message.partition("warning: ")
+    if sep:
+        warnings.warn(rest, RuntimeWarning, stacklevel=2)
 
 
 def _settings(port: str | None, timeout: float, baud: Baud | None, model: str | None, profile: str | None,

@@ -121,6 +121,24 @@ def test_a_blocked_drive_raises_motion_incomplete_with_the_motion(tmp_path):
         assert m.stopped_by == "stall" and m.duration_s < 15
 
 
+def test_a_failing_sip_callback_is_a_warning_and_the_session_goes_on():
+    def bad(_sip: arosctl.Sip) -> None:
+        raise ValueError("bug in the callback")
+
+    with arosctl.connect("sim://") as robot, warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        off = robot.on_sip(bad)
+        assert len(list(robot.sips(count=3, timeout=5))) == 3
+        off()
+    assert any("a listener failed: bug in the callback" in str(w.message) for w in caught)
+
+
+def test_importing_arosctl_loads_no_api_module():
+    r = subprocess.run([sys.executable, "-c", "import sys, arosctl; print(sorted(m for m in sys.modules "
+                        "if m.startswith('arosctl.')))"], capture_output=True, text=True, timeout=30)
+    assert r.stdout.strip() == "[]", r.stdout  # CLI start-up pays for nothing it does not use
+
+
 def test_a_velocity_above_the_maximum_warns():
     with arosctl.connect("sim://") as robot:
         robot.enable_motors()

@@ -8,11 +8,12 @@ from typing import Annotated
 import typer
 
 from arosctl.cli.complete import model_names
-from arosctl.cli.main import app
+from arosctl.cli.main import app, standalone
 from arosctl.cli.output import emit_line
 from arosctl.errors import BadArgument, CannotOpen
 
 
+@standalone
 @app.command(epilog="Examples: arosctl sim   |   arosctl sim --model p3at-sh --map office.map --robots 3   |   "
              "arosctl sim --pty --link /tmp/robot")
 def sim(
@@ -42,6 +43,11 @@ def sim(
     spec = SimSpec(model=model, map_file=map_file, start=parse_start(start), seed=seed, name=name)
     if link and not pty:
         raise BadArgument("--link goes with --pty")
+    if not pty:  # every robot's address is checked before the first is served
+        _host, first_port = parse_listen(listen)
+        if first_port and first_port + robots - 1 > 65535:
+            raise BadArgument(f"--robots {robots} from port {first_port} needs ports up to {first_port + robots - 1}, "
+                              "past 65535", "choose a lower --listen port, or fewer robots")
     world = load_world(map_file)
 
     def log(message: str) -> None:
