@@ -100,13 +100,17 @@ class Captured:
     wire: bytes
 
 
-def read_capture(path: str | Path, model: str | None = None) -> Iterator[Captured]:
-    """The packets of an `.aroslog` capture (`.gz` too), decoded both ways, streaming.
+def read_capture(path: str | Path, model: str | None = None, *, fmt: Literal["aroslog", "spy", "raw"] | None = None,
+                 direction: Literal["rx", "tx"] | None = None) -> Iterator[Captured]:
+    """The packets of a traffic file, decoded both ways, streaming (as `arosctl sniff --input`).
 
-    Robot packets are decoded for `model`, or for the model the capture's SYNC2 names (as
-    `arosctl sniff --input` does). Malformed lines are skipped; `BadFile` if the file cannot be
-    read."""
-    from arosctl.capture import capture_events, open_text, read_records
+    Every format `sniff` reads: an `.aroslog` capture (`.gz` too), a pyserial `spy://` log, or
+    raw bytes of one `direction`; `fmt` None guesses from the name, then the content. Robot
+    packets are decoded for `model`, or for the model the capture's SYNC2 names. Malformed lines
+    are skipped; `BadFile` if the file cannot be read, `UsageError` for raw bytes without a
+    direction."""
+    from arosctl.io.reader import open_records
+    from arosctl.io.records import capture_events
     from arosctl.protocol.command_view import CommandNamer
     from arosctl.protocol.decode import decode_packet
     from arosctl.protocol.models import DEFAULT_MODEL, get_model, model_for_subclass
@@ -116,25 +120,19 @@ def read_capture(path: str | Path, model: str | None = None) -> Iterator[Capture
     forced = get_model(model) if model else None
     current = forced or get_model(DEFAULT_MODEL)
     names = CommandNamer()
-    lines = open_text(path)
-    try:
-        for ev in capture_events(read_records(lines)):
-            item = ev.item
-            side: Literal["rx", "tx"] = "tx" if ev.direction == "tx" else "rx"
-            if isinstance(item, Junk):
-                yield Captured(ev.t, side, item, item.data)
-            elif side == "tx":
-                yield Captured(ev.t, side, names.command(item), item.wire)
-            else:
-                names.robot_packet(item.type)
-                decoded = decode_packet(item, current)
-                if isinstance(decoded, Sync2) and forced is None:
-                    current, _ = model_for_subclass(decoded.subclass)
-                yield Captured(ev.t, side, decoded, item.wire)
-    finally:
-        close = getattr(lines, "close", None)
-        if close is not None:
-            close()
+    for ev in capture_events(open_records(str(path), fmt, direction=direction)):
+        item = ev.item
+        side: Literal["rx", "tx"] = "tx" if ev.direction == "tx" else "rx"
+        if isinstance(item, Junk):
+            yield Captured(ev.t, side, item, item.data)
+        elif side == "tx":
+            yield Captured(ev.t, side, names.command(item), item.wire)
+        else:
+            names.robot_packet(item.type)
+            decoded = decode_packet(item, current)
+            if isinstance(decoded, Sync2) and forced is None:
+                current, _ = model_for_subclass(decoded.subclass)
+            yield Captured(ev.t, side, decoded, item.wire)
 
 
 # ---- live ------------------------------------------------------------------------------------

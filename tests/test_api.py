@@ -69,6 +69,15 @@ def test_read_capture_streams_decoded_packets_both_ways():
         next(arosctl.read_capture("/no/such/file.aroslog"))
 
 
+def test_read_capture_reads_raw_bytes_of_one_direction(tmp_path):
+    raw = tmp_path / "dump.bin"
+    raw.write_bytes(b"\x00" + protocol_encode("VEL", 200) + protocol_encode("RVEL", -10))
+    with pytest.raises(arosctl.UsageError):
+        next(arosctl.read_capture(raw))  # which way did the bytes go?
+    items = list(arosctl.read_capture(raw, direction="tx"))
+    assert [getattr(c.packet, "name", "junk") for c in items] == ["junk", "VEL", "RVEL"]
+
+
 def test_a_live_robot_over_sim():
     with arosctl.connect("sim://p3at-sh?speed=4", timeout=5) as robot:
         assert robot.identity.subclass == "p3at-sh" and robot.identity.robot_class == "Pioneer"
