@@ -189,3 +189,35 @@ def test_an_unexpected_exception_is_an_internal_error_not_a_robot_error(monkeypa
     assert code == 1
     assert err[-2] == "arosctl: error: internal error, please report: AssertionError: ident is None"
     assert "--debug" in err[-1]
+
+
+# ---- one client per simulated robot ------------------------------------------------------------
+
+
+def test_a_second_client_is_told_at_once_that_the_robot_is_busy(capsys):
+    import re
+    import time
+
+    from arosctl.cli.main import main
+
+    with SimProcess() as sim:
+        holder = subprocess.Popen([*arosctl_exe(), "shell", "--port", sim.port], stdin=subprocess.PIPE,
+                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        try:
+            holder.stdin.write("wait 60\n")
+            holder.stdin.flush()
+            assert sim.wait_log("OPEN: servers started"), sim.log
+            held_by = re.search(r"client connected from (\S+)", sim.clients()[0]).group(1)
+            t0 = time.monotonic()
+            code = main(["status", "--port", sim.port, "--timeout", "5"])
+            took = time.monotonic() - t0
+            err = capsys.readouterr().err
+            assert code == 3, err
+            assert f"arosctl: error: robot busy: another client holds {held_by}" in err.splitlines()
+            assert took < 1.0  # not the handshake timeout (5 s) it used to wait
+            assert sim.wait_log("robot 1 busy: refused 127.0.0.1:")
+            assert holder.poll() is None  # the holder's session goes on undisturbed
+        finally:
+            holder.stdin.close()
+            holder.kill()
+            holder.wait(timeout=10)

@@ -32,7 +32,10 @@ def sim(
     name: Annotated[str | None, typer.Option("--name", help="Robot name reported in SYNC2 and CONFIG.")] = None,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="Log nothing but errors.")] = False,
 ) -> None:
-    """Simulate robots that behave like the real firmware (the watchdog included)."""
+    """Simulate robots that behave like the real firmware (the watchdog included).
+
+    One client per robot: while one holds it, the next is refused at once (it reads
+    'AROS-BUSY another client holds HOST:PORT' and arosctl exits 3: robot busy)."""
     from arosctl.links.resolve import parse_listen
     from arosctl.protocol.models import get_model
     from arosctl.runtime.signals import terminate_on_signals

@@ -24,3 +24,20 @@ class Link(Protocol):
 
 class LinkClosed(Exception):
     """The other end closed the link (EOF, socket closed, device unplugged)."""
+
+
+class LinkBusy(LinkClosed):
+    """The robot's server hung up at once: another client holds the robot."""
+
+
+# A simulator (ours) says this as the very first bytes of a connection it refuses because
+# another client holds the robot, followed by that client's HOST:PORT and CRLF, then hangs up.
+# No robot's stream can start so: packets begin with FA FB.
+BUSY_PREFIX = b"AROS-BUSY another client holds"
+
+
+def check_busy(first: bytes) -> None:
+    """Raise `LinkBusy` if `first`, the first bytes of a connection, are a refusal."""
+    if first.startswith(BUSY_PREFIX):
+        holder = first[len(BUSY_PREFIX):].split(b"\r", 1)[0].strip().decode("ascii", "replace")
+        raise LinkBusy(f"robot busy: another client holds {holder}")

@@ -5,7 +5,7 @@ from __future__ import annotations
 import select
 import socket
 
-from arosctl.links.base import LinkClosed
+from arosctl.links.base import BUSY_PREFIX, LinkClosed, check_busy
 
 
 class TcpLink:
@@ -18,6 +18,7 @@ class TcpLink:
         self._sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
         self._sock.setblocking(False)
         self._closed = False
+        self._fresh = True  # nothing read yet: the first bytes may be a simulator's refusal
 
     def fileno(self) -> int:
         return self._sock.fileno()
@@ -36,7 +37,28 @@ class TcpLink:
             raise LinkClosed(f"connection to {self.host}:{self.port} failed: {exc.strerror or exc}") from exc
         if not data:
             raise LinkClosed(f"{self.host}:{self.port} closed the connection")
+        if self._fresh:
+            self._fresh = False
+            if BUSY_PREFIX.startswith(data[: len(BUSY_PREFIX)]):
+                data += self._rest_of_line(data)
+                check_busy(data)
         return data
+
+    def _rest_of_line(self, data: bytes) -> bytes:
+        """The rest of a refusal line (it ends in CRLF, then the server hangs up)."""
+        more = b""
+        for _ in range(20):
+            if b"\n" in data + more:
+                break
+            ready, _, _ = select.select([self._sock], [], [], 0.05)
+            try:
+                chunk = self._sock.recv(4096) if ready else b""
+            except OSError:
+                break
+            if ready and not chunk:
+                break
+            more += chunk
+        return more
 
     def write(self, data: bytes) -> None:
         view = memoryview(data)
@@ -52,6 +74,8 @@ class TcpLink:
 
     def discard_input(self) -> None:
         try:
+            if self._fresh and self._sock.recv(len(BUSY_PREFIX), socket.MSG_PEEK).startswith(BUSY_PREFIX[:5]):
+                return  # a refusal: left for read() to report
             while self._sock.recv(65536):
                 pass
         except (BlockingIOError, OSError):

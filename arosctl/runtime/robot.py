@@ -20,8 +20,8 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from arosctl.capture import CaptureWriter
-from arosctl.errors import LinkLost, NoSync, RobotRefused
-from arosctl.links.base import Link, LinkClosed
+from arosctl.errors import CannotOpen, LinkLost, NoSync, RobotRefused
+from arosctl.links.base import Link, LinkBusy, LinkClosed
 from arosctl.protocol import session as s
 from arosctl.protocol.commands import ArgValue, encode
 from arosctl.protocol.config_packet import Config
@@ -77,6 +77,7 @@ class Robot:
         self._closing = False
         self._link_dead = False  # the link itself closed or failed: nothing more can be written
         self.stop_sent = False  # the close sequence (stop, CLOSE) was written
+        self._refused: LinkBusy | None = None
         self._sip_times: deque[float] = deque(maxlen=50)
         self._bytes_in = self._bytes_out = 0
         self.odometry: Odometry | None = None
@@ -102,14 +103,16 @@ class Robot:
         self._thread.start()
         deadline = self._clock() + timeout
         with self._changed:
-            while self.session.phase in (s.Phase.SYNCING, s.Phase.OPENING, s.Phase.IDLE):
-                if self._lost is not None:
-                    raise NoSync(f"no robot answered: {self._lost}", _no_sync_hint(self.link))
+            while self.session.phase in (s.Phase.SYNCING, s.Phase.OPENING, s.Phase.IDLE) and self._lost is None:
                 left = deadline - self._clock()
                 if left <= 0:
                     break
                 self._changed.wait(min(left, 0.1))
             phase = self.session.phase
+            if self._refused is not None:
+                raise CannotOpen(str(self._refused), "wait until it disconnects, or use another robot")
+            if self._lost is not None and self.session.identity is None:  # the link went before the robot answered
+                raise NoSync(f"no robot answered: {self._lost}", _no_sync_hint(self.link))
         if phase is s.Phase.FAILED or phase in (s.Phase.SYNCING, s.Phase.IDLE):
             self._halt_thread()
             raise NoSync(f"no robot answered the handshake on {self.link.description} within {timeout:g} s",
@@ -307,6 +310,8 @@ class Robot:
             try:
                 data = self.link.read(4096, wait)
             except LinkClosed as exc:
+                if isinstance(exc, LinkBusy):
+                    self._refused = exc
                 if not self._stop.is_set() and not self._closing:
                     self._link_dead = True
                     self._mark_lost(str(exc))

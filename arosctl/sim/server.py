@@ -3,9 +3,9 @@
 One selector loop owns every listening socket, client connection and pty: it reads, feeds each
 robot's firmware, advances every robot to the current simulation time (`--speed` scales wall
 time) and writes what the firmware produced. One robot per TCP port (8101, 8102, … for
-`--robots N`), one client per robot at a time; later clients wait in the listen backlog. A client
-that disconnects without CLOSE leaves the robot stopped and ready for the next one. Listeners
-bind 127.0.0.1 unless told otherwise.
+`--robots N`), one client per robot at a time; a second client is refused at once with a
+`busy_line` naming the first. A client that disconnects without CLOSE leaves the robot stopped
+and ready for the next one. Listeners bind 127.0.0.1 unless told otherwise.
 """
 
 from __future__ import annotations
@@ -50,6 +50,15 @@ class Endpoint:
     pty_path: str | None = None
     link_path: str | None = None
     log_seen: int = field(default=0)
+    client_addr: str = ""
+
+
+def busy_line(holder: str) -> bytes:
+    """What a second client of a simulated robot reads before the simulator hangs up (see
+    `links.base.BUSY_PREFIX`: the client recognises it as the first bytes of a connection)."""
+    from arosctl.links.base import BUSY_PREFIX
+
+    return BUSY_PREFIX + f" {holder}\r\n".encode("ascii")
 
 
 class SimServer:
@@ -166,19 +175,34 @@ class SimServer:
     # ---- I/O -----------------------------------------------------------------------------------
 
     def _accept(self, ep: Endpoint) -> None:
-        if ep.client is not None:
-            return  # one client per robot; the next waits in the backlog
         assert ep.listener is not None
         try:
             conn, addr = ep.listener.accept()
         except BlockingIOError:
             return
+        if ep.client is not None:
+            self._refuse(ep, conn, f"{addr[0]}:{addr[1]}")
+            return
         conn.setblocking(False)
         conn.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
         ep.client = conn
-        self._sel.unregister(ep.listener)
+        ep.client_addr = f"{addr[0]}:{addr[1]}"
         self._sel.register(conn, selectors.EVENT_READ, ("client", ep))
-        self.log(f"sim: {ep.label}: client connected from {addr[0]}:{addr[1]}")
+        self.log(f"sim: {ep.label}: client connected from {ep.client_addr}")
+
+    def _refuse(self, ep: Endpoint, conn: socket.socket, who: str) -> None:
+        """One client per robot: a second one is told at once who holds it, then hung up on (a
+        real robot's serial port has one end too; waiting in the backlog looked like a dead robot)."""
+        try:
+            conn.setblocking(True)
+            conn.settimeout(0.5)
+            conn.sendall(busy_line(ep.client_addr))
+        except OSError:
+            pass
+        finally:
+            conn.close()
+        number = self.endpoints.index(ep) + 1
+        self.log(f"sim: robot {number} busy: refused {who} (held by {ep.client_addr})")
 
     def _drop_client(self, ep: Endpoint, why: str) -> None:
         if ep.client is None:
@@ -192,8 +216,6 @@ class SimServer:
         ep.robot.client_gone()
         self._drain_log(ep)
         self.log(f"sim: {ep.label}: client disconnected ({why})")
-        if ep.listener is not None:
-            self._sel.register(ep.listener, selectors.EVENT_READ, ("accept", ep))
 
     def _read_client(self, ep: Endpoint) -> None:
         assert ep.client is not None
