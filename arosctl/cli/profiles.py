@@ -18,7 +18,6 @@ $AROSCTL_PROFILE) > [defaults] > built-in defaults.
 from __future__ import annotations
 
 import os
-import tomllib
 from pathlib import Path
 from typing import Any
 
@@ -78,6 +77,8 @@ def load_settings(profile: str | None) -> dict[str, Any]:
             raise BadArgument(f"no profile {profile!r}: there is no config file at {path}",
                               "create it with a [profiles.NAME] table (see the README)")
         return {}
+    import tomllib  # only when there is a config file
+
     try:
         text = path.read_bytes().decode("utf-8")
     except OSError as exc:

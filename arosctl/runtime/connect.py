@@ -3,10 +3,9 @@
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from typing import NamedTuple
 
 from arosctl.errors import NoSync
-from arosctl.io.aroslog import CaptureWriter
 from arosctl.links.base import Link, LinkClosed
 from arosctl.links.resolve import BAUD_RATES, PortSpec, open_link, parse_baud, parse_port
 from arosctl.protocol.commands import encode
@@ -16,8 +15,7 @@ from arosctl.protocol.session import STILL_OPEN_TYPES, SessionOptions
 from arosctl.runtime.robot import Robot
 
 
-@dataclass
-class ConnectSettings:
+class ConnectSettings(NamedTuple):
     port: str | None = None
     baud: str | int | None = 9600
     timeout: float = 5.0
@@ -93,7 +91,11 @@ def hear_baud(link: Link, per_rate: float = 0.6) -> int | None:
 def start_robot(settings: ConnectSettings, say: Callable[[str], None]) -> Robot:
     """Open, handshake, OPEN and CONFIG; the caller owns the returned Robot (use it in `with`)."""
     link, _spec = open_port(settings, say)
-    capture = CaptureWriter(settings.capture, header=f"link {link.description}") if settings.capture else None
+    capture = None
+    if settings.capture:
+        from arosctl.io.aroslog import CaptureWriter
+
+        capture = CaptureWriter(settings.capture, header=f"link {link.description}")
     options = SessionOptions(open_session=settings.open_session, model=settings.model,
                              link_timeout=settings.link_timeout, keepalive=settings.keepalive)
     robot = Robot(link, options, capture=capture, on_message=lambda m: say(f"arosctl: {m}"))
