@@ -17,6 +17,9 @@ from pathlib import Path
 from typing import Any
 
 from arosctl import __version__
+from arosctl.cli.profiles import KINDS
+
+CONFIG_KEYS = list(KINDS)  # every key a profile may hold, in the README's order
 
 COMPLETIONS = {"bash": "arosctl.bash", "zsh": "_arosctl", "fish": "arosctl.fish"}
 DATE = "2026-12-13"  # fixed, so regenerating gives the same bytes; bump with releases
@@ -127,8 +130,10 @@ def man_page(name: str, cmd: Any | None = None) -> str:
         for var, meaning in ENVIRONMENT:
             body += [".TP", f"\\fB{var}\\fR", _esc(meaning)]
         body += [".SH FILES", ".TP", "\\fI~/.config/arosctl/config.toml\\fR",
-                 _esc("optional configuration: [defaults] and [profiles.NAME] tables with port, baud, model, "
-                      "timeout, capture (precedence: command line > environment > profile > defaults)"),
+                 _esc("optional configuration: [defaults] and [profiles.NAME] tables with "
+                      f"{', '.join(CONFIG_KEYS)} (max_vel, max_rvel: the shell's teleop limits, mm/s and deg/s; "
+                      "precedence: command line > environment > profile > defaults); AROSCTL_CONFIG names "
+                      "another file, which must exist"),
                  ".TP", "\\fI~/.local/state/arosctl/history\\fR", _esc("the shell's command history"),
                  ".TP", "\\fI*.aroslog\\fR, \\fI*.aroslog.gz\\fR",
                  _esc("captures: one line per packet, '(EPOCH.MICROS) tx|rx|rx-junk|rx-bad HEX'")]
@@ -157,9 +162,10 @@ def man_page(name: str, cmd: Any | None = None) -> str:
         if shared:
             body += [".PP", _esc("And the connection options (--port, --baud, --model, --timeout, --capture, "
                                  "--profile, -v, -q, --debug): see arosctl(1).")]
-        if cmd.epilog:
-            body += [".SH EXAMPLES", ".nf", _esc(cmd.epilog.replace("   |   ", "\n").replace("Examples: ", "")
-                                                 .replace("Example: ", "")), ".fi"]
+        from arosctl.cli.main import examples_of
+
+        if examples_of(cmd):
+            body += [".SH EXAMPLES", ".nf", _esc("\n".join(examples_of(cmd))), ".fi"]
         body += [".SH SEE ALSO", "\\fBarosctl\\fR(1)"]
     return "\n".join(header + body) + "\n"
 

@@ -12,7 +12,7 @@ from conftest import arosctl_exe, load_vectors
 
 SIP = load_vectors("sips.json")["motor_sips"][0]["hex"]
 CASES = [
-    ["--version"], ["--help"],
+    [], ["--version"], ["--help"],
     ["send", "--dry-run", "VEL", "-200"], ["send", "-n", "VEL2", "10", "-10"], ["send", "VEL", "100", "--dry-run"],
     ["send", "--dry-run", "--json", "SAY", "10,60,10,64"], ["send", "--dry-run", "--aria-string", "TTY2", "Hello"],
     ["send", "--dry-run", "SYNC0"], ["send", "--dry-run", "--", "VEL", "-5"], ["send", "--dry-run", "VEL", "-0x10"],

@@ -139,9 +139,11 @@ def terminal_columns() -> int:
 
 def try_fast(argv: Sequence[str]) -> int | None:
     """The exit status if the fast lane handled `argv`, else None."""
-    if os.environ.get("AROSCTL_NO_FAST") or not argv:
+    if os.environ.get("AROSCTL_NO_FAST"):
         return None
-    head, rest = argv[0], argv[1:]
+    if not argv and any(k.endswith("_COMPLETE") for k in os.environ):
+        return None  # the shell asking for completions
+    head, rest = (argv[0], argv[1:]) if argv else ("--help", [])  # bare `arosctl` is `arosctl --help`
     if head == "--version" and not rest:
         from arosctl import __version__
 

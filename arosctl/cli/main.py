@@ -54,6 +54,74 @@ COMMAND_MODULES = {
     "plot": "cmd_plot",
 }
 _built: dict[int, Any] = {}
+
+# How `arosctl --help` lists the commands: connect and look, move, sensors, sound, traffic, files,
+# batches and the shell, the simulator, ports; each with a summary that fits the listing whole
+# (click would cut a longer first sentence off at "..."). A command missing here comes last.
+COMMAND_SUMMARIES = {
+    "sync": "Connect, identify the robot, read its CONFIG, and disconnect.",
+    "status": "Show one decoded SIP, or watch them (--watch).",
+    "config": "Show the robot's CONFIG packet: limits, SIP cycle, firmware.",
+    "drive": "Drive, wait until done, stop, and print the final pose.",
+    "send": "Send one command (by name or number) and print what was sent.",
+    "sonar-poll": "Sonar readings: a live table, lines, CSV or JSON.",
+    "say": "Play tones, notes or a built-in tune on the buzzer.",
+    "sniff": "Decode traffic both ways: as a proxy, from a file, or on a tap.",
+    "decode": "Decode packets given as hex and print each one.",
+    "replay": "Play a capture back, to a robot or to a client.",
+    "plot": "Draw a capture's path and sonar returns to an image.",
+    "run": "Run a script of commands over one session.",
+    "shell": "An interactive shell with a live dashboard and teleop.",
+    "sim": "Simulate robots that behave like the real firmware.",
+    "ports": "List serial ports (USB adapters with VID:PID).",
+}
+
+# One name per option, whichever command it is on (click would show `<float range>`), unless
+# a command gives the option another meaning.
+METAVARS = {
+    "--vel": "MM_S", "--rvel": "DEG_S", "--max-vel": "MM_S", "--max-rvel": "DEG_S", "--for": "SECONDS",
+    "--distance": "MM", "--turn": "DEG", "--heading": "DEG", "--timeout": "SECONDS", "--duration": "SECONDS",
+    "--deadman": "SECONDS", "--port": "PORT", "--to": "PORT", "--rx": "PORT", "--tx": "PORT", "--baud": "BAUD",
+    "--model": "MODEL", "--capture": "FILE", "--input": "FILE", "--map": "FILE", "--output": "FILE",
+    "--profile": "NAME", "--name": "NAME", "--tune": "NAME", "--count": "N", "--robots": "N", "--seed": "N",
+    "--listen": "HOST:PORT", "--serve": "HOST:PORT", "--format": "FORMAT", "--type": "NAMES", "--dir": "tx|rx",
+    "--speed": "FACTOR", "--cmd": "COMMANDS", "--link": "PATH", "--start": "X,Y,TH", "--sequence": "LIST",
+    "--hex": "HEX", "--title": "TEXT", "--then-sips": "N", "--width": "PIXELS", "--height": "PIXELS",
+    "--from": "SECONDS", "plot --to": "SECONDS",  # `COMMAND --option`: where a command means something else
+}
+_BY_TYPE = {"integer": "N", "float": "NUMBER", "text": "TEXT"}
+
+
+def example_lines(epilog: str | None) -> list[str]:
+    """The examples of an epilog written as 'Examples: a   |   b', one each."""
+    if not epilog:
+        return []
+    text = epilog.split(":", 1)[1] if epilog.startswith(("Examples:", "Example:")) else epilog
+    return [e.strip() for e in text.split("   |   ") if e.strip()]
+
+
+def examples_of(cmd: Any) -> list[str]:
+    """A command's examples, one each (as `_dress` laid them out)."""
+    epilog = cmd.epilog or ""
+    return [e.strip() for e in epilog.split("\b\n", 1)[1].splitlines()] if "\b\n" in epilog else []
+
+
+def _dress(group: Any) -> None:
+    """The listing order and summaries, examples one per line, and named metavars."""
+    order = [*COMMAND_SUMMARIES, *(n for n in group.commands if n not in COMMAND_SUMMARIES)]
+    group.commands = {n: group.commands[n] for n in order if n in group.commands}
+    for name, cmd in group.commands.items():
+        cmd.short_help = COMMAND_SUMMARIES.get(name, cmd.short_help)
+        examples = example_lines(cmd.epilog)
+        if examples:  # \b: click keeps the lines of this paragraph as they are
+            cmd.epilog = ("Examples:" if len(examples) > 1 else "Example:") + "\n\n\b\n" + "\n".join(
+                f"  {e}" for e in examples)
+        for p in cmd.params:
+            if p.param_type_name != "option" or p.is_flag or p.count or p.metavar:
+                continue
+            long = next((o for o in p.opts if o.startswith("--")), "")
+            kind = p.type.name.split()[0]  # "float range" is a float
+            p.metavar = METAVARS.get(f"{name} {long}") or METAVARS.get(long) or _BY_TYPE.get(kind, kind.upper())
 F = TypeVar("F", bound=Callable[..., Any])
 
 
@@ -94,7 +162,15 @@ def _click_app() -> Any:
     key = len(app.registered_commands)
     if key not in _built:
         _built[key] = typer.main.get_command(app)
+        _dress(_built[key])
     return _built[key]
+
+
+def _completing() -> bool:
+    """Is this the shell asking for completions (it runs `arosctl` with _AROSCTL_COMPLETE set)?"""
+    import os
+
+    return any(k.endswith("_COMPLETE") for k in os.environ)
 
 
 def _register_for(args: Sequence[str]) -> None:
@@ -114,7 +190,14 @@ class ScriptChecked(BaseException):
 
 def _usage_message(exc: Any) -> str:
     """Click's message, with only suggestions that look like what was typed (click's own
-    cut-off offers --baud and --verbose for --bogus)."""
+    cut-off offers --baud and --verbose for --bogus), and an option's env var named only when
+    the bad value came from it."""
+    param, ctx = getattr(exc, "param", None), getattr(exc, "ctx", None)
+    if param is not None and ctx is not None and getattr(exc, "param_hint", None) is None and param.opts:
+        from typer._click.core import ParameterSource
+
+        if ctx.get_parameter_source(param.name) is not ParameterSource.ENVIRONMENT:
+            exc.param_hint = " / ".join(f"'{o}'" for o in param.opts)
     name, possible = getattr(exc, "option_name", None), getattr(exc, "possibilities", None)
     if name and possible is not None:
         import difflib
@@ -143,6 +226,8 @@ def main(argv: Sequence[str] | None = None, *, parse_only: bool = False) -> int:
     from arosctl.cli.boundary import report
 
     args = list(sys.argv[1:] if argv is None else argv)
+    if not args and not _completing():
+        args = ["--help"]  # bare `arosctl`: the usage and the commands, not an error
     debug = "--debug" in args
     _register_for(args)
     command = _click_app()

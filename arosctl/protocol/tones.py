@@ -67,6 +67,9 @@ def parse_word(word: str) -> Pair:
         return duration_steps(_number(right, "duration")), 0
     if left[:1].isalpha():
         return duration_steps(_number(right, "duration")), note_to_midi(left)
+    if right[:1].isalpha() and right.lower() not in ("rest", "r"):  # 200:C5, the two forms crossed
+        raise BadArgument(f"bad tone {word!r}: a note name goes first ({right}:{left}), a duration first only "
+                          "before a raw tone byte (200:60)", "use NOTE:DURATION_MS (C5:200) or DURATION_MS:TONE (200:60)")
     tone = _number(right, "tone")
     if tone != int(tone) or not 0 <= tone <= 255:
         raise BadArgument(f"tone {right} is not a byte 0…255")
