@@ -90,9 +90,11 @@ def test_deadman_stops_the_robot_when_keys_cease(robot_and_peer):
     def keys(send):
         send(UP)
         assert peer.wait_until(lambda p: encode("VEL", 50) in vel_packets(p), timeout=10)
-        stamps["key"] = peer.now()
         assert peer.wait_until(lambda p: vel_packets(p)[-2:] == [encode("VEL", 0), encode("RVEL", 0)], timeout=10)
-        stamps["stop"] = peer.now()
+        # when the robot received them, not when this thread got round to looking
+        seen = [s for s in peer.received if s.type in (11, 21)]
+        stamps["key"] = next(s.t for s in seen if s.wire == encode("VEL", 50))
+        stamps["stop"] = next(s.t for s in seen if s.wire == encode("VEL", 0) and s.t > stamps["key"])
         send(ESC)
 
     drive_keys(robot, peer, keys, deadman=0.6)
