@@ -33,17 +33,21 @@ def sim(
     speed: Annotated[float, typer.Option("--speed", min=0.01, help="Simulation speed (2 = twice real time).")] = 1.0,
     name: Annotated[str | None, typer.Option("--name", help="Robot name reported in SYNC2 and CONFIG ({n}: the "
                                              "robot's number; several robots: NAME-1, NAME-2, …).")] = None,
+    compat: Annotated[str | None, typer.Option("--compat", help="amrisim: behave like the vendor's simulator where it "
+                                               "differs from the firmware (single-ray sonar every SIP, its CONFIG).")]
+    = None,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="Log nothing but errors.")] = False,
 ) -> None:
     """Simulate robots that behave like the real firmware (the watchdog included)."""
     from arosctl.links.resolve import parse_listen
     from arosctl.protocol.models import get_model
     from arosctl.runtime.signals import terminate_on_signals
-    from arosctl.sim.factory import SimSpec, load_world, make_robot, parse_start
+    from arosctl.sim.factory import SimSpec, load_world, make_robot, parse_compat, parse_start
     from arosctl.sim.server import SimClock, SimServer
 
     get_model(model)
-    spec = SimSpec(model=model, map_file=map_file, start=parse_start(start), seed=seed, name=name, robots=robots)
+    spec = SimSpec(model=model, map_file=map_file, start=parse_start(start), seed=seed, name=name, robots=robots,
+                   compat=parse_compat(compat))
     if link and not pty:
         raise BadArgument("--link goes with --pty")
     if not pty:  # every robot's address is checked before the first is served

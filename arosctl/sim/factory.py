@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 from arosctl.errors import BadArgument
 from arosctl.protocol.models import get_model
+from arosctl.sim.compat import AMRISIM
 from arosctl.sim.firmware import SimFirmware, SimOptions
 from arosctl.sim.world import World, builtin_world, load_map
 
@@ -39,6 +40,15 @@ class SimSpec:
     seed: int | None = None
     name: str | None = None
     robots: int = 1
+    compat: str | None = None  # "amrisim": the vendor simulator's choices (sim/compat.py)
+
+
+def parse_compat(text: str | None) -> str | None:
+    if text is None or not text.strip() or text.strip().lower() == "none":
+        return None
+    if text.strip().lower() != AMRISIM:
+        raise BadArgument(f"unknown compatibility mode {text!r}", f"the one mode is {AMRISIM} (or none)")
+    return AMRISIM
 
 
 def parse_start(text: str | None) -> Pose | str | None:
@@ -103,5 +113,5 @@ def make_robot(spec: SimSpec, now: float, world: World | None = None, index: int
     radius = max(model.width_mm, model.length_mm) / 2.0
     start = start_pose(spec, world, index, radius)
     seed = None if spec.seed is None else spec.seed + index
-    options = SimOptions(name=robot_name(spec, index))
+    options = SimOptions(name=robot_name(spec, index), compat=spec.compat)
     return SimFirmware(model, world, start=start, now=now, seed=seed, options=options)

@@ -47,6 +47,7 @@ from arosctl.protocol.sip import (
     SipRaw,
     encode_sip,
 )
+from arosctl.sim.compat import AMRISIM, amrisim_config
 from arosctl.sim.laser import SimLaser, laser_mount
 from arosctl.sim.physics import STEP_S, DiffDrive, Limits, wrap_pi
 from arosctl.sim.world import Body, World
@@ -69,6 +70,7 @@ MAX_SIP_READINGS = 48  # keeps a SIP's byte count below 200
 @dataclass
 class SimOptions:
     name: str = DEFAULT_NAME
+    compat: str | None = None  # "amrisim": the vendor simulator's choices where it differs (`compat.py`)
     close_link_on_close: bool = True  # AMRISim closes a TCP connection on CLOSE
     sonar_noise_mm: float = 2.0
     trans_max: float | None = None
@@ -80,6 +82,7 @@ class SimFirmware:
                  now: float = 0.0, seed: int | None = None, options: SimOptions | None = None) -> None:
         self.model, self.world = model, world
         self.options = options or SimOptions()
+        self._amrisim = self.options.compat == AMRISIM
         self.start_pose = start
         self.rng = random.Random(seed)
         limits = Limits(
@@ -255,7 +258,7 @@ class SimFirmware:
             self._estop = False
         used = 0.05 if self.motors else 0.01  # decivolts per minute
         self._battery_dv = max(110.0, self._battery_dv - used * dt / 60.0 * 10)
-        if self.is_open:
+        if self.is_open and not self._amrisim:
             while self._t + 1e-9 >= self._next_fire:
                 self._fire_sonar()
                 self._next_fire += self.sonar_cycle_ms / 1000.0
@@ -269,19 +272,31 @@ class SimFirmware:
             self._pending_readings.pop(index, None)
             self._pending_readings[index] = self._range_units(index)
 
+    def _fire_every_sonar(self) -> None:
+        """AMRISim's sonar: every transducer of the enabled sequences, once per SIP."""
+        for a, seq in enumerate(self._arrays):
+            if seq and self._sonar_on[a]:
+                for index in dict.fromkeys(seq):
+                    self._pending_readings[index] = self._range_units(index)
+
     def _range_units(self, index: int) -> int:
         pose = self.model.sonar_poses[index]
         d = self.drive
         c, s = math.cos(d.th), math.sin(d.th)
         x = d.x + pose.x_mm * c - pose.y_mm * s
         y = d.y + pose.x_mm * s + pose.y_mm * c
-        found = self.world.sonar_range(x, y, d.th + math.radians(pose.heading_deg), SONAR_MAX_MM,
-                                       ignore=d, bodies=self._neighbours)
+        heading = d.th + math.radians(pose.heading_deg)
+        if self._amrisim:  # a single ray, as AMRISim casts it
+            found = self.world.rays(x, y, (heading,), SONAR_MAX_MM, d)[0]
+        else:
+            found = self.world.sonar_range(x, y, heading, SONAR_MAX_MM, ignore=d, bodies=self._neighbours)
         mm = SONAR_MAX_MM if found is None else found + self.rng.gauss(0.0, self.options.sonar_noise_mm)
         mm = max(SONAR_MIN_MM, min(SONAR_MAX_MM, mm))
         return round(mm / self.model.range_conv)
 
     def _emit_cycle(self) -> None:
+        if self._amrisim:
+            self._fire_every_sonar()
         if self._simstat_stream:
             self._send(self._simstat())
         self._send(self._sip())
@@ -321,7 +336,7 @@ class SimFirmware:
         self._pending_readings.clear()
         battery = self._battest or round(self._battery_dv)
         raw = SipRaw(
-            type=SIP_MOVING if d.moving else SIP_STOPPED,
+            type=SIP_MOVING if d.moving and not self._amrisim else SIP_STOPPED,
             x_raw=round(d.odo_x / m.dist_conv) & 0xFFFF,
             y_raw=round(d.odo_y / m.dist_conv) & 0xFFFF,
             th_raw=th_units,
@@ -364,6 +379,8 @@ class SimFirmware:
 
     def config(self) -> Config:
         m, lim = self.model, self.drive.limits
+        if self._amrisim:
+            return amrisim_config(m, self.options.name, SERIAL, int(SIP_CYCLE_S * 1000), int(self.watchdog_s * 1000))
         return Config(
             robot_type=m.robot_class, subtype=m.subclass, serial=SERIAL, rotveltop_deg_s=m.max_rvel_deg_s,
             transveltop_mm_s=m.max_vel_mm_s, rotacctop_deg_s2=300, transacctop_mm_s2=1000, pwmmax=400,
@@ -485,7 +502,10 @@ class SimFirmware:
         d.head_goal = 0.0
 
     def h_config(self, spec: CommandSpec, arg: object, payload: bytes) -> None:
-        self._send(encode_config(self.config(), upto=None))
+        if self._amrisim:
+            self._send(encode_config(self.config()))  # AMRISim's length
+        else:
+            self._send(encode_config(self.config(), upto=None))
 
     def h_encoder(self, spec: CommandSpec, arg: object, payload: bytes) -> None:
         self._encoder_stream = isinstance(arg, int) and arg >= 2
