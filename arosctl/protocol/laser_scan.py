@@ -17,9 +17,10 @@ equal sectors, the nearest return and its bearing (None when the sector saw noth
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
-from arosctl.protocol.server_packets import SimLaser, SimLaserExtended
+if TYPE_CHECKING:  # a session without a laser never loads server_packets
+    from arosctl.protocol.server_packets import SimLaser, SimLaserExtended
 
 LASER_MAX_MM = 32000  # the simulated laser's range: a reading this long means "no return"
 DEFAULT_FOV_DEG = (-90.0, 90.0)
@@ -95,6 +96,8 @@ class ScanAssembler:
                 self.fov_end_deg = float(value)
 
     def feed(self, packet: SimLaser | SimLaserExtended) -> LaserScan | None:
+        from arosctl.protocol.server_packets import SimLaserExtended
+
         ranges = tuple(r.range for r in packet.readings) if isinstance(packet, SimLaserExtended) else packet.ranges
         total, first = packet.total_readings, packet.first_index
         if first == 0:

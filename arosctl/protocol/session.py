@@ -28,6 +28,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from enum import Enum
+from typing import NamedTuple
 
 from arosctl.protocol.command_table import lookup, lookup_number
 from arosctl.protocol.command_view import SIM_SERIAL
@@ -37,12 +38,13 @@ from arosctl.protocol.decode import Decoded, decode_packet
 from arosctl.protocol.laser_scan import LaserScan, ScanAssembler
 from arosctl.protocol.models import DEFAULT_MODEL, RobotModel, get_model, model_for_subclass
 from arosctl.protocol.packet import Junk, Packet, PacketParser
-from arosctl.protocol.packet_types import CONFIG_TYPE, RESET, RESET_WITH_DATA, SIP_TYPES
-from arosctl.protocol.server_packets import SimLaser, SimLaserExtended, Sync2
+from arosctl.protocol.packet_types import CONFIG_TYPE, RESET, RESET_WITH_DATA, SIM_LASER, SIM_LASER_EXT, SIP_TYPES
+from arosctl.protocol.session_packets import Sync2
 from arosctl.protocol.sip import Sip
 
 SYNC0, SYNC1, SYNC2 = 0, 1, 2
 ENABLE = lookup("ENABLE").number
+_LASER_TYPES = (SIM_LASER, SIM_LASER_EXT)  # decoded by server_packets, loaded when one first arrives
 STILL_OPEN_TYPES = frozenset(range(0x30, 0x40))  # §5.2: treat any 0x3X reply as "still open"
 
 
@@ -57,8 +59,7 @@ class Phase(Enum):
     FAILED = "failed"
 
 
-@dataclass(frozen=True)
-class SessionOptions:
+class SessionOptions(NamedTuple):
     sync_timeout: float = 1.0  # per handshake step (ARIA: 1000 ms)
     max_misses: int = 5  # unanswered steps before giving up (ARIA: > 5)
     max_attempts: int = 50
@@ -75,16 +76,15 @@ class SessionOptions:
 
 
 # ---- events -------------------------------------------------------------------------------
+# NamedTuples: they are made for every packet and command, and cost little to create at import.
 
 
-@dataclass(frozen=True)
-class PhaseChanged:
+class PhaseChanged(NamedTuple):
     phase: Phase
     detail: str = ""
 
 
-@dataclass(frozen=True)
-class Identified:
+class Identified(NamedTuple):
     name: str
     robot_class: str
     subclass: str
@@ -92,50 +92,42 @@ class Identified:
     model_matched: bool
 
 
-@dataclass(frozen=True)
-class ConfigReceived:
+class ConfigReceived(NamedTuple):
     config: Config
 
 
-@dataclass(frozen=True)
-class PacketReceived:
+class PacketReceived(NamedTuple):
     packet: Packet
     decoded: Decoded
 
 
-@dataclass(frozen=True)
-class LaserScanReceived:
+class LaserScanReceived(NamedTuple):
     """A simulator's laser scan, complete (after the laser packets that carried it)."""
 
     scan: LaserScan
 
 
-@dataclass(frozen=True)
-class JunkReceived:
+class JunkReceived(NamedTuple):
     junk: Junk
 
 
-@dataclass(frozen=True)
-class CommandSent:
+class CommandSent(NamedTuple):
     wire: bytes
     name: str
     keepalive: bool = False
 
 
-@dataclass(frozen=True)
-class SessionWarning:
+class SessionWarning(NamedTuple):
     message: str
 
 
-@dataclass(frozen=True)
-class ConnectFailed:
+class ConnectFailed(NamedTuple):
     reason: str
     attempts: int
     misses: int
 
 
-@dataclass(frozen=True)
-class LinkLost:
+class LinkLost(NamedTuple):
     reason: str
 
 
@@ -378,11 +370,14 @@ class ClientSession:
             events.append(ConfigReceived(decoded))
             if self.phase is Phase.OPENING:
                 events.append(self._set_phase(Phase.CONNECTED))
-        elif isinstance(decoded, (SimLaser, SimLaserExtended)):
-            scan = self.laser.feed(decoded)
-            if scan is not None:
-                self.last_scan = scan
-                events.append(LaserScanReceived(scan))
+        elif ptype in _LASER_TYPES:
+            from arosctl.protocol.server_packets import SimLaser, SimLaserExtended  # loaded: it decoded this packet
+
+            if isinstance(decoded, (SimLaser, SimLaserExtended)):
+                scan = self.laser.feed(decoded)
+                if scan is not None:
+                    self.last_scan = scan
+                    events.append(LaserScanReceived(scan))
         return events
 
     def _tick_syncing(self, now: float) -> list[SessionEvent]:
