@@ -17,7 +17,7 @@ SIP = parse_hex(SIPS["motor_sips"][0]["hex"])
 
 
 def sent(session: s.ClientSession) -> list[bytes]:
-    return [p.wire for p in packets_in(session.data_to_send())]
+    return session.data_to_send()
 
 
 def connect(session: s.ClientSession, now: float = 0.0) -> float:
@@ -75,9 +75,9 @@ def test_silence_after_open_is_link_loss():
     session = s.ClientSession(s.SessionOptions(link_timeout=2.0))
     connect(session)
     session.receive_data(SIP, 1.0)
-    assert not any(isinstance(e, s.LinkLost) for e in session.tick(2.9))
+    assert not any(isinstance(e, s.ConnectionLost) for e in session.tick(2.9))
     events = session.tick(3.0)
-    assert any(isinstance(e, s.LinkLost) for e in events)
+    assert any(isinstance(e, s.ConnectionLost) for e in events)
     assert session.phase is s.Phase.LOST
 
 
@@ -134,7 +134,7 @@ def test_reset_during_handshake_restarts_and_reset_mid_session_is_lost():
     session2 = s.ClientSession()
     connect(session2)
     events = session2.receive_data(frame(b"\xff"), 0.2)
-    assert any(isinstance(e, s.LinkLost) for e in events)
+    assert any(isinstance(e, s.ConnectionLost) for e in events)
     assert session2.phase is s.Phase.LOST
 
 

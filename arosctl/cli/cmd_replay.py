@@ -65,8 +65,8 @@ def _to_robot(conn: Connection, port: str, events: list[Any], speed: float, prin
     """The recorded commands, to a real link; whatever happens, the robot is left stopped and closed."""
     from arosctl.io.records import CaptureEvent
     from arosctl.protocol.command_view import describe_command
-    from arosctl.protocol.commands import encode
     from arosctl.protocol.packet import PacketParser
+    from arosctl.protocol.session import enables_motors, safe_close_packets
     from arosctl.runtime.connect import open_port
     from arosctl.runtime.signals import terminate_on_signals
 
@@ -94,17 +94,16 @@ def _to_robot(conn: Connection, port: str, events: list[Any], speed: float, prin
                 pump(start + (ev.t - t0) / speed)
                 link.write(ev.item.wire)
                 printer.handle(CaptureEvent(time.time(), ev.direction, ev.item))
-                view = describe_command(ev.item, handshake=False)
-                enabled = enabled or (view.name == "ENABLE" and view.arg == 1)
-                closed = view.name == "CLOSE" and printer.decoder.handshake  # a CLOSE, not a SYNC2
+                enabled = enabled or enables_motors(ev.item.wire)
+                # a CLOSE, not a SYNC2 (the same number, told apart by the handshake state)
+                closed = describe_command(ev.item, handshake=False).name == "CLOSE" and printer.decoder.handshake
             pump(time.monotonic() + 0.3)
     except LinkClosed as exc:
         if not closed:  # after a replayed CLOSE a simulator hangs up: that is the end, not an error
             raise LinkLost(f"link lost during the replay: {exc}") from None
     finally:
         if not closed:
-            stops = [encode("VEL", 0), encode("RVEL", 0)] + ([encode("ENABLE", 0)] if enabled else [])
-            for wire in [*stops, encode("CLOSE", 1)]:
+            for _name, wire in safe_close_packets(enabled):
                 try:
                     link.write(wire)
                 except Exception:

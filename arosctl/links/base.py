@@ -4,12 +4,21 @@ from __future__ import annotations
 
 from typing import Protocol
 
+SERIAL_HINT = "is the robot on? right baud (--baud, or --baud auto)? another client attached?"
+SERVER_HINT = "is the simulator or bridge running and serving a robot on that port? another client attached?"
+
 
 class Link(Protocol):
-    """A byte pipe to a robot. `read` returns b"" on timeout and raises `LinkClosed` at EOF."""
+    """A byte pipe to a robot. `read` returns b"" on timeout and raises `LinkClosed` at EOF.
 
-    kind: str  # "serial", "tcp", "sim", "url"
+    A link describes itself, so nothing above this package asks what kind it is: what it is
+    (`description`), whether its baud rate must match the robot's (`baud_matters`: a real serial
+    line, where `--baud auto` scans), and what to suggest when no robot answers on it. A link
+    that needs pacing between packets (a serial line) does it inside `write`."""
+
     description: str  # what was opened, for messages and `--json` output
+    baud_matters: bool
+    no_sync_hint: str
 
     def read(self, max_bytes: int, timeout: float) -> bytes: ...
 

@@ -40,8 +40,9 @@ class FaultyLink:
         self.inner = inner
         self.faults = faults
         self.affect_writes = affect_writes
-        self.kind = inner.kind
         self.description = f"{inner.description} (with faults)"
+        self.baud_matters = inner.baud_matters
+        self.no_sync_hint = inner.no_sync_hint
         self.stats = FaultStats()
         # One generator per direction, so what reads suffer does not depend on when writes happen.
         self._rng_in = random.Random(faults.seed)

@@ -13,7 +13,7 @@ import select
 import socket
 
 from arosctl.errors import CannotOpen
-from arosctl.links.base import Link, LinkClosed
+from arosctl.links.base import SERVER_HINT, Link, LinkClosed
 from arosctl.links.tcp import TcpLink
 
 
@@ -21,6 +21,8 @@ class PtyLink:
     """The master side of a pty a client opens by path."""
 
     kind = "pty"
+    baud_matters = False
+    no_sync_hint = SERVER_HINT
 
     def __init__(self) -> None:
         import tty

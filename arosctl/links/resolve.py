@@ -23,6 +23,11 @@ class PortSpec:
     target: str  # device path, URL, or host
     tcp_port: int = 0
 
+    @property
+    def auto(self) -> bool:
+        """No port was named: the robot is looked for (localhost:8101, then USB serial ports)."""
+        return self.kind == "auto"
+
     def __str__(self) -> str:
         if self.kind == "tcp":
             return f"tcp://{self.target}:{self.tcp_port}"

@@ -4,7 +4,9 @@ from __future__ import annotations
 
 from typing import Any
 
-from arosctl.links.base import LinkClosed
+from arosctl.links.base import SERIAL_HINT, SERVER_HINT, LinkClosed
+
+COMMAND_GAP = 0.004  # the AROS manual: at most one command every 3–5 ms on a serial line
 
 
 class SerialLink:
@@ -14,6 +16,9 @@ class SerialLink:
         self._port = port
         self.kind = kind
         self.description = description
+        self.baud_matters = kind == "serial"
+        self.no_sync_hint = SERIAL_HINT if kind == "serial" else SERVER_HINT
+        self._last_write = 0.0
         self._closed = False
         try:
             self._fd: int | None = int(port.fileno())
@@ -62,8 +67,16 @@ class SerialLink:
         return data
 
     def write(self, data: bytes) -> None:
+        """One packet; on a serial line, not sooner than COMMAND_GAP after the previous one."""
         import serial
 
+        if self.baud_matters:
+            import time
+
+            wait = self._last_write + COMMAND_GAP - time.monotonic()
+            if wait > 0:
+                time.sleep(wait)  # the controller's pace, not a race: it drops packets sent faster
+            self._last_write = time.monotonic()
         try:
             self._port.write(data)
         except (serial.SerialException, OSError) as exc:

@@ -5,11 +5,13 @@ from __future__ import annotations
 import select
 import socket
 
-from arosctl.links.base import LinkClosed
+from arosctl.links.base import SERVER_HINT, LinkClosed
 
 
 class TcpLink:
     kind = "tcp"
+    baud_matters = False
+    no_sync_hint = SERVER_HINT
 
     def __init__(self, host: str, port: int, *, connect_timeout: float = 2.0,
                  sock: socket.socket | None = None) -> None:

@@ -1,8 +1,10 @@
 """The client side of a robot session as a sans-IO state machine (PROTOCOL.md §5).
 
 The caller owns the link and the clock. It feeds received bytes to `receive_data(data, now)`,
-calls `tick(now)` no later than `next_deadline()`, writes whatever `data_to_send()` returns, and
-reads the `SessionEvent`s that both return. Nothing here sleeps, reads or writes.
+calls `tick(now)` no later than `next_deadline()`, writes each packet `data_to_send()` returns,
+and reads the `SessionEvent`s that both return. A link that fails is reported in with
+`connection_lost(reason, now)`, as h11 takes `receive_data(b"")`. Nothing here sleeps, reads or
+writes, and only this class changes its phase (every change is a `PhaseChanged` event).
 
 Phases and what moves between them::
 
@@ -20,7 +22,8 @@ connected but not open; after `max_misses` the connect fails. Once connected a P
 whenever nothing else was sent for `keepalive` seconds, and the session is lost when no SIP has
 arrived for `link_timeout` (default 2 s, well under ARIA's 8 s) or the controller reports a
 reset (0xFF/0xFE). `close()` stops the robot (VEL 0, RVEL 0), disables the motors only if this
-session enabled them, and sends CLOSE.
+session enabled them, and sends CLOSE: `safe_close_packets`, which a replay of recorded commands
+uses too. The session also keeps the robot's pose (`odometry`, integrated from every SIP).
 """
 
 from __future__ import annotations
@@ -36,6 +39,7 @@ from arosctl.protocol.config_packet import Config
 from arosctl.protocol.decode import Decoded, decode_packet
 from arosctl.protocol.laser_scan import LaserScan, ScanAssembler
 from arosctl.protocol.models import DEFAULT_MODEL, RobotModel, get_model, model_for_subclass
+from arosctl.protocol.odometry import Odometry
 from arosctl.protocol.packet import Junk, Packet, PacketParser
 from arosctl.protocol.packet_types import CONFIG_TYPE, RESET, RESET_WITH_DATA, SIP_TYPES
 from arosctl.protocol.server_packets import SimLaser, SimLaserExtended, Sync2
@@ -135,14 +139,34 @@ class ConnectFailed:
 
 
 @dataclass(frozen=True)
-class LinkLost:
+class ConnectionLost:
+    """The session is lost: the robot went silent or reset, or the link failed (see
+    `connection_lost`). The exception the layers above raise for it is `arosctl.errors.LinkLost`."""
+
     reason: str
 
 
 SessionEvent = (
     PhaseChanged | Identified | ConfigReceived | PacketReceived | JunkReceived | CommandSent | SessionWarning
-    | ConnectFailed | LinkLost | LaserScanReceived
+    | ConnectFailed | ConnectionLost | LaserScanReceived
 )
+
+
+def enables_motors(wire: bytes) -> bool:
+    """Whether this command packet turns the motors on (ENABLE 1)."""
+    return len(wire) >= 9 and wire[3] == ENABLE and decode_argument(lookup("ENABLE"), wire[4:-2]) == 1
+
+
+def safe_close_packets(enabled_by_us: bool, *, aria_forms: bool = True) -> list[tuple[str, bytes]]:
+    """What leaving a robot safely sends: stop, disable the motors if we enabled them, CLOSE."""
+    packets = [("VEL", encode("VEL", 0)), ("RVEL", encode("RVEL", 0))]
+    if enabled_by_us:
+        packets.append(("ENABLE", encode("ENABLE", 0)))
+    return [*packets, ("CLOSE", _close_packet(aria_forms))]
+
+
+def _close_packet(aria_forms: bool) -> bytes:
+    return encode("CLOSE", 1) if aria_forms else encode("CLOSE")
 
 
 @dataclass
@@ -166,10 +190,11 @@ class ClientSession:
         self.config: Config | None = None
         self.model: RobotModel = get_model(self.options.model or self.options.default_model)
         self.last_sip: Sip | None = None
+        self.odometry: Odometry | None = None  # from the identified model's units; every SIP moves it
         self.laser = ScanAssembler()
         self.last_scan: LaserScan | None = None
         self.motors_enabled_by_us = False
-        self._out = bytearray()
+        self._out: list[bytes] = []
         self._step = SYNC0
         self._attempts = 0
         self._misses = 0
@@ -189,10 +214,17 @@ class ClientSession:
         events += self._send_sync(SYNC0, now)
         return events
 
-    def data_to_send(self) -> bytes:
-        data = bytes(self._out)
-        self._out.clear()
-        return data
+    def data_to_send(self) -> list[bytes]:
+        """The packets queued since the last call, in order: write each as it is."""
+        packets, self._out = self._out, []
+        return packets
+
+    def connection_lost(self, reason: str, now: float) -> list[SessionEvent]:
+        """The link itself failed or closed: the session is lost (unless it had already ended)."""
+        events: list[SessionEvent] = [ConnectionLost(reason)]
+        if self.phase not in (Phase.CLOSED, Phase.LOST):
+            events.append(self._set_phase(Phase.LOST, reason))
+        return events
 
     def receive_data(self, data: bytes, now: float) -> list[SessionEvent]:
         events: list[SessionEvent] = []
@@ -226,10 +258,8 @@ class ClientSession:
         """Queue an already-encoded command packet (from `commands.encode`)."""
         if self.phase not in (Phase.CONNECTED, Phase.OPENING):
             raise RuntimeError(f"cannot send a command while {self.phase.value}")
-        if wire[3] == ENABLE and len(wire) >= 9:
-            value = decode_argument(lookup("ENABLE"), wire[4:-2])
-            if value == 1:
-                self.motors_enabled_by_us = True
+        if enables_motors(wire):
+            self.motors_enabled_by_us = True
         name = self._name_of(wire)
         if name.startswith(("SIM_LRF_SET_FOV", "SIM_LASER_FOV")):
             self.laser.note_command(name, decode_argument(lookup_number(wire[3], simulator=True), wire[4:-2]))
@@ -244,16 +274,14 @@ class ClientSession:
         """The safe-close sequence: stop, disable motors if we enabled them, CLOSE."""
         if self.phase in (Phase.CLOSED, Phase.FAILED, Phase.IDLE):
             return []
-        events: list[SessionEvent] = []
-        if self.phase in (Phase.CONNECTED, Phase.OPENING, Phase.LOST):
-            events.append(self._queue(encode("VEL", 0), now, "VEL"))
-            events.append(self._queue(encode("RVEL", 0), now, "RVEL"))
-            if self.motors_enabled_by_us:
-                events.append(self._queue(encode("ENABLE", 0), now, "ENABLE"))
-                self.motors_enabled_by_us = False
+        packets = safe_close_packets(self.motors_enabled_by_us, aria_forms=self.options.aria_forms)
+        if self.phase not in (Phase.CONNECTED, Phase.OPENING, Phase.LOST):
+            packets = packets[-1:]  # nothing was opened to stop: CLOSE only
         # CLOSE also returns a robot that was only identified to waiting for SYNC0.
-        if self.phase is not Phase.SYNCING or self._step > SYNC0:
-            events.append(self._queue(self._close_packet(), now, "CLOSE"))
+        if self.phase is Phase.SYNCING and self._step == SYNC0:
+            packets = [p for p in packets if p[0] != "CLOSE"]
+        events: list[SessionEvent] = [self._queue(wire, now, name) for name, wire in packets]
+        self.motors_enabled_by_us = False
         events.append(self._set_phase(Phase.CLOSED))
         return events
 
@@ -264,11 +292,12 @@ class ClientSession:
     # ---- internals ---------------------------------------------------------------------------
 
     def _set_phase(self, phase: Phase, detail: str = "") -> PhaseChanged:
+        """The one place the phase changes; the event says so."""
         self.phase = phase
         return PhaseChanged(phase, detail)
 
     def _queue(self, wire: bytes, now: float, name: str, keepalive: bool = False) -> CommandSent:
-        self._out += wire
+        self._out.append(wire)
         self._last_sent = now
         self.stats.commands_sent += 1
         return CommandSent(wire, name, keepalive)
@@ -280,7 +309,7 @@ class ClientSession:
             return f"CMD{wire[3]}"
 
     def _close_packet(self) -> bytes:
-        return encode("CLOSE", 1) if self.options.aria_forms else encode("CLOSE")
+        return _close_packet(self.options.aria_forms)
 
     def _send_sync(self, step: int, now: float) -> list[SessionEvent]:
         self._step = step
@@ -296,8 +325,7 @@ class ClientSession:
         return events + self._send_sync(SYNC0, now)
 
     def _fail(self, reason: str) -> list[SessionEvent]:
-        self.phase = Phase.FAILED
-        return [ConnectFailed(reason, self._attempts, self._misses), PhaseChanged(Phase.FAILED, reason)]
+        return [ConnectFailed(reason, self._attempts, self._misses), self._set_phase(Phase.FAILED, reason)]
 
     def _on_parse_event(self, item: Packet | Junk, now: float) -> list[SessionEvent]:
         if isinstance(item, Junk):
@@ -306,6 +334,8 @@ class ClientSession:
         name = type(decoded).__name__
         self.stats.packets_by_type[name] = self.stats.packets_by_type.get(name, 0) + 1
         events: list[SessionEvent] = [PacketReceived(item, decoded)]
+        if isinstance(decoded, Sip) and self.odometry is not None:
+            self.odometry.update(decoded.raw)
         if self.phase is Phase.SYNCING:
             events += self._on_sync_reply(item, decoded, now)
         elif self.phase in (Phase.OPENING, Phase.CONNECTED):
@@ -340,6 +370,7 @@ class ClientSession:
         else:
             model, matched = model_for_subclass(sync2.subclass, self.options.default_model)
         self.model = model
+        self.odometry = Odometry(model)
         ident = Identified(sync2.name, sync2.robot_class, sync2.subclass, model, matched)
         self.identity = ident
         events: list[SessionEvent] = [ident]
@@ -366,8 +397,7 @@ class ClientSession:
     def _on_session_packet(self, packet: Packet, decoded: Decoded, now: float) -> list[SessionEvent]:
         ptype = packet.type
         if ptype in (RESET, RESET_WITH_DATA):
-            self.phase = Phase.LOST
-            return [LinkLost("the robot's controller reset"), PhaseChanged(Phase.LOST, "controller reset")]
+            return [ConnectionLost("the robot's controller reset"), self._set_phase(Phase.LOST, "controller reset")]
         events: list[SessionEvent] = []
         if ptype in SIP_TYPES and isinstance(decoded, Sip):
             self.stats.sips += 1
@@ -413,9 +443,8 @@ class ClientSession:
 
     def _tick_connected(self, now: float) -> list[SessionEvent]:
         if now - self._last_sip_at >= self.options.link_timeout:
-            self.phase = Phase.LOST
             reason = f"no SIP from the robot for {now - self._last_sip_at:.1f} s"
-            return [LinkLost(reason), PhaseChanged(Phase.LOST, reason)]
+            return [ConnectionLost(reason), self._set_phase(Phase.LOST, reason)]
         if now - self._last_sent >= self.options.keepalive:
             self.stats.pulses_sent += 1
             return [self._queue(encode("PULSE"), now, "PULSE", keepalive=True)]

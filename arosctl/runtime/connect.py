@@ -13,7 +13,7 @@ from arosctl.protocol.commands import encode
 from arosctl.protocol.packet import Packet, PacketParser
 from arosctl.protocol.packet_types import SYNC0_ECHO
 from arosctl.protocol.session import STILL_OPEN_TYPES, SessionOptions
-from arosctl.runtime.robot import Robot
+from arosctl.runtime.robot import Robot, capture_listener
 
 
 @dataclass
@@ -34,9 +34,9 @@ def open_port(settings: ConnectSettings, say: Callable[[str], None], *, passive:
     spec = parse_port(settings.port)
     baud = parse_baud(settings.baud)
     link = open_link(spec, baud or 9600)
-    say(f"arosctl: link {link.description}" + (" (auto-detected)" if spec.kind == "auto" else ""))
+    say(f"arosctl: link {link.description}" + (" (auto-detected)" if spec.auto else ""))
     if baud is None:
-        if link.kind == "serial":
+        if link.baud_matters:
             rate = hear_baud(link) if passive else find_baud(link)
             if rate is None:
                 link.close()
@@ -93,10 +93,17 @@ def hear_baud(link: Link, per_rate: float = 0.6) -> int | None:
 def start_robot(settings: ConnectSettings, say: Callable[[str], None]) -> Robot:
     """Open, handshake, OPEN and CONFIG; the caller owns the returned Robot (use it in `with`)."""
     link, _spec = open_port(settings, say)
-    capture = CaptureWriter(settings.capture, header=f"link {link.description}") if settings.capture else None
     options = SessionOptions(open_session=settings.open_session, model=settings.model,
                              link_timeout=settings.link_timeout, keepalive=settings.keepalive)
-    robot = Robot(link, options, capture=capture, on_message=lambda m: say(f"arosctl: {m}"))
+    robot = Robot(link, options, on_message=lambda m: say(f"arosctl: {m}"))
+    if settings.capture:
+        try:
+            capture = CaptureWriter(settings.capture, header=f"link {link.description}")
+        except BaseException:
+            link.close()
+            raise
+        robot.add_listener(capture_listener(capture))
+        robot.on_close(capture.close)
     try:
         robot.connect(timeout=settings.timeout)
     except BaseException:

@@ -3,8 +3,10 @@
 The protocol work is all in `ClientSession`; this class only moves bytes and time to and from
 it. One thread ("arosctl-io") reads the link, feeds the session, runs its timers (so keep-alive
 PULSEs never lapse, whatever the caller is doing) and fans every event out to the listeners
-(capture writer, printers, the shell). Commands from the caller's thread are written at once,
-under the same lock, so nothing is reordered and command-to-wire latency stays small.
+(the capture writer `start_robot` attaches, printers, the shell). Commands from the caller's
+thread are written at once, under the same lock, so nothing is reordered and command-to-wire
+latency stays small. What goes out is exactly the packets `ClientSession.data_to_send()` gives;
+a failed link is reported to the session (`connection_lost`), which alone changes its phase.
 
 `with Robot(...) as robot:` guarantees the safe close on every way out — normal return,
 exception, Ctrl-C, SIGTERM/SIGHUP (see `signals.py`) and a lost link: VEL 0 and RVEL 0,
@@ -18,21 +20,21 @@ import time
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 from arosctl.errors import LinkLost, NoSync, RobotRefused
-from arosctl.io.aroslog import CaptureWriter
 from arosctl.links.base import Link, LinkClosed
 from arosctl.protocol import session as s
 from arosctl.protocol.commands import ArgValue, encode
 from arosctl.protocol.config_packet import Config
 from arosctl.protocol.laser_scan import LaserScan
 from arosctl.protocol.models import RobotModel
-from arosctl.protocol.odometry import Odometry, Pose
+from arosctl.protocol.odometry import Pose
 from arosctl.protocol.packet import Packet
 from arosctl.protocol.sip import Sip
+from arosctl.runtime.signals import signals_blocked
 
 Listener = Callable[["RobotEvent"], None]
-SERIAL_COMMAND_GAP = 0.004  # the AROS manual: at most one command every 3–5 ms
 
 
 @dataclass(frozen=True)
@@ -59,11 +61,11 @@ class LinkStats:
 
 class Robot:
     def __init__(self, link: Link, options: s.SessionOptions | None = None, *,
-                 capture: CaptureWriter | None = None, on_message: Callable[[str], None] | None = None,
+                 on_message: Callable[[str], None] | None = None,
                  clock: Callable[[], float] = time.monotonic, wall: Callable[[], float] = time.time) -> None:
         self.link = link
         self.session = s.ClientSession(options)
-        self.capture = capture
+        self._on_close: list[Callable[[], None]] = []
         self._say = on_message or (lambda _m: None)
         self._clock, self._wall = clock, wall
         self._lock = threading.RLock()
@@ -79,7 +81,6 @@ class Robot:
         self.stop_sent = False  # the close sequence (stop, CLOSE) was written
         self._sip_times: deque[float] = deque(maxlen=50)
         self._bytes_in = self._bytes_out = 0
-        self.odometry: Odometry | None = None
         self.sip_count = 0
         self.last_sip_time = 0.0
 
@@ -104,7 +105,7 @@ class Robot:
         with self._changed:
             while self.session.phase in (s.Phase.SYNCING, s.Phase.OPENING, s.Phase.IDLE):
                 if self._lost is not None:
-                    raise NoSync(f"no robot answered: {self._lost}", _no_sync_hint(self.link))
+                    raise NoSync(f"no robot answered: {self._lost}", self.link.no_sync_hint)
                 left = deadline - self._clock()
                 if left <= 0:
                     break
@@ -113,7 +114,7 @@ class Robot:
         if phase is s.Phase.FAILED or phase in (s.Phase.SYNCING, s.Phase.IDLE):
             self._halt_thread()
             raise NoSync(f"no robot answered the handshake on {self.link.description} within {timeout:g} s",
-                         _no_sync_hint(self.link))
+                         self.link.no_sync_hint)
         ident = self.session.identity
         assert ident is not None
         return ident
@@ -123,7 +124,7 @@ class Robot:
         if self._closed:
             return
         self._closed = True
-        with _signals_blocked():
+        with signals_blocked():
             try:
                 with self._lock:
                     self._closing = True  # the robot may hang up once it has our CLOSE: not a loss
@@ -141,8 +142,12 @@ class Robot:
                 try:
                     self.link.close()
                 finally:
-                    if self.capture:
-                        self.capture.close()
+                    for done in self._on_close:
+                        done()
+
+    def on_close(self, done: Callable[[], None]) -> None:
+        """Call `done` once the session is closed and the port with it (a capture file closes so)."""
+        self._on_close.append(done)
 
     def _halt_thread(self) -> None:
         self._stop.set()
@@ -228,7 +233,8 @@ class Robot:
 
     @property
     def pose(self) -> Pose | None:
-        return self.odometry.pose if self.odometry else None
+        odometry = self.session.odometry
+        return odometry.pose if odometry else None
 
     @property
     def lost(self) -> str | None:
@@ -334,16 +340,10 @@ class Robot:
             self._dispatch(events)
 
     def _write_events(self, events: list[s.SessionEvent]) -> None:
-        """Write what the session queued, packet by packet (paced on serial lines)."""
-        sent = [e for e in events if isinstance(e, s.CommandSent)]
-        self.session.data_to_send()  # the same bytes as `sent`, drained
-        for i, e in enumerate(sent):
-            if i and self.link.kind == "serial":
-                time.sleep(SERIAL_COMMAND_GAP)
-            self.link.write(e.wire)
-            self._bytes_out += len(e.wire)
-            if self.capture:
-                self.capture.write(self._wall(), "tx", e.wire)
+        """Write what the session queued, packet by packet (a serial link paces them itself)."""
+        for wire in self.session.data_to_send():
+            self.link.write(wire)
+            self._bytes_out += len(wire)
 
     def _dispatch(self, events: list[s.SessionEvent]) -> None:
         if not events:
@@ -352,20 +352,11 @@ class Robot:
         with self._changed:
             for e in events:
                 if isinstance(e, s.PacketReceived):
-                    if self.capture:
-                        self.capture.write(t, "rx", e.packet.wire)
                     if isinstance(e.decoded, Sip):
                         self.sip_count += 1
                         self.last_sip_time = t
                         self._sip_times.append(self._clock())
-                        if self.odometry is not None:
-                            self.odometry.update(e.decoded.raw)
-                elif isinstance(e, s.JunkReceived):
-                    if self.capture:
-                        self.capture.write_item(t, "rx", e.junk)
-                elif isinstance(e, s.Identified):
-                    self.odometry = Odometry(e.model)
-                elif isinstance(e, s.LinkLost):
+                elif isinstance(e, s.ConnectionLost):
                     if self._lost is None:
                         self._lost_at = self._clock()
                     self._lost = e.reason
@@ -385,33 +376,24 @@ class Robot:
             if self._lost is None:
                 self._lost = reason
                 self._lost_at = self._clock()
-                self.session.phase = s.Phase.LOST if self.session.phase is not s.Phase.CLOSED else s.Phase.CLOSED
+            events = self.session.connection_lost(reason, self._clock())
             self._changed.notify_all()
-        self._dispatch([s.LinkLost(reason)])
+        self._dispatch(events)
 
 
-def _no_sync_hint(link: Link) -> str:
-    if link.kind == "serial":
-        return "is the robot on? right baud (--baud, or --baud auto)? another client attached?"
-    return "is the simulator or bridge running and serving a robot on that port? another client attached?"
+def capture_listener(capture: Any) -> Listener:
+    """Write every packet and junk both ways to `capture` (an `io.aroslog.CaptureWriter`)."""
 
+    def write(ev: RobotEvent) -> None:
+        e = ev.event
+        if isinstance(e, s.CommandSent):
+            capture.write(ev.t, "tx", e.wire)
+        elif isinstance(e, s.PacketReceived):
+            capture.write(ev.t, "rx", e.packet.wire)
+        elif isinstance(e, s.JunkReceived):
+            capture.write_item(ev.t, "rx", e.junk)
 
-class _signals_blocked:
-    """Hold SIGINT/SIGTERM/SIGHUP while the close sequence goes out, so it is never cut short."""
-
-    def __enter__(self) -> None:
-        import signal
-
-        self._old: set[int] | None = None
-        if threading.current_thread() is threading.main_thread():
-            held = {signal.SIGINT, signal.SIGTERM, signal.SIGHUP}
-            self._old = {int(x) for x in signal.pthread_sigmask(signal.SIG_BLOCK, held)}
-
-    def __exit__(self, *exc: object) -> None:
-        import signal
-
-        if self._old is not None:
-            signal.pthread_sigmask(signal.SIG_SETMASK, self._old)
+    return write
 
 
 def packets_of(events: list[RobotEvent]) -> list[Packet]:

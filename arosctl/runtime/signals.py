@@ -49,3 +49,17 @@ def terminate_on_signals() -> Iterator[None]:
     finally:
         for sig, handler in old.items():
             signal.signal(sig, handler)
+
+
+class signals_blocked:
+    """Hold SIGINT/SIGTERM/SIGHUP while a close sequence goes out, so it is never cut short."""
+
+    def __enter__(self) -> None:
+        self._old: set[int] | None = None
+        if threading.current_thread() is threading.main_thread():
+            held = {signal.SIGINT, signal.SIGTERM, signal.SIGHUP}
+            self._old = {int(x) for x in signal.pthread_sigmask(signal.SIG_BLOCK, held)}
+
+    def __exit__(self, *exc: object) -> None:
+        if self._old is not None:
+            signal.pthread_sigmask(signal.SIG_SETMASK, self._old)

@@ -67,7 +67,7 @@ class Dashboard:
 
             view = describe_command(Packet(e.wire), handshake=False, simulator=self.robot.is_simulator)
             self._log(f"tx {view.line()}")
-        elif isinstance(e, (s.SessionWarning, s.LinkLost)):
+        elif isinstance(e, (s.SessionWarning, s.ConnectionLost)):
             self._log(f"!! {getattr(e, 'message', None) or getattr(e, 'reason', '')}")
 
     def _log(self, line: str) -> None:
