@@ -4,6 +4,8 @@ sockets, no threads and no sleeps."""
 
 from __future__ import annotations
 
+import itertools
+
 from arosctl.protocol import session as s
 from arosctl.protocol.commands import encode
 from arosctl.protocol.models import DEFAULT_MODEL, get_model
@@ -74,7 +76,7 @@ def test_keepalive_holds_off_the_robots_watchdog():
     pair.send("VEL", 200)
     pair.run(3 * WATCHDOG_S)
     times = [t for t, _wire in pair.sent]
-    gaps = [b - a for a, b in zip(times, times[1:], strict=False)]
+    gaps = [b - a for a, b in itertools.pairwise(times)]
     assert max(gaps) <= pair.client.options.keepalive + STEP + 1e-9
     assert "PULSE" in pair.names_sent()
     assert not pair.robot.watchdog_tripped and pair.robot.drive.moving
@@ -130,6 +132,7 @@ def test_a_failed_link_is_fed_in_and_changes_the_phase_once():
     pair = Pair()
     pair.connect()
     events = pair.client.connection_lost("cable pulled", pair.now)
+    assert [type(e) for e in events] == [s.ConnectionLost, s.PhaseChanged]
     assert events == [s.ConnectionLost("cable pulled"), s.PhaseChanged(s.Phase.LOST, "cable pulled")]
     assert pair.client.connection_lost("again", pair.now) == [s.ConnectionLost("again")]  # already lost
     closed = Pair()

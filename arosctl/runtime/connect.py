@@ -3,10 +3,9 @@
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from typing import NamedTuple
 
 from arosctl.errors import NoSync
-from arosctl.io.aroslog import CaptureWriter
 from arosctl.links.base import Link, LinkClosed
 from arosctl.links.resolve import BAUD_RATES, PortSpec, open_link, parse_baud, parse_port
 from arosctl.protocol.commands import encode
@@ -16,8 +15,7 @@ from arosctl.protocol.session import STILL_OPEN_TYPES, SessionOptions
 from arosctl.runtime.robot import Robot, capture_listener
 
 
-@dataclass
-class ConnectSettings:
+class ConnectSettings(NamedTuple):
     port: str | None = None
     baud: str | int | None = 9600
     timeout: float = 5.0
@@ -97,6 +95,8 @@ def start_robot(settings: ConnectSettings, say: Callable[[str], None]) -> Robot:
                              link_timeout=settings.link_timeout, keepalive=settings.keepalive)
     robot = Robot(link, options, on_message=lambda m: say(f"arosctl: {m}"))
     if settings.capture:
+        from arosctl.io.aroslog import CaptureWriter  # only when --capture is given
+
         try:
             capture = CaptureWriter(settings.capture, header=f"link {link.description}")
         except BaseException:

@@ -20,7 +20,7 @@ import time
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, NamedTuple
 
 from arosctl.errors import LinkLost, NoSync, RobotRefused
 from arosctl.links.base import Link, LinkClosed
@@ -34,11 +34,13 @@ from arosctl.protocol.packet import Packet
 from arosctl.protocol.sip import Sip
 from arosctl.runtime.signals import signals_blocked
 
+if TYPE_CHECKING:
+    from arosctl.io.aroslog import CaptureWriter
+
 Listener = Callable[["RobotEvent"], None]
 
 
-@dataclass(frozen=True)
-class RobotEvent:
+class RobotEvent(NamedTuple):
     """A session event with the wall-clock time it happened."""
 
     t: float
@@ -381,7 +383,7 @@ class Robot:
         self._dispatch(events)
 
 
-def capture_listener(capture: Any) -> Listener:
+def capture_listener(capture: CaptureWriter) -> Listener:
     """Write every packet and junk both ways to `capture` (an `io.aroslog.CaptureWriter`)."""
 
     def write(ev: RobotEvent) -> None:

@@ -50,7 +50,7 @@ RayCell = tuple[list[tuple[float, float, float, float]], list[tuple[float, float
 class World:
     segments: list[Segment] = field(default_factory=list)
     points: list[tuple[float, float]] = field(default_factory=list)
-    home: tuple[float, float, float] | None = None  # x mm, y mm, th deg
+    home: tuple[float, float, float] | None = None  # where the map starts a robot (x mm, y mm, th deg)
     name: str = "built-in room"
     bodies: list[Body] = field(default_factory=list)
     _grid: dict[Cell, tuple[list[int], list[int]]] = field(default_factory=dict, repr=False)
@@ -369,11 +369,7 @@ def _segment_in_cone(s: Segment, x: float, y: float, heading: float, half: float
 
 def builtin_world() -> World:
     """A 10 m × 10 m room around the origin with two boxes, so no map file is needed."""
-    segs = [Segment(-5000, -5000, 5000, -5000), Segment(5000, -5000, 5000, 5000),
-            Segment(5000, 5000, -5000, 5000), Segment(-5000, 5000, -5000, -5000)]
-    for (x0, y0, x1, y1) in ((2500, 2000, 3500, 3000), (-3500, -3000, -2500, -2000)):
-        segs += [Segment(x0, y0, x1, y0), Segment(x1, y0, x1, y1), Segment(x1, y1, x0, y1), Segment(x0, y1, x0, y0)]
-    return World(segs, [], (0.0, 0.0, 0.0), "built-in room")
+    return _world(maps.builtin_room())
 
 
 def load_map(path: str | Path) -> World:
@@ -386,4 +382,4 @@ def parse_map(lines: list[str], name: str = "<map>") -> World:
 
 
 def _world(m: maps.MapFile) -> World:
-    return World([Segment(*ln) for ln in m.lines], m.points, m.home, m.name)
+    return World([Segment(*ln) for ln in m.lines], m.points, m.start, m.name)  # RobotHome, else Dock
