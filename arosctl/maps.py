@@ -5,6 +5,7 @@ A `.map` file (text)::
     2D-Map                                  first line
     MinPos: X Y / MaxPos: / NumPoints: / LineMinPos: / LineMaxPos: / NumLines: / Resolution:
     Cairn: RobotHome X Y TH "" ICON "Home"  a start pose; `Cairn: Dock X Y TH …` a docking station
+    Cairn: Sim.BoxObstacle X Y TH "" ICON "" X1 Y1 X2 Y2   a solid box for the simulator
     LINES                                   then "X1 Y1 X2 Y2" per wall segment (mm)
     DATA                                    then "X Y" per range-sensor point (mm)
 
@@ -22,6 +23,7 @@ from pathlib import Path
 from arosctl.errors import BadArgument, BadFile
 
 Pose = tuple[float, float, float]  # x mm, y mm, heading degrees
+BOX_OBSTACLE = "Sim.BoxObstacle"  # a cairn the simulator makes a solid box
 
 
 @dataclass
@@ -31,6 +33,7 @@ class MapFile:
     home: Pose | None = None  # the first RobotHome cairn
     dock: Pose | None = None  # the first Dock cairn
     name: str = "<map>"
+    boxes: list[list[tuple[float, float]]] = field(default_factory=list)  # Sim.BoxObstacle corners (mm)
 
     @property
     def start(self) -> Pose | None:
@@ -118,6 +121,13 @@ def parse_map(lines: list[str], name: str = "<map>") -> MapFile:
 
 def _cairn(out: MapFile, line: str, name: str, number: int) -> None:
     parts = line.split()
+    if len(parts) >= 5 and parts[1] == BOX_OBSTACLE:
+        box = _box(parts)
+        if box is None:
+            raise BadFile(f"{name}: line {number}: a {BOX_OBSTACLE} needs a pose and its extent X1 Y1 X2 Y2: "
+                          f"{line[:60]}")
+        out.boxes.append(box)
+        return
     if len(parts) < 5 or parts[1] not in ("RobotHome", "Dock"):
         return
     try:
@@ -139,6 +149,21 @@ def builtin_room() -> MapFile:
     for (x0, y0, x1, y1) in ((2500.0, 2000.0, 3500.0, 3000.0), (-3500.0, -3000.0, -2500.0, -2000.0)):
         lines += [(x0, y0, x1, y0), (x1, y0, x1, y1), (x1, y1, x0, y1), (x0, y1, x0, y0)]
     return MapFile(lines, [], (0.0, 0.0, 0.0), None, "built-in room")
+
+
+def _box(parts: list[str]) -> list[tuple[float, float]] | None:
+    """A `Sim.BoxObstacle` cairn's four corners: the extent (the last four numbers, after the
+    label) is a rectangle in the frame of the cairn's pose, as Mapper3 writes rotated objects;
+    with the usual pose 0 0 0 it is simply the map's coordinates."""
+    if len(parts) < 11:  # Cairn: Sim.BoxObstacle X Y TH "" ICON "" X1 Y1 X2 Y2
+        return None
+    try:
+        x, y, th = (float(v) for v in parts[2:5])
+        x1, y1, x2, y2 = (float(v) for v in parts[-4:])
+    except ValueError:
+        return None
+    c, s = math.cos(math.radians(th)), math.sin(math.radians(th))
+    return [(x + px * c - py * s, y + px * s + py * c) for px, py in ((x1, y1), (x2, y1), (x2, y2), (x1, y2))]
 
 
 def parse_pose(text: str | None) -> Pose | None:

@@ -260,10 +260,12 @@ def test_status_laser_on_a_robot_that_is_not_a_simulator_is_refused():
     from peers import ScriptedRobot
 
     robot = ScriptedRobot()
-    robot.firmware.config = lambda: __import__("dataclasses").replace(SimFirmware.config(robot.firmware), serial="X1")
+    real_config = robot.firmware.config
+    robot.firmware.config = lambda: real_config()._replace(serial="X1")  # a robot that is no simulator
     with robot:
         r = run_cli("status", "--port", robot.port, "--laser")
     assert r.returncode == 2 and "--laser needs a simulator" in r.stderr
+    assert any(p.type == 0x20 for p in robot.sent), "the robot sent its CONFIG (serial X1)"
 
 
 def test_dashboard_laser_view_and_log_name_the_laser_commands():
@@ -296,3 +298,12 @@ def test_dashboard_laser_view_and_log_name_the_laser_commands():
         finally:
             board.close()
             robot.close()
+
+
+def test_sniff_names_35_to_38_by_the_session_it_reads(tmp_path):
+    capture = tmp_path / "laser.aroslog"
+    sent = run_cli("send", "--port", "sim://", "36", "-90", "--capture", str(capture))
+    assert sent.returncode == 0, sent.stderr
+    sniffed = run_cli("sniff", "--input", str(capture))
+    assert sniffed.returncode == 0, sniffed.stderr
+    assert "tx SIM_LASER_FOV_START (36) -90" in sniffed.stdout and "GRIPPERVAL" not in sniffed.stdout

@@ -36,6 +36,9 @@ def sim(
     compat: Annotated[str | None, typer.Option("--compat", help="amrisim: behave like the vendor's simulator where it "
                                                "differs from the firmware (single-ray sonar every SIP, its CONFIG).")]
     = None,
+    odometry_error: Annotated[str | None, typer.Option("--odometry-error", help="Simulate odometry error: X,Y,TH "
+                                                       "ratios (distance, sideways drift per mm, rotation).")]
+    = None,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="Log nothing but errors.")] = False,
 ) -> None:
     """Simulate robots that behave like the real firmware (the watchdog included).
@@ -45,12 +48,12 @@ def sim(
     from arosctl.links.resolve import parse_listen
     from arosctl.protocol.models import get_model
     from arosctl.runtime.signals import terminate_on_signals
-    from arosctl.sim.factory import SimSpec, load_world, make_robot, parse_compat, parse_start
+    from arosctl.sim.factory import SimSpec, load_world, make_robot, parse_compat, parse_odometry_error, parse_start
     from arosctl.sim.server import SimClock, SimServer
 
     get_model(model)
     spec = SimSpec(model=model, map_file=map_file, start=parse_start(start), seed=seed, name=name, robots=robots,
-                   compat=parse_compat(compat))
+                   compat=parse_compat(compat), odometry_error=parse_odometry_error(odometry_error))
     if link and not pty:
         raise BadArgument("--link goes with --pty")
     if not pty:  # every robot's address is checked before the first is served

@@ -2,7 +2,7 @@
 
 URL format::
 
-    sim://[MODEL][?map=FILE&start=X,Y,TH|outside|random&seed=N&speed=FACTOR&name=NAME&compat=amrisim]
+    sim://[MODEL][?map=FILE&start=X,Y,TH|outside|random&seed=N&speed=FACTOR&name=NAME&compat=amrisim&odometry_error=X,Y,TH]
 
     sim://                 a p3dx-sh in the built-in room
     sim://p3at-sh?map=office.map&speed=4
@@ -115,14 +115,14 @@ class Serial(SerialBase):  # type: ignore[misc]
 
 
 def _build(url: str) -> tuple[Any, float]:
-    from arosctl.sim.factory import SimSpec, make_robot, parse_compat, parse_start
+    from arosctl.sim.factory import SimSpec, make_robot, parse_compat, parse_odometry_error, parse_start
 
     parts = urllib.parse.urlsplit(url)
     if parts.scheme != "sim":
         raise SerialException(f"expected sim://, got {url!r}")
     model = (parts.netloc or parts.path.strip("/") or "p3dx-sh").lower()
     query = dict(urllib.parse.parse_qsl(parts.query))
-    known = {"map", "start", "seed", "speed", "name", "compat"}
+    known = {"map", "start", "seed", "speed", "name", "compat", "odometry_error"}
     unknown = set(query) - known
     if unknown:
         raise BadArgument(f"unknown sim:// option(s): {', '.join(sorted(unknown))}",
@@ -135,7 +135,8 @@ def _build(url: str) -> tuple[Any, float]:
     if not speed > 0 or speed == float("inf"):
         raise BadArgument("sim:// speed must be a positive number")
     spec = SimSpec(model=model, map_file=query.get("map"), start=parse_start(query.get("start")), seed=seed,
-                   name=query.get("name"), compat=parse_compat(query.get("compat")))
+                   name=query.get("name"), compat=parse_compat(query.get("compat")),
+                   odometry_error=parse_odometry_error(query.get("odometry_error")))
     return make_robot(spec, now=0.0), speed
 
 

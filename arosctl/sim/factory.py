@@ -41,6 +41,21 @@ class SimSpec:
     name: str | None = None
     robots: int = 1
     compat: str | None = None  # "amrisim": the vendor simulator's choices (sim/compat.py)
+    odometry_error: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+
+def parse_odometry_error(text: str | None) -> tuple[float, float, float]:
+    """`X,Y,TH` ratios: distance error, sideways drift per mm travelled, rotation error."""
+    if text is None or not text.strip():
+        return (0.0, 0.0, 0.0)
+    hint = "three ratios X,Y,TH, e.g. 0.01,0,0.02 (1 % long, no drift, 2 % over-rotation)"
+    try:
+        values = [float(v) for v in text.split(",")]
+    except ValueError:
+        raise BadArgument(f"bad odometry error {text!r}", hint) from None
+    if len(values) != 3 or not all(math.isfinite(v) and abs(v) < 1 for v in values):
+        raise BadArgument(f"bad odometry error {text!r}", hint)
+    return (values[0], values[1], values[2])
 
 
 def parse_compat(text: str | None) -> str | None:
@@ -113,5 +128,5 @@ def make_robot(spec: SimSpec, now: float, world: World | None = None, index: int
     radius = max(model.width_mm, model.length_mm) / 2.0
     start = start_pose(spec, world, index, radius)
     seed = None if spec.seed is None else spec.seed + index
-    options = SimOptions(name=robot_name(spec, index), compat=spec.compat)
+    options = SimOptions(name=robot_name(spec, index), compat=spec.compat, odometry_error=spec.odometry_error)
     return SimFirmware(model, world, start=start, now=now, seed=seed, options=options)

@@ -62,6 +62,7 @@ TICKS_PER_MM = 66.0
 NEIGHBOURS_EVERY_S = 0.25
 NEIGHBOUR_REACH_MM = SONAR_MAX_MM + 2 * 3000.0 * NEIGHBOURS_EVERY_S + 1000.0
 RESET_PACKET = frame(b"\xff")
+SIMSTAT_ODOM_ERROR = 1 << 2  # SIMSTAT flags: the odometry-error fields are valid
 DEFAULT_NAME = "arosctl-sim"
 SERIAL = "SIM"  # ARIA recognises a simulator by this serial number
 MAX_SIP_READINGS = 48  # keeps a SIP's byte count below 200
@@ -71,6 +72,7 @@ MAX_SIP_READINGS = 48  # keeps a SIP's byte count below 200
 class SimOptions:
     name: str = DEFAULT_NAME
     compat: str | None = None  # "amrisim": the vendor simulator's choices where it differs (`compat.py`)
+    odometry_error: tuple[float, float, float] = (0.0, 0.0, 0.0)  # distance, sideways per mm, rotation
     close_link_on_close: bool = True  # AMRISim closes a TCP connection on CLOSE
     sonar_noise_mm: float = 2.0
     trans_max: float | None = None
@@ -94,6 +96,7 @@ class SimFirmware:
         self.drive = DiffDrive(limits, start[0], start[1], math.radians(start[2]))
         self.radius = max(model.width_mm, model.length_mm) / 2.0
         self.drive.radius = self.radius
+        self.drive.odometry_error = self.options.odometry_error
         world.bodies.append(self.drive)
         self._neighbours: list[Body] = []
         self._neighbours_at = -math.inf
@@ -373,8 +376,13 @@ class SimFirmware:
     def _simstat(self) -> bytes:
         d = self.drive
         ms = int(SIP_CYCLE_S * 1000)
-        stat = sp.SimStat(0, ms, ms, ms, round(d.x), round(d.y), 0, round(math.degrees(d.th)),
-                          0, 0, 0, -1, 0, 0, 0)
+        # Odometry error, as AMRISim reports it: flag bit 2 and the error rates × 1e7 (PROTOCOL.md
+        # §7.8; what AMRISim puts in these fields is UNCERTAIN, the rates are what arosctl simulates).
+        error = d.odometry_error
+        flags = SIMSTAT_ODOM_ERROR if any(error) else 0
+        ex, ey, eth = (_s32(v * 1e7) for v in error)
+        stat = sp.SimStat(flags, ms, ms, ms, round(d.x), round(d.y), 0, round(math.degrees(d.th)),
+                          0, 0, 0, -1, ex, ey, eth)
         return sp.encode_simstat(stat)
 
     def config(self) -> Config:

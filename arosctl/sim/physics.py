@@ -6,7 +6,8 @@ at the configured acceleration and deceleration (SETA/SETRA), never beyond the m
 (SETV/SETRV); position modes brake so as to stop on the goal (v = √(2·a·d)). VEL2 sets both
 channels from the two wheel speeds. Motion is integrated in fixed steps and blocked by the world:
 a step that would touch a wall or map point, or move into another robot (a `World` body), is
-not taken, and the wheels report a stall (with the bumpers on the side it was going).
+not taken, and the wheels report a stall (with the bumpers on the side it was going). The
+odometry integrates the same motion, exactly unless an odometry error is set.
 """
 
 from __future__ import annotations
@@ -57,6 +58,8 @@ class DiffDrive:
         self.travelled_left = 0.0  # wheel paths (mm) for the encoder packet
         self.travelled_right = 0.0
         self.radius = 0.0  # the footprint, as a body other robots bump into (set by the firmware)
+        # Simulated odometry error, as ratios: distance (x), sideways drift per mm (y), rotation (th).
+        self.odometry_error = (0.0, 0.0, 0.0)
 
     # ---- commands -------------------------------------------------------------------------------
 
@@ -116,10 +119,12 @@ class DiffDrive:
                 self.stalled = self.bump_front = self.bump_rear = False
             self.x, self.y = nx, ny
         self.th = wrap_pi(self.th + dth)
-        omid = self.odo_th + dth / 2
-        self.odo_x += ds * math.cos(omid)
-        self.odo_y += ds * math.sin(omid)
-        self.odo_th = wrap_pi(self.odo_th + dth)
+        ex, ey, eth = self.odometry_error
+        ods, odth = ds * (1.0 + ex), dth * (1.0 + eth)
+        omid = self.odo_th + odth / 2
+        self.odo_x += ods * math.cos(omid) - ds * ey * math.sin(omid)
+        self.odo_y += ods * math.sin(omid) + ds * ey * math.cos(omid)
+        self.odo_th = wrap_pi(self.odo_th + odth)
         if self.trans_mode == "pos":
             self.move_left -= ds
             if abs(self.move_left) < 1e-6:

@@ -382,4 +382,7 @@ def parse_map(lines: list[str], name: str = "<map>") -> World:
 
 
 def _world(m: maps.MapFile) -> World:
-    return World([Segment(*ln) for ln in m.lines], m.points, m.start, m.name)  # RobotHome, else Dock
+    segments = [Segment(*ln) for ln in m.lines]
+    for corners in m.boxes:  # Sim.BoxObstacle: solid, so its four sides are walls
+        segments += [Segment(*a, *b) for a, b in zip(corners, corners[1:] + corners[:1], strict=True)]
+    return World(segments, m.points, m.start, m.name)  # RobotHome, else Dock
