@@ -32,9 +32,10 @@ class SniffRecord(NamedTuple):
     t: float
     direction: str
     name: str  # command name, or packet type name (upper case), or JUNK
-    obj: dict[str, Any] | None  # None when only the text is wanted (SniffDecoder.shows)
+    obj: dict[str, Any] | None  # None when only the text is wanted (SniffDecoder.shows), or in `json`
     line: str | None  # None when only the JSON is wanted
     wire: bytes
+    json: str | None = None  # the JSON object already written out (SIPs: Sip.json_text), instead of `obj`
 
 
 @dataclass
@@ -114,14 +115,19 @@ class SniffDecoder:
         if isinstance(decoded, Sync2) and self.forced is None:
             self.model, _ = model_for_subclass(decoded.subclass)
             decoded = decode_packet(packet, self.model)
+        line = packet_line(decoded) if self._text else None
+        if isinstance(decoded, Sip):
+            self.summary.counts["rx"]["SIP"] += 1
+            text = decoded.json_text(f'"t":{ev.t!r},"dir":"rx",') if self._json else None
+            return SniffRecord(ev.t, "rx", "SIP", None, line, packet.wire, text)
         obj: dict[str, Any] | None = None
         if self._json:
             obj = {"t": ev.t, "dir": "rx", **decoded.to_json()}
             name = str(obj.get("type", "raw")).upper()
         else:
-            name = "SIP" if isinstance(decoded, Sip) else str(decoded.to_json().get("type", "raw")).upper()
+            name = str(decoded.to_json().get("type", "raw")).upper()
         self.summary.counts["rx"][name] += 1
-        return SniffRecord(ev.t, "rx", name, obj, packet_line(decoded) if self._text else None, packet.wire)
+        return SniffRecord(ev.t, "rx", name, obj, line, packet.wire)
 
 
 class TrafficPrinter:
@@ -155,6 +161,9 @@ class TrafficPrinter:
             return
         self.shown += 1
         if self.json_out:
+            if rec.json is not None:  # written out already: "hex", with --raw, is its last key
+                self.emit_line(rec.json[:-1] + f',"hex":"{rec.wire.hex(" ").upper()}"}}' if self.raw else rec.json)
+                return
             assert rec.obj is not None
             self.emit_json({**rec.obj, "hex": rec.wire.hex(" ").upper()} if self.raw else rec.obj)
             return

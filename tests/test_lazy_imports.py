@@ -32,7 +32,8 @@ sys.stdout.flush()
 print("MODULES " + json.dumps({"rc": code, "modules": sorted(sys.modules)}), file=sys.stderr)
 """
 
-NEVER_LIVE = ("arosctl.io", "arosctl.sim", "arosctl.sniffing", "arosctl.protocol.server_packets", "serial",
+NEVER_LIVE = ("arosctl.io", "arosctl.sim", "arosctl.sniffing", "arosctl.protocol.server_packets",
+              "arosctl.protocol.laser_scan", "serial",
               "prompt_toolkit", "rich", "tomllib", "gzip", "arosctl.ui")
 
 

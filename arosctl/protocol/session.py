@@ -28,19 +28,21 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from enum import Enum
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 from arosctl.protocol.command_table import lookup, lookup_number
 from arosctl.protocol.command_view import SIM_SERIAL
 from arosctl.protocol.commands import decode_argument, encode
 from arosctl.protocol.config_packet import Config
 from arosctl.protocol.decode import Decoded, decode_packet
-from arosctl.protocol.laser_scan import LaserScan, ScanAssembler
 from arosctl.protocol.models import DEFAULT_MODEL, RobotModel, get_model, model_for_subclass
 from arosctl.protocol.packet import Junk, Packet, PacketParser
 from arosctl.protocol.packet_types import CONFIG_TYPE, RESET, RESET_WITH_DATA, SIM_LASER, SIM_LASER_EXT, SIP_TYPES
 from arosctl.protocol.session_packets import Sync2
 from arosctl.protocol.sip import Sip
+
+if TYPE_CHECKING:  # loaded when a laser packet or a laser command first comes by
+    from arosctl.protocol.laser_scan import LaserScan, ScanAssembler
 
 SYNC0, SYNC1, SYNC2 = 0, 1, 2
 ENABLE = lookup("ENABLE").number
@@ -158,7 +160,7 @@ class ClientSession:
         self.config: Config | None = None
         self.model: RobotModel = get_model(self.options.model or self.options.default_model)
         self.last_sip: Sip | None = None
-        self.laser = ScanAssembler()
+        self._laser: ScanAssembler | None = None
         self.last_scan: LaserScan | None = None
         self.motors_enabled_by_us = False
         self._out = bytearray()
@@ -226,6 +228,15 @@ class ClientSession:
         if name.startswith(("SIM_LRF_SET_FOV", "SIM_LASER_FOV")):
             self.laser.note_command(name, decode_argument(lookup_number(wire[3], simulator=True), wire[4:-2]))
         return [self._queue(wire, now, name)]
+
+    @property
+    def laser(self) -> ScanAssembler:
+        """The laser scans being put together (made when first needed: most robots have no laser)."""
+        if self._laser is None:
+            from arosctl.protocol.laser_scan import ScanAssembler
+
+            self._laser = ScanAssembler()
+        return self._laser
 
     @property
     def is_simulator(self) -> bool:

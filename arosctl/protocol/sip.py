@@ -21,6 +21,7 @@ simulator builds its SIPs with `encode_sip`, from the same layout, so the two ca
 
 from __future__ import annotations
 
+import json
 import math
 import struct
 from typing import Any, NamedTuple
@@ -241,6 +242,46 @@ class Sip(NamedTuple):
                 "rotvel_deg_s": round(rotvel, 6), "moving": moving, "e_stall": e_stall, "temperature_c": temperature,
                 "state_of_charge_pct": soc, "model": model, "raw": raw.to_json(),
                 "sonar_mm": {str(i): r for i, r in sonar}}
+
+    def json_text(self, head: str = "") -> str:
+        """`to_json()` as one line of JSON, byte for byte what `json.dumps(…, ensure_ascii=False,
+        separators=(",", ":"))` writes, with `head` (`"key":value,` pairs) first.
+
+        Planned once for the packet a sniff prints hundreds of thousands of: no dict, no encoder.
+        Numbers are written as the json module writes them (repr); anything it would write
+        differently (a non-finite float) goes through the json module instead."""
+        (x, y, th, lvel, rvel, vel, battery, left_stall, right_stall, rear, front, motors, arrays, estop, charger,
+         control, compass, sonar, battery_real, rotvel, moving, e_stall, temperature, soc, model, raw) = self
+        if not math.isfinite(x + y + th + lvel + rvel + vel + battery + control + battery_real + rotvel):
+            return "{" + head + _json_dumps(self.to_json())[1:]
+        sonar_mm = ",".join([f'"{k}":{v}' for k, v in {str(i): r for i, r in sonar}.items()])
+        pairs = ",".join([f"[{n},{r}]" for n, r in raw.sonar_raw])
+        optional = raw[13:]
+        present = _OPTIONAL_PRESENT.get(optional.count(None), 0)  # fields are read while bytes remain:
+        if optional[present:].count(None) == len(optional) - present - 1:  # a prefix, mostly
+            tail = _RAW_TAIL_TEXT[present].format(*optional[:present], raw.trailing_unparsed_bytes)
+        else:
+            tail = "".join([f',"{k}":{v}' for k, v in zip(_RAW_TAIL, optional, strict=True) if v is not None])
+        return (f'{{{head}"type":"sip","x_mm":{round(x, 6)!r},"y_mm":{round(y, 6)!r},"th_deg":{round(th, 6)!r},'
+                f'"lvel_mm_s":{round(lvel, 6)!r},"rvel_mm_s":{round(rvel, 6)!r},"vel_mm_s":{round(vel, 6)!r},'
+                f'"battery_v":{round(battery, 6)!r},"left_stall":{_BOOL[left_stall]},'
+                f'"right_stall":{_BOOL[right_stall]},"rear_bumper_bits":{rear},"front_bumper_bits":{front},'
+                f'"motors_enabled":{_BOOL[motors]},"sonar_arrays":{arrays},"estop":{_BOOL[estop]},'
+                f'"charger_power_good":{_BOOL[charger]},"control_rel_deg":{round(control, 6)!r},'
+                f'"compass_deg":{compass},"battery_real_v":{round(battery_real, 6)!r},'
+                f'"rotvel_deg_s":{round(rotvel, 6)!r},"moving":{_BOOL[moving]},"e_stall":{_BOOL[e_stall]},'
+                f'"temperature_c":{"null" if temperature is None else temperature},'
+                f'"state_of_charge_pct":{"null" if soc is None else soc},"model":{_json_string(model)},'
+                f'"raw":{{{_RAW_HEAD_TEXT.format(*raw[:12])},"sonar_raw":[{pairs}]{tail}}},"sonar_mm":{{{sonar_mm}}}}}')
+
+
+_BOOL = ("false", "true")  # indexed by a bool
+_RAW_HEAD_TEXT = ",".join(f'"{k}":{{}}' for k in SipRaw._fields[:12])
+# With the first n optional fields present (and the trailing count, always there): their text.
+_RAW_TAIL_TEXT = ["".join(f',"{k}":{{}}' for k in (*_RAW_TAIL[:n], "trailing_unparsed_bytes")) for n in range(15)]
+_OPTIONAL_PRESENT = {14 - n: n for n in range(15)}  # None count → how many present, if a prefix
+_json_string = json.encoder.encode_basestring  # as json.dumps(..., ensure_ascii=False) writes a str
+_json_dumps = json.JSONEncoder(ensure_ascii=False, separators=(",", ":")).encode
 
 
 def convert_sip(raw: SipRaw, model: RobotModel) -> Sip:

@@ -25,7 +25,6 @@ from arosctl.links.base import Link, LinkBusy, LinkClosed
 from arosctl.protocol import session as s
 from arosctl.protocol.commands import ArgValue, encode
 from arosctl.protocol.config_packet import Config
-from arosctl.protocol.laser_scan import LaserScan
 from arosctl.protocol.models import RobotModel
 from arosctl.protocol.odometry import Odometry, Pose
 from arosctl.protocol.packet import Packet
@@ -33,6 +32,7 @@ from arosctl.protocol.sip import Sip
 
 if TYPE_CHECKING:
     from arosctl.io.aroslog import CaptureWriter  # only when --capture is given
+    from arosctl.protocol.laser_scan import LaserScan  # only when a laser scan comes
 
 Listener = Callable[["RobotEvent"], None]
 SERIAL_COMMAND_GAP = 0.004  # the AROS manual: at most one command every 3–5 ms
