@@ -11,7 +11,8 @@ JSON keys are those of `vectors/sips.json` (the robot type under `robot_type`, s
 names the packet); attribute names carry units.
 """
 
-from __future__ import annotations
+# No `from __future__ import annotations` here: typing.NamedTuple compiles every string
+# annotation it is given, which for Config's many fields is most of this module's import time.
 
 from typing import Any, NamedTuple
 

@@ -19,7 +19,8 @@ each later field only while bytes remain. The sonar count is bounded by the pack
 simulator builds its SIPs with `encode_sip`, from the same layout, so the two cannot drift.
 """
 
-from __future__ import annotations
+# No `from __future__ import annotations` here: typing.NamedTuple compiles every string
+# annotation it is given, which for SipRaw, Sip's many fields is most of this module's import time.
 
 import json
 import math
