@@ -236,3 +236,15 @@ def test_the_readme_example_runs_over_tcp_to_arosctl_sim(tmp_path):
     finally:
         sim.terminate()
         sim.communicate(timeout=10)
+
+
+def test_connect_takes_a_profile_from_the_config_file(tmp_path, monkeypatch):
+    config = tmp_path / "config.toml"
+    config.write_text('[defaults]\nport = "sim://"\n\n[profiles.lab]\nport = "sim://p3at-sh"\n')
+    monkeypatch.setenv("AROSCTL_CONFIG", str(config))
+    with arosctl.connect(profile="lab") as robot:
+        assert robot.identity.subclass == "p3at-sh"
+    with arosctl.connect("sim://amigo-sh", profile="lab") as robot:  # what is given here wins
+        assert robot.identity.subclass == "amigo-sh"
+    with pytest.raises(arosctl.UsageError):
+        arosctl.connect(profile="nosuch")

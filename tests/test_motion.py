@@ -121,3 +121,22 @@ def test_exit_code_8_is_documented_everywhere():
     assert "| 8 | the motion did not complete" in (ROOT / "README.md").read_text()
     assert "\\fB8\\fR\nthe motion did not complete" in (ROOT / "man" / "arosctl.1").read_text()
     assert "Exit 8 when the goal was not reached" in run("drive", "--help").stdout
+
+
+def test_a_bumper_stops_a_motion_only_towards_it():
+    import arosctl
+    from arosctl.runtime.motion import Goal, _Watch
+
+    with arosctl.connect("sim://peoplebot-sh") as robot:
+        sip = next(robot.sips(count=1, timeout=5))
+    front = sip._replace(front_bumper_bits=0b00100, rear_bumper_bits=0, left_stall=False, right_stall=False)
+    rear = sip._replace(front_bumper_bits=0, rear_bumper_bits=0b00001, left_stall=False, right_stall=False)
+    runtime = robot._rt
+    forward, backward = _Watch(runtime, Goal.distance(500), None), _Watch(runtime, Goal.velocity(-200, duration=1), None)
+    turning = _Watch(runtime, Goal.turn(90), None)
+    assert forward.blocked(front) == "bumper" and forward.bumpers == {"front3"}
+    assert forward.blocked(rear) is None  # pushed from behind while driving away: go on
+    assert backward.blocked(rear) == "bumper" and backward.blocked(front) is None
+    assert turning.blocked(front) is None and turning.bumpers == {"front3"}  # reported, not a stop
+    stalled = sip._replace(left_stall=True, front_bumper_bits=0, rear_bumper_bits=0)
+    assert turning.blocked(stalled) == "stall" and turning.stalled
