@@ -27,7 +27,6 @@ from arosctl.links.base import Link, LinkBusy, LinkClosed
 from arosctl.protocol import session as s
 from arosctl.protocol.commands import ArgValue, encode
 from arosctl.protocol.config_packet import Config
-from arosctl.protocol.laser_scan import LaserScan
 from arosctl.protocol.models import RobotModel
 from arosctl.protocol.odometry import Pose
 from arosctl.protocol.packet import Packet
@@ -35,7 +34,8 @@ from arosctl.protocol.sip import Sip
 from arosctl.runtime.signals import signals_blocked
 
 if TYPE_CHECKING:
-    from arosctl.io.aroslog import CaptureWriter
+    from arosctl.io.aroslog import CaptureWriter  # only when --capture is given
+    from arosctl.protocol.laser_scan import LaserScan  # only when a laser scan comes
 
 Listener = Callable[["RobotEvent"], None]
 
