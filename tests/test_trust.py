@@ -221,3 +221,48 @@ def test_a_second_client_is_told_at_once_that_the_robot_is_busy(capsys):
             holder.stdin.close()
             holder.kill()
             holder.wait(timeout=10)
+
+
+# ---- the shell never talks to a robot nobody chose -----------------------------------------------
+
+
+def _decoy() -> SimProcess:
+    """A second simulator where auto-detection would look first (tests run in a private network
+    namespace, so 127.0.0.1:8101 is ours)."""
+    import pytest
+
+    try:
+        return SimProcess(listen="127.0.0.1:8101")
+    except AssertionError:
+        pytest.skip("127.0.0.1:8101 is taken here (run the tests in a private network namespace)")
+
+
+def _shell(*args: str, stdin: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([*arosctl_exe(), "shell", *args], input=stdin, capture_output=True, text=True, timeout=60)
+
+
+def test_after_disconnect_robot_commands_fail_and_nothing_is_auto_detected():
+    with _decoy() as decoy, SimProcess() as chosen:
+        r = _shell("--port", "sim://p3at-sh", stdin="disconnect\ndrive --enable --distance 200\nstatus\n")
+        assert r.returncode == 2, r.stderr
+        assert "arosctl: error: not connected (use 'connect [PORT]')" in r.stderr.splitlines()
+        assert "auto-detected" not in r.stderr and r.stdout == ""
+        # Commands that need no robot still work while disconnected; `connect` goes back to the start port.
+        r = _shell("--port", chosen.port, stdin="disconnect\nsend -n VEL 100\nget battery_v\n")
+        assert r.returncode == 2 and "FA FB 06 0B 3B 64 00 6F 3B" in r.stdout, r.stderr
+        assert "arosctl: error: not connected (use 'connect [PORT]')" in r.stderr.splitlines()
+        r = _shell("--port", chosen.port, stdin="disconnect\nconnect\nsync --json\n")
+        assert r.returncode == 0, r.stderr
+        assert f'"link":"tcp://{chosen.port}"' in r.stdout.replace(" ", "")
+        assert chosen.wait_log("client disconnected") and len(chosen.clients()) == 3
+        assert decoy.clients() == []
+
+
+def test_with_no_port_at_all_the_shell_auto_detects_once_and_says_so_even_quietly():
+    with _decoy() as decoy:
+        r = _shell("--offline", "-q", stdin="connect\ndisconnect\nconnect\nsync --json\n")
+        assert r.returncode == 0, r.stderr
+        said = [line for line in r.stderr.splitlines() if "auto-detected" in line]
+        assert said == ["arosctl: link tcp://localhost:8101 (auto-detected)"], r.stderr  # the 2nd connect: no guess
+        assert '"link":"tcp://localhost:8101"' in r.stdout.replace(" ", "")
+        assert decoy.wait_log("client disconnected") and len(decoy.clients()) == 2

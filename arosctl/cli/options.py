@@ -75,8 +75,11 @@ class Connection:
                 raise BadFile(f"cannot write capture {self.capture}: not a writable file")
 
     def say(self, message: str) -> None:
-        """A progress message on stderr (suppressed by -q)."""
-        if not self.quiet:
+        """A progress message on stderr (suppressed by -q, except that a port was auto-detected:
+        which robot is being talked to must never be a surprise)."""
+        from arosctl.runtime.connect import AUTO_DETECTED
+
+        if not self.quiet or message.endswith(AUTO_DETECTED):
             import sys
 
             print(message, file=sys.stderr, flush=True)
@@ -86,7 +89,12 @@ class Connection:
         return 5.0 if self.timeout is None else self.timeout
 
     def settings(self, **overrides: Any) -> Any:
+        """What opening the port needs; every command opens its port with these (the shell's
+        disconnected state refuses here, before anything is opened)."""
+        from arosctl.cli.session import check_online
         from arosctl.runtime.connect import ConnectSettings
+
+        check_online()
 
         base: dict[str, Any] = dict(port=self.port, baud=self.baud or "9600", timeout=self.connect_timeout,
                                     model=self.model, capture=self.capture)

@@ -11,6 +11,7 @@ from arosctl.cli.options import Connection
 from arosctl.runtime.robot import Robot, RobotEvent
 
 _SHARED: ContextVar[Robot | None] = ContextVar("arosctl_shared_robot", default=None)
+_OFFLINE: ContextVar[bool] = ContextVar("arosctl_offline", default=False)
 _CLOSED: list[str] = []  # what each closed session's safe close did, for the interrupt message
 
 
@@ -57,6 +58,24 @@ def shared_session(robot: Robot) -> Iterator[None]:
         yield
     finally:
         _SHARED.reset(token)
+
+
+@contextmanager
+def offline() -> Iterator[None]:
+    """Inside this block no port may be opened: the shell is disconnected, and a robot command
+    must not quietly open a port of its own (least of all an auto-detected one)."""
+    token = _OFFLINE.set(True)
+    try:
+        yield
+    finally:
+        _OFFLINE.reset(token)
+
+
+def check_online() -> None:
+    if _OFFLINE.get():
+        from arosctl.errors import BadArgument
+
+        raise BadArgument("not connected (use 'connect [PORT]')")
 
 
 def in_shared_session() -> bool:

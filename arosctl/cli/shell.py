@@ -40,7 +40,7 @@ class Shell:
         self.conn = conn
         self.robot: Any = None
         self.board: Any = None
-        self.port: str | None = conn.port
+        self.port: str | None = conn.port  # where `connect` goes back to; auto-detected only while None
         self.teleop_options: dict[str, Any] = dict(max_vel=max_vel, max_rvel=max_rvel, deadman_s=deadman_s,
                                                    latched=latched, ros=ros)
         self.interactive = False
@@ -53,9 +53,9 @@ class Shell:
 
         if self.robot is not None:
             self.disconnect()
-        if port is not None:
-            self.port = port
-        self.robot = start_robot(self.conn.settings(port=self.port), self.conn.say)
+        self.robot = start_robot(self.conn.settings(port=port if port is not None else self.port), self.conn.say)
+        if self.port is None:  # the user gave no port and one was found: from now on, that one
+            self.port = port if port is not None else self.robot.link.description.split(" @ ")[0]
         ident = self.robot.identity
         self.conn.say(f"arosctl: connected to {ident.name!r} ({ident.subclass}) on {self.robot.link.description}")
         if self.interactive:
@@ -136,7 +136,10 @@ class Shell:
         if head not in COMMAND_MODULES or not runs_in_batch(head):
             print("arosctl: error: not connected (use 'connect [PORT]')", file=sys.stderr)
             return ExitStatus.USAGE
-        return _run_unshared(words)  # disconnected: the command opens its own --port
+        from arosctl.cli.session import offline
+
+        with offline():  # decode, ports, send --dry-run… work; whatever would open a port refuses
+            return _run_unshared(words)
 
     def help(self, rest: list[str]) -> int:
         if rest:
@@ -172,6 +175,9 @@ class Shell:
 
     def get(self, rest: list[str]) -> int:
         sip = None
+        if self.robot is None:
+            print("arosctl: error: not connected (use 'connect [PORT]')", file=sys.stderr)
+            return ExitStatus.USAGE
         if self.robot is not None:
             from arosctl.cli.session import first_sip
 

@@ -14,6 +14,8 @@ from arosctl.protocol.packet_types import SYNC0_ECHO
 from arosctl.protocol.session import STILL_OPEN_TYPES, SessionOptions
 from arosctl.runtime.robot import Robot
 
+AUTO_DETECTED = "(auto-detected)"
+
 
 class ConnectSettings(NamedTuple):
     port: str | None = None
@@ -32,7 +34,7 @@ def open_port(settings: ConnectSettings, say: Callable[[str], None], *, passive:
     spec = parse_port(settings.port)
     baud = parse_baud(settings.baud)
     link = open_link(spec, baud or 9600)
-    say(f"arosctl: link {link.description}" + (" (auto-detected)" if spec.kind == "auto" else ""))
+    say(f"arosctl: link {link.description}" + (f" {AUTO_DETECTED}" if spec.kind == "auto" else ""))
     if baud is None:
         if link.kind == "serial":
             rate = hear_baud(link) if passive else find_baud(link)
