@@ -241,16 +241,22 @@ def _shell(*args: str, stdin: str) -> subprocess.CompletedProcess[str]:
     return subprocess.run([*arosctl_exe(), "shell", *args], input=stdin, capture_output=True, text=True, timeout=60)
 
 
+def _said_not_connected(err: str) -> bool:
+    """The error line (a batch puts the line's place, `<stdin>:2: `, before the message)."""
+    return any(line.startswith("arosctl: error: ") and line.endswith("not connected (use 'connect [PORT]')")
+               for line in err.splitlines())
+
+
 def test_after_disconnect_robot_commands_fail_and_nothing_is_auto_detected():
     with _decoy() as decoy, SimProcess() as chosen:
         r = _shell("--port", "sim://p3at-sh", stdin="disconnect\ndrive --enable --distance 200\nstatus\n")
         assert r.returncode == 2, r.stderr
-        assert "arosctl: error: not connected (use 'connect [PORT]')" in r.stderr.splitlines()
+        assert _said_not_connected(r.stderr), r.stderr
         assert "auto-detected" not in r.stderr and r.stdout == ""
         # Commands that need no robot still work while disconnected; `connect` goes back to the start port.
         r = _shell("--port", chosen.port, stdin="disconnect\nsend -n VEL 100\nget battery_v\n")
         assert r.returncode == 2 and "FA FB 06 0B 3B 64 00 6F 3B" in r.stdout, r.stderr
-        assert "arosctl: error: not connected (use 'connect [PORT]')" in r.stderr.splitlines()
+        assert _said_not_connected(r.stderr), r.stderr
         r = _shell("--port", chosen.port, stdin="disconnect\nconnect\nsync --json\n")
         assert r.returncode == 0, r.stderr
         assert f'"link":"tcp://{chosen.port}"' in r.stdout.replace(" ", "")
