@@ -7,6 +7,7 @@ import signal
 import subprocess
 
 from test_shell import Terminal
+from test_teleop_race import wait_gone
 
 from arosctl.protocol.commands import encode
 from conftest import arosctl_exe
@@ -272,3 +273,161 @@ def test_with_no_port_at_all_the_shell_auto_detects_once_and_says_so_even_quietl
         assert said == ["arosctl: link tcp://localhost:8101 (auto-detected)"], r.stderr  # the 2nd connect: no guess
         assert '"link":"tcp://localhost:8101"' in r.stdout.replace(" ", "")
         assert decoy.wait_log("client disconnected") and len(decoy.clients()) == 2
+
+
+# ---- after the link is lost, nothing old is shown as current -------------------------------------
+
+
+def _run_until_lost(port: str, lose) -> subprocess.CompletedProcess[str]:
+    """`status; wait 30; status` through `run`; `lose()` once the first status is out."""
+    proc = subprocess.Popen([*arosctl_exe(), "run", "--port", port, "-"], stdin=subprocess.PIPE,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        proc.stdin.write("status\nwait 30\nstatus\n")
+        proc.stdin.close()
+        first = proc.stdout.readline()
+        assert first.startswith("SIP "), proc.stderr.read()
+        lose()
+        out, err = proc.stdout.read(), proc.stderr.read()
+        proc.wait(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    return subprocess.CompletedProcess(proc.args, proc.returncode, first + out, err)
+
+
+def test_kill_9_of_the_simulator_in_run_exits_5_and_says_no_stop_was_sent():
+    sim = SimProcess()
+    try:
+        r = _run_until_lost(sim.port, lambda: (sim.proc.kill(), sim.proc.wait()))
+    finally:
+        sim.close()
+    assert r.returncode == 5, r.stderr
+    assert r.stdout.count("SIP ") == 1  # the last SIP before the loss is never printed again
+    lines = r.stderr.splitlines()
+    assert "arosctl: link lost: could not send stop; the robot's watchdog stops it within 2 s" in lines, r.stderr
+    assert not any("stopped and the session closed" in line for line in lines)
+
+
+def test_a_silent_robot_gets_the_stop_and_is_told_it_was_not_confirmed():
+    with ScriptedRobot() as peer:
+        def fall_silent():
+            peer.mute = True
+            peer.lost_at = len(peer.received)
+
+        r = _run_until_lost(peer.port, fall_silent)
+        assert r.returncode == 5, r.stderr
+        assert r.stdout.count("SIP ") == 1
+        assert "arosctl: link lost: stop sent, not confirmed; the robot's watchdog stops it within 2 s" in \
+            r.stderr.splitlines(), r.stderr
+        after = [s.wire for s in peer.received[peer.lost_at:] if s.wire != encode("PULSE")]
+        assert after == [encode("VEL", 0), encode("RVEL", 0), encode("CLOSE", 1)]  # on the wire, no status poll
+
+
+def test_pty_shell_after_kill_9_shows_the_loss_and_status_exits_5(tmp_path):
+    os.environ["AROSCTL_TEST_HISTORY"] = str(tmp_path / "history")
+    sim = SimProcess()
+    term = Terminal("shell", "--port", sim.port, cols=140)
+    try:
+        assert term.wait_for("link ok"), term.text()
+        sim.proc.kill()
+        sim.proc.wait()
+        assert term.wait_for(" s ago: 127.0.0.1"), term.text()
+        assert "LINK LOST " in term.text() and "SIP  0.0 Hz" in term.text(), term.text()
+        term.type("status\r")
+        assert term.wait_for("arosctl: error: link lost"), term.text()
+        assert term.wait_for("could not send stop; the robot's watchdog stops it within 2 s"), term.text()
+        assert term.wait_for("aros[disconnected]>"), term.text()
+        assert "SIP x=" not in term.text()  # the old SIP was not printed as the robot's state
+        term.type("exit\r")
+    finally:
+        code = term.close()
+        sim.close()
+    assert code == 0
+
+
+# ---- teleop: Space is the panic stop, and the limits are conservative -------------------------
+
+
+ESTOP = encode("ESTOP")
+PANIC = [ESTOP, encode("VEL", 0), encode("RVEL", 0)]
+GOING = [encode("VEL", 100), encode("RVEL", 0)]
+UP = "\x1b[A"
+
+
+def motion(peer: ScriptedRobot, since: int = 0) -> list[bytes]:
+    return [s.wire for s in peer.received[since:] if s.type in (11, 21, 55)]
+
+
+def _teleop(peer: ScriptedRobot, tmp_path, *args: str) -> Terminal:
+    os.environ["AROSCTL_TEST_HISTORY"] = str(tmp_path / "history")
+    term = Terminal("shell", "--port", peer.port, *args, cols=140, rows=40)
+    assert term.wait_for(f"aros[p3dx-sh@{peer.port}]>"), term.text()
+    term.type("teleop\r")
+    assert term.wait_for("TELEOP ["), term.text()
+    term.type("e")
+    assert peer.wait_until(lambda p: encode("ENABLE", 1) in wires(p), timeout=10)
+    return term
+
+
+def test_space_esc_and_ctrl_c_in_teleop_send_estop_and_zero_the_set_points(tmp_path):
+    with ScriptedRobot() as peer:
+        term = _teleop(peer, tmp_path, "--latched")
+        try:
+            for leave in (" ", "\x1b", "\x03"):
+                start = len(peer.received)
+                term.type(UP + UP)
+                assert peer.wait_until(lambda p, start=start: motion(p, start)[-2:] == GOING, timeout=10), \
+                    motion(peer, start)
+                mark = len(peer.received)
+                term.type(leave)
+                assert peer.wait_until(lambda p, mark=mark: motion(p, mark)[:3] == PANIC, timeout=10), \
+                    (repr(leave), motion(peer, mark), term.text())
+                if leave != " ":
+                    assert term.wait_for("left teleop"), term.text()
+                    term.type("\x0c")  # Ctrl-L at the prompt: a clean screen for the next round
+                    assert wait_gone(term, "left teleop"), term.text()
+                    term.type("teleop\r")
+                    assert term.wait_for("TELEOP ["), term.text()
+            term.type("\x1b")
+            term.type("exit\r")
+            assert peer.wait_until(lambda p: p.received[-1].type == CLOSE, timeout=10)
+        finally:
+            term.close()
+        assert peer.firmware.drive.v == 0
+
+
+def test_the_deadman_stops_at_normal_deceleration(tmp_path):
+    with ScriptedRobot() as peer:
+        term = _teleop(peer, tmp_path)
+        try:
+            mark = len(peer.received)
+            term.type(UP)
+            assert peer.wait_until(lambda p: encode("VEL", 50) in motion(p, mark), timeout=10)
+            assert peer.wait_until(lambda p: motion(p, mark)[-2:] == [encode("VEL", 0), encode("RVEL", 0)],
+                                   timeout=10)
+            assert ESTOP not in motion(peer, mark)  # no key any more is no emergency
+            term.type("\x1b")
+            term.type("exit\r")
+        finally:
+            term.close()
+
+
+def test_teleop_limits_default_to_400_mm_s_and_24_deg_s_and_never_exceed_config(tmp_path):
+    for args, shown, top in ((), "(max 400, 24)", 400), (("--max-vel", "600", "--max-rvel", "40"), "(max 600, 40)",
+                                                       600), (("--max-vel", "99999"), "(max 2200, 24)", None):
+        with ScriptedRobot() as peer:
+            term = _teleop(peer, tmp_path, "--latched", *args)
+            try:
+                assert term.wait_for(shown), (args, term.text())
+                if top is not None:
+                    term.type(UP * (top // 50 + 3))
+                    assert peer.wait_until(lambda p, top=top: encode("VEL", top) in motion(p), timeout=10)
+                    term.type("\x1b")
+                    assert term.wait_for("left teleop"), term.text()
+                    assert encode("VEL", top + 50) not in motion(peer), args
+                else:
+                    term.type("\x1b")
+                term.type("exit\r")
+            finally:
+                term.close()

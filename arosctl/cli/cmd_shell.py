@@ -20,8 +20,10 @@ def shell(
     conn: Connection,
     cmd: Annotated[str | None, typer.Option("--cmd", "-c", help="Run these commands first ('a; b'), then stay.")]
     = None,
-    max_vel: Annotated[float | None, typer.Option("--max-vel", help="Teleop speed limit, mm/s.")] = None,
-    max_rvel: Annotated[float | None, typer.Option("--max-rvel", help="Teleop turn-rate limit, deg/s.")] = None,
+    max_vel: Annotated[float | None, typer.Option("--max-vel", min=1, help="Teleop speed limit, mm/s (default 400; "
+                                                  "never above the robot's CONFIG maximum).")] = None,
+    max_rvel: Annotated[float | None, typer.Option("--max-rvel", min=1, help="Teleop turn-rate limit, deg/s (default "
+                                                   "24; never above the robot's CONFIG maximum).")] = None,
     deadman: Annotated[float, typer.Option("--deadman", min=0.1, help="Teleop: stop when no key came for this long, "
                                            "seconds.")] = 0.6,
     latched: Annotated[bool, typer.Option("--latched", help="Teleop: keep the last speed (no deadman).")] = False,

@@ -106,6 +106,7 @@ def robot_session(conn: Connection, **overrides: Any) -> Iterator[Robot]:
         raise ScriptChecked
     shared = _SHARED.get()
     if shared is not None:
+        check_link(shared)  # a batch's or the shell's link that is gone shows nothing as current
         yield shared
         return
     from arosctl.protocol import session as s
@@ -135,12 +136,30 @@ def _noting_close(robot: Robot) -> Iterator[Robot]:
             yield robot
     finally:
         note_closed(robot)
+        if robot.lost is not None:
+            say_lost(robot)
+
+
+def say_lost(robot: Robot) -> None:
+    """The one line after a loss, -q or not: what could (not) be done about the robot."""
+    import sys
+
+    print(f"arosctl: {close_outcome(robot)}", file=sys.stderr, flush=True)
+
+
+def check_link(robot: Robot) -> None:
+    """`LinkLost` (exit 5) once the link is gone: its last SIP is history, not the robot's state."""
+    if robot.lost is not None:
+        from arosctl.errors import LinkLost
+
+        raise LinkLost(f"link lost: {robot.lost}", f"the robot's watchdog stops it within {watchdog_s(robot):g} s")
 
 
 def first_sip(robot: Robot, timeout: float = 2.0) -> Any:
     """The first SIP of the session (waits for one)."""
     from arosctl.errors import LinkLost
 
+    check_link(robot)
     if robot.latest_sip is not None:
         return robot.latest_sip
     try:

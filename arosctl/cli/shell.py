@@ -46,6 +46,7 @@ class Shell:
                                                    latched=latched, ros=ros)
         self.interactive = False
         self.keep_going = False  # piped input: go on after a failing line (the first failure's code at the end)
+        self.last_code = 0  # the last command's exit status
         self.walls, self.start = walls, start  # for the map view
 
     # ---- session --------------------------------------------------------------------------------
@@ -56,7 +57,7 @@ class Shell:
         if self.robot is not None:
             self.disconnect()
         self.robot = start_robot(self.conn.settings(port=port if port is not None else self.port), self.conn.say)
-        if self.port is None:  # the user gave no port and one was found: from now on, that one
+        if self.port is None or self.port.strip().lower() == "auto":  # one was found: from now on, that one
             self.port = port if port is not None else self.robot.link.description.split(" @ ")[0]
         ident = self.robot.identity
         self.conn.say(f"arosctl: connected to {ident.name!r} ({ident.subclass}) on {self.robot.link.description}")
@@ -75,19 +76,23 @@ class Shell:
                 self.board.map.close()
             self.board = None
         if self.robot is not None:
-            from arosctl.cli.session import close_outcome, note_closed
+            from arosctl.cli.session import close_outcome, note_closed, say_lost
 
             robot, self.robot = self.robot, None
             robot.close()
             note_closed(robot)
-            self.conn.say(f"arosctl: disconnected ({close_outcome(robot)})")
+            if robot.lost is not None:
+                say_lost(robot)
+            else:
+                self.conn.say(f"arosctl: disconnected ({close_outcome(robot)})")
 
     def check_link(self) -> None:
-        """A lost link ends the session: stop attempts and CLOSE go out, the port is closed."""
+        """A lost link ends the session: whatever can still be sent goes out, the port is closed,
+        and the user is told what could not be done."""
         if self.robot is not None and self.robot.lost:
-            reason = self.robot.lost
+            if self.last_code != ExitStatus.LINK_LOST:  # else the failed command has just said why
+                print(f"arosctl: link lost: {self.robot.lost}", file=sys.stderr)
             self.disconnect()
-            print(f"arosctl: link lost: {reason}", file=sys.stderr)
 
     def prompt_text(self) -> str:
         r = self.robot
@@ -104,7 +109,8 @@ class Shell:
         from arosctl.cli.boundary import SHELL_HELP_HINT, place
 
         with place(help_hint=SHELL_HELP_HINT):
-            return self._execute(line)
+            self.last_code = self._execute(line)
+        return self.last_code
 
     def _execute(self, line: str) -> int:
         from arosctl.cli.batch import ExitRequested, check_exit, run_line, split_line, unknown_command

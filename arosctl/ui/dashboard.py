@@ -141,8 +141,12 @@ class Dashboard:
         age = self.clock() - self.sip_at if self.sip else float("nan")
         name = f"{ident.name} ({self.robot.model.subclass})" if ident else "?"
         lost = self.robot.lost
-        link = Text(f"LINK LOST: {lost}", style="bold red") if lost else Text("link ok", style="green")
-        head = Text(f"{name}  {self.robot.link.description}  SIP {st.sip_rate_hz:4.1f} Hz, age {age:4.2f} s  "
+        link = Text("link ok", style="green")
+        rate = st.sip_rate_hz
+        if lost:  # nothing arrives any more: say so, and since when, instead of the last rate
+            link = Text(f"LINK LOST {self.robot.lost_for or 0.0:.1f} s ago: {lost}", style="bold red")
+            rate = 0.0
+        head = Text(f"{name}  {self.robot.link.description}  SIP {rate:4.1f} Hz, age {age:4.2f} s  "
                     f"checksum errors {st.checksum_failures}  junk {st.junk_bytes} B  ")
         head.append_text(link)
         return head

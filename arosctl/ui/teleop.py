@@ -8,9 +8,15 @@ are on 1–9, and in the arrow layout also on the vendor demo's letters (s sonar
 b bumpers, i I/O, o config, f flags, r packet log, a all, m map); + and - zoom the map. The map
 is the view teleop starts in when there is a map or sonar to show (unless a view was chosen).
 
-Terminals send no key-release, so unless `latched` the robot is stopped when no drive key has
-arrived for `deadman_s` (default 0.6 s: longer than the keyboard's auto-repeat delay, so holding
-a key keeps it going). Every command is clamped to the robot's CONFIG limits (and the caller's).
+Space is the panic key: ESTOP (stop at maximum deceleration, PROTOCOL.md §6) and the set-points
+zeroed; leaving teleop (Esc, Ctrl-C, a lost link) stops the same way. Terminals send no
+key-release, so unless `latched` the robot is stopped when no drive key has arrived for
+`deadman_s` (default 0.6 s: longer than the keyboard's auto-repeat delay, so holding a key keeps
+it going) — at the normal deceleration, since it fires every time the user lets go.
+
+Speeds are limited to a conservative default (the vendor library's keyboard drive: 400 mm/s,
+24°/s), which --max-vel/--max-rvel or a profile's max_vel/max_rvel raise or lower, and never
+above the robot's CONFIG maximum.
 """
 
 from __future__ import annotations
@@ -22,6 +28,8 @@ from typing import Any
 from arosctl.ui.dashboard import VIEWS
 
 DEADMAN_S = 0.6
+DEFAULT_MAX_VEL = 400.0  # mm/s, as the vendor library's keyboard teleop
+DEFAULT_MAX_RVEL = 24.0  # deg/s
 VIEW_KEYS = {"s": "sonar", "p": "position", "b": "bumpers", "i": "io", "o": "config", "f": "flags", "r": "log",
              "a": "all", "m": "map"}
 DIGIT_VIEWS = {str(n + 1): v for n, v in enumerate(("all", "position", "sonar", "bumpers", "io", "flags", "config",
@@ -29,9 +37,9 @@ DIGIT_VIEWS = {str(n + 1): v for n, v in enumerate(("all", "position", "sonar", 
 ZOOM_KEYS = {"+": 1, "=": 1, "-": -1}
 ROS_KEYS = {"u": (1, 1), "i": (1, 0), "o": (1, -1), "j": (0, 1), "k": (0, 0), "l": (0, -1), "m": (-1, -1),
             ",": (-1, 0), ".": (-1, 1)}
-HELP = ("arrows: ↑/↓ speed ±, ←/→ turn ±   Space: stop   e/E: motors on/off   L: ROS layout   "
+HELP = ("arrows: ↑/↓ speed ±, ←/→ turn ±   Space: E-STOP   e/E: motors on/off   L: ROS layout   "
         "views: 1-9 (s p b i o f r a m)  +/-: zoom   Esc: leave")
-HELP_ROS = ("ROS: u i o / j k l / m , .  k: stop   q/z: speeds ±10%   Space: stop   e/E: motors   L: arrows   "
+HELP_ROS = ("ROS: u i o / j k l / m , .  k: stop   q/z: speeds ±10%   Space: E-STOP   e/E: motors   L: arrows   "
             "views: 1-9 (9 map)  +/-: zoom   Esc: leave")
 
 
@@ -48,11 +56,7 @@ class Limits:
         if cfg is not None:
             vel = min(vel, cfg.transvelmax_mm_s or vel)
             rvel = min(rvel, cfg.rotvelmax_deg_s or rvel)
-        if max_vel:
-            vel = min(vel, max_vel)
-        if max_rvel:
-            rvel = min(rvel, max_rvel)
-        return cls(vel, rvel)
+        return cls(min(vel, max_vel or DEFAULT_MAX_VEL), min(rvel, max_rvel or DEFAULT_MAX_RVEL))
 
 
 class TeleopController:
@@ -77,10 +81,10 @@ class TeleopController:
     def key(self, name: str, now: float) -> None:
         """Handle one key (prompt-toolkit key names: 'up', 'left', 'space', 'escape', or a character)."""
         if name == "space":
-            self.stop("stopped")
+            self.emergency_stop("E-STOP: stopped at maximum deceleration")
             return
         if name == "escape":
-            self.stop("left teleop")
+            self.emergency_stop("left teleop")
             self.leave = True
             return
         if name == "e":
@@ -148,6 +152,15 @@ class TeleopController:
         self.send("RVEL", 0)
         self.message = why
 
+    def emergency_stop(self, why: str = "") -> None:
+        """The panic stop: ESTOP (maximum deceleration), then zero set-points so that nothing
+        resumes when the firmware lets the wheels go again."""
+        self.vel = self.rvel = 0.0
+        self.send("ESTOP")
+        self.send("VEL", 0)
+        self.send("RVEL", 0)
+        self.message = why
+
     def tick(self, now: float) -> None:
         """The deadman: no drive key for `deadman_s` and not latched → stop."""
         if self.latched or (self.vel == 0 and self.rvel == 0):
@@ -185,14 +198,20 @@ def run_teleop(robot: Any, board: Any, controller: TeleopController, *, input: A
     kb = KeyBindings()
     app_ref: list[Any] = []
 
+    def leave() -> None:
+        if not app_ref[0].is_done:  # a second Esc (or Esc and a lost link) while leaving is no error
+            app_ref[0].exit()
+
     def handle(name: str) -> None:
+        if controller.leave:
+            return  # leaving already: the robot has been stopped
         controller.key(name, time.monotonic())
         if name in ZOOM_KEYS and board.map is not None:
             board.map.zoom(ZOOM_KEYS[name])
         if controller.view:
             board.view = controller.view
         if controller.leave:
-            app_ref[0].exit()
+            leave()
 
     for key_name, key in (("up", Keys.Up), ("down", Keys.Down), ("left", Keys.Left), ("right", Keys.Right),
                           ("space", " "), ("escape", Keys.Escape)):
@@ -222,7 +241,7 @@ def run_teleop(robot: Any, board: Any, controller: TeleopController, *, input: A
             controller.tick(time.monotonic())
             if robot.lost:
                 controller.message = f"link lost: {robot.lost}"
-                app.exit()
+                leave()
                 return
 
     def start() -> None:
@@ -237,8 +256,8 @@ def run_teleop(robot: Any, board: Any, controller: TeleopController, *, input: A
         if not board.view_chosen and controller.view is None:
             board.view = before
         board.teleop_line = ""
-        if robot.lost is None:
-            controller.stop()
+        if robot.lost is None and not controller.leave:  # Esc and Ctrl-C have stopped it already
+            controller.emergency_stop(controller.message)  # an error on the way out: the panic stop too
 
 
 def views() -> tuple[str, ...]:
