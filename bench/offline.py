@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -31,26 +32,38 @@ def _sniff(capture: Path, out: Path, *extra: str) -> float:
         return time.perf_counter() - t0
 
 
-def _bare_loop(records: list[object], out: Path) -> float:
+# The baseline runs in a process of its own: 50,000 decoded records take hundreds of MB, which
+# this process would keep (and every later child would inherit in its peak RSS).
+_BARE_LOOP = """
+import json, sys, time
+with open(sys.argv[1], encoding="utf-8") as f:
+    records = [json.loads(line) for line in f]
+with open(sys.argv[2], "w", encoding="utf-8") as out:
+    t0 = time.perf_counter()
+    for rec in records:
+        out.write(json.dumps(rec, ensure_ascii=False, separators=(",", ":")) + "\\n")
+    print(time.perf_counter() - t0, len(records))
+"""
+
+
+def _bare_loop(sniffed: Path, out: Path) -> float:
     """What printing the records costs with nothing else: json.dumps each one and write it."""
-    with out.open("w", encoding="utf-8") as f:
-        t0 = time.perf_counter()
-        for rec in records:
-            f.write(json.dumps(rec, ensure_ascii=False, separators=(",", ":")) + "\n")
-        return time.perf_counter() - t0
+    r = subprocess.run([sys.executable, "-c", _BARE_LOOP, str(sniffed), str(out)], capture_output=True, text=True,
+                       check=True)
+    seconds, count = r.stdout.split()
+    assert int(count) == N_SIPS
+    return float(seconds)
 
 
 def run(quick: bool = False) -> list[Row]:
-    runs = 1 if quick else 3
+    runs = 3 if quick else 5
     with tempfile.TemporaryDirectory() as tmp:
-        capture, out = Path(tmp) / "sips.aroslog", Path(tmp) / "out"
+        capture, sniffed, out = Path(tmp) / "sips.aroslog", Path(tmp) / "sniffed.jsonl", Path(tmp) / "out"
         write_capture(capture, N_SIPS)
         json_s, text_s, bare_s = [], [], []
         for _ in range(runs):  # interleaved, so that a busy moment on the machine hits all three alike
-            json_s.append(_sniff(capture, out, "--json"))
-            records = [json.loads(line) for line in out.read_text(encoding="utf-8").splitlines()]
-            assert len(records) == N_SIPS
-            bare_s.append(_bare_loop(records, out))
+            json_s.append(_sniff(capture, sniffed, "--json"))
+            bare_s.append(_bare_loop(sniffed, out))
             text_s.append(_sniff(capture, out))
         bare, js, tx = median(bare_s), median(json_s), median(text_s)
     note = f"bare json.dumps loop over the same {N_SIPS:,} records: {bare:.2f} s"
