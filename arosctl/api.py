@@ -319,7 +319,7 @@ class Robot:
         from arosctl.runtime.motion import perform
 
         motion = perform(self._rt, goal, timeout=timeout,
-                         warn=lambda m: warnings.warn(m, RuntimeWarning, stacklevel=4))
+                         warn=lambda m: warnings.warn(m, RuntimeWarning, stacklevel=5))
         return motion.check() if check else motion
 
     def say(self, tune: str | Iterable[str]) -> None:
