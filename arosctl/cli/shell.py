@@ -41,11 +41,12 @@ class Shell:
         self.conn = conn
         self.robot: Any = None
         self.board: Any = None
-        self.port: str | None = conn.port
+        self.port: str | None = conn.port  # where `connect` goes back to; auto-detected only while None
         self.teleop_options: dict[str, Any] = dict(max_vel=max_vel, max_rvel=max_rvel, deadman_s=deadman_s,
                                                    latched=latched, ros=ros)
         self.interactive = False
         self.keep_going = False  # piped input: go on after a failing line (the first failure's code at the end)
+        self.last_code = 0  # the last command's exit status
         self.walls, self.start = walls, start  # for the map view
 
     # ---- session --------------------------------------------------------------------------------
@@ -55,9 +56,9 @@ class Shell:
 
         if self.robot is not None:
             self.disconnect()
-        if port is not None:
-            self.port = port
-        self.robot = start_robot(self.conn.settings(port=self.port), self.conn.say)
+        self.robot = start_robot(self.conn.settings(port=port if port is not None else self.port), self.conn.say)
+        if self.port is None or self.port.strip().lower() == "auto":  # one was found: from now on, that one
+            self.port = port if port is not None else self.robot.link.description.split(" @ ")[0]
         ident = self.robot.identity
         self.conn.say(f"arosctl: connected to {ident.name!r} ({ident.subclass}) on {self.robot.link.description}")
         if self.interactive:
@@ -75,19 +76,23 @@ class Shell:
                 self.board.map.close()
             self.board = None
         if self.robot is not None:
-            from arosctl.cli.session import close_outcome, note_closed
+            from arosctl.cli.session import close_outcome, note_closed, say_lost
 
             robot, self.robot = self.robot, None
             robot.close()
             note_closed(robot)
-            self.conn.say(f"arosctl: disconnected ({close_outcome(robot)})")
+            if robot.lost is not None:
+                say_lost(robot)
+            else:
+                self.conn.say(f"arosctl: disconnected ({close_outcome(robot)})")
 
     def check_link(self) -> None:
-        """A lost link ends the session: stop attempts and CLOSE go out, the port is closed."""
+        """A lost link ends the session: whatever can still be sent goes out, the port is closed,
+        and the user is told what could not be done."""
         if self.robot is not None and self.robot.lost:
-            reason = self.robot.lost
+            if self.last_code != ExitStatus.LINK_LOST:  # else the failed command has just said why
+                print(f"arosctl: link lost: {self.robot.lost}", file=sys.stderr)
             self.disconnect()
-            print(f"arosctl: link lost: {reason}", file=sys.stderr)
 
     def prompt_text(self) -> str:
         r = self.robot
@@ -104,7 +109,8 @@ class Shell:
         from arosctl.cli.boundary import SHELL_HELP_HINT, place
 
         with place(help_hint=SHELL_HELP_HINT):
-            return self._execute(line)
+            self.last_code = self._execute(line)
+        return self.last_code
 
     def _execute(self, line: str) -> int:
         from arosctl.cli.batch import ExitRequested, check_exit, run_line, split_line, unknown_command
@@ -147,7 +153,10 @@ class Shell:
         if head not in COMMAND_MODULES or not runs_in_batch(head):
             error("not connected (use 'connect [PORT]')")
             return ExitStatus.USAGE
-        return _run_unshared(words)  # disconnected: the command opens its own --port
+        from arosctl.cli.session import offline
+
+        with offline():  # decode, ports, send --dry-run… work; whatever would open a port refuses
+            return _run_unshared(words)
 
     def help(self, rest: list[str]) -> int:
         if rest:
@@ -182,6 +191,9 @@ class Shell:
 
     def get(self, rest: list[str]) -> int:
         sip = None
+        if self.robot is None:
+            print("arosctl: error: not connected (use 'connect [PORT]')", file=sys.stderr)
+            return ExitStatus.USAGE
         if self.robot is not None:
             from arosctl.cli.session import first_sip
 
