@@ -187,7 +187,7 @@ def _settings(port: str | None, timeout: float, baud: Baud | None, model: str | 
 
     given: dict[str, Any] = {"port": port, "baud": baud, "model": model}
     if profile is not None:
-        from arosctl.cli.profiles import load_settings
+        from arosctl.runtime.profiles import load_settings
 
         for key, value in load_settings(profile).items():
             if key in given and given[key] is None:

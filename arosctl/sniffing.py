@@ -21,7 +21,7 @@ from typing import Any, NamedTuple
 from arosctl.io.records import CaptureEvent
 from arosctl.protocol.command_view import CommandNamer
 from arosctl.protocol.decode import decode_packet
-from arosctl.protocol.models import RobotModel, get_model, model_for_subclass
+from arosctl.protocol.models import DEFAULT_MODEL, RobotModel, get_model, model_for_subclass
 from arosctl.protocol.packet import Junk, JunkReason, Packet
 from arosctl.protocol.session_packets import Sync2
 from arosctl.protocol.sip import Sip
@@ -67,7 +67,7 @@ class SniffSummary:
 class SniffDecoder:
     def __init__(self, model: str | None = None) -> None:
         self.forced: RobotModel | None = get_model(model) if model else None
-        self.model: RobotModel = self.forced or get_model("p3dx-sh")
+        self.model: RobotModel = self.forced or get_model(DEFAULT_MODEL)
         self.names = CommandNamer()
         self.summary = SniffSummary()
         self._json = self._text = True

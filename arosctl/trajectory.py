@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from arosctl.io.records import CaptureEvent
 from arosctl.maps import Frame, Pose
 from arosctl.protocol.decode import decode_packet
-from arosctl.protocol.models import RobotModel, get_model, model_for_subclass
+from arosctl.protocol.models import DEFAULT_MODEL, RobotModel, get_model, model_for_subclass
 from arosctl.protocol.odometry import Odometry
 from arosctl.protocol.packet import Packet
 from arosctl.protocol.server_packets import Sync2
@@ -46,7 +46,7 @@ class Track:
 def read_track(events: Iterable[CaptureEvent], *, model: str | None = None, start: Pose | None = None,
                t_from: float | None = None, t_to: float | None = None) -> Track:
     forced = get_model(model) if model else None
-    current = forced or get_model("p3dx-sh")
+    current = forced or get_model(DEFAULT_MODEL)
     odometry = Odometry(current)
     frame = Frame(start)
     track = Track(model=current)

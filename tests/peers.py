@@ -6,6 +6,7 @@ from __future__ import annotations
 import os
 import select
 import socket
+import termios
 import threading
 import time
 import tty
@@ -35,6 +36,7 @@ class ScriptedRobot:
     transport: str = "tcp"  # or "pty"
     mute: bool = False
     start_open: bool = False  # a robot left open by an earlier client: SIPs before any SYNC
+    baud: int | None = None  # (pty) the robot's rate: at any other, neither side hears the other
     world: object = None  # a sim World (default: the built-in room)
     start: tuple[float, float, float] = (0.0, 0.0, 0.0)
     received: list[Seen] = field(default_factory=list)
@@ -130,6 +132,8 @@ class ScriptedRobot:
                 if not data and self.transport == "tcp":
                     return
             now = self.now()
+            if not self._line_speed_matches():
+                data = b""
             with self._cond:
                 if data:
                     for item in self._rx.feed(data):
@@ -145,7 +149,7 @@ class ScriptedRobot:
                         if isinstance(item, Packet):
                             self.sent.append(Seen(now, item.wire))
                 self._cond.notify_all()
-            if out and not self.mute:
+            if out and not self.mute and self._line_speed_matches():
                 try:
                     send(out)
                 except OSError:
@@ -153,6 +157,15 @@ class ScriptedRobot:
             if self.transport == "tcp" and self.firmware.closed_by_client:
                 self.firmware.closed_by_client = False
                 return
+
+    def _line_speed_matches(self) -> bool:
+        """A pty's speed is what the client set on its end (the two ends share their settings)."""
+        if self.baud is None or self.transport != "pty":
+            return True
+        try:
+            return termios.tcgetattr(self._master)[4] == getattr(termios, f"B{self.baud}")
+        except termios.error:
+            return False
 
 
 def _sync_script() -> list[bytes]:

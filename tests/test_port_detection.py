@@ -51,3 +51,27 @@ def test_auto_with_several_serial_ports_lists_them(monkeypatch):
     monkeypatch.setattr(resolve, "usb_serial_ports", lambda: [])
     with pytest.raises(CannotOpen, match="no robot found"):
         resolve.open_link(resolve.parse_port(None))
+
+
+@pytest.mark.parametrize("command", ["sync", "sniff", "replay"])
+def test_baud_auto_scans_the_rates_for_every_command(command, tmp_path):
+    """A robot on a serial line at 57600 baud (it hears and answers nothing at other rates):
+    --baud auto finds it for a session, for a passive tap and for a replay alike."""
+    with ScriptedRobot(transport="pty", baud=57600, start_open=command == "sniff") as peer:
+        if command == "sync":
+            r = run("sync", "--port", peer.port, "--baud", "auto", "--json")
+        elif command == "sniff":
+            r = run("sniff", "--port", peer.port, "--baud", "auto", "--count", "3", "--json")
+        else:
+            cap = tmp_path / "s.aroslog"
+            assert run("sync", "--port", "sim://", "--capture", str(cap)).returncode == 0
+            r = run("replay", str(cap), "--to", peer.port, "--baud", "auto", "--json")
+        assert r.returncode == 0, r.stderr
+        heard = "heard" if command == "sniff" else "answers"
+        assert f"robot {heard} at 57600 baud" in r.stderr
+        if command == "sniff":
+            out = [json.loads(x) for x in r.stdout.splitlines()]
+            assert len(out) == 3 and all(o["type"] == "sip" for o in out)
+            assert peer.received == []  # the scan only listened
+        if command == "replay":
+            assert any(s.type == 0 for s in peer.received)  # the recorded SYNC0 reached the robot

@@ -1,1 +1,7 @@
-"""The `arosctl` command-line tool (Typer): thin commands over the library, one error boundary."""
+"""The front ends: the `arosctl` command line (Typer) and the interactive shell (`shell`).
+
+Layer rule: the top. May import every layer below (runtime, ui, io, links, sim, protocol); nothing
+below imports it. Owns option parsing, output (data on stdout, messages on stderr through
+`output.info`), exit codes (`boundary`), the batch runner and the shell; the work itself is the
+library's. Each command's traits are recorded where it is defined (`main.standalone`).
+"""

@@ -14,6 +14,7 @@ import sys
 from collections.abc import Callable, Iterable
 
 from arosctl.cli.exitcodes import ExitStatus
+from arosctl.cli.output import info
 
 # Commands whose only way to the outside is `robot_session`: the check runs them up to it, so the
 # values they check before connecting are checked too. The others (they read files, listen, print
@@ -54,8 +55,7 @@ def unknown_command(head: str, extra: Iterable[str] = ()) -> int | None:
         return None
     _error(f"no such command {head!r}")
     close = difflib.get_close_matches(head, known, n=3, cutoff=0.6)
-    print(f"  hint: {'did you mean: ' + ', '.join(close) + '? ' if close else ''}{current_place().help_hint}",
-          file=sys.stderr)
+    info(f"  hint: {'did you mean: ' + ', '.join(close) + '? ' if close else ''}{current_place().help_hint}")
     return ExitStatus.USAGE
 
 

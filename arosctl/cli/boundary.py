@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 from arosctl import errors
 from arosctl.cli.exitcodes import ExitStatus
+from arosctl.cli.output import info
 
 EXIT_FOR: tuple[tuple[type[BaseException], ExitStatus], ...] = (
     (errors.UsageError, ExitStatus.USAGE),
@@ -59,7 +60,7 @@ def current_place() -> Place:
 
 def error(message: str, kind: str = "error") -> None:
     """The one-line error (or warning) on stderr, prefixed with where the command came from."""
-    print(f"arosctl: {kind}: {current_place().where}{message}", file=sys.stderr)
+    info(f"arosctl: {kind}: {current_place().where}{message}")
 
 
 def exit_status_for(exc: BaseException) -> ExitStatus:
@@ -82,16 +83,15 @@ def report(exc: BaseException, *, debug: bool = False) -> ExitStatus:
     if is_internal(exc):
         # A bug of ours (an assertion, a TypeError…): never dress it up as the robot's or the user's fault.
         detail = f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__
-        print(f"arosctl: error: internal error, please report: {detail}", file=sys.stderr)
+        info(f"arosctl: error: internal error, please report: {detail}")
         if not debug:
-            print("  hint: run it again with --debug for the traceback, and include it in the report",
-                  file=sys.stderr)
+            info("  hint: run it again with --debug for the traceback, and include it in the report")
         return ExitStatus.ERROR
     message = str(exc) or type(exc).__name__
     error(message, getattr(exc, "report_as", "error"))
     hint = getattr(exc, "hint", None)
     if hint:
-        print(f"  hint: {hint}", file=sys.stderr)
+        info(f"  hint: {hint}")
     return status
 
 

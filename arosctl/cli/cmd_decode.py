@@ -10,6 +10,7 @@ import typer
 from arosctl.cli.main import app
 from arosctl.cli.options import JsonOpt, ModelOpt
 from arosctl.errors import BadArgument
+from arosctl.protocol.models import DEFAULT_MODEL
 
 
 @app.command(
@@ -20,7 +21,7 @@ def decode(
     hex_text: Annotated[
         list[str] | None, typer.Argument(metavar="HEX...", help="Packet bytes in hex (spaces allowed), or - for stdin.")
     ] = None,
-    model: ModelOpt = "p3dx-sh",
+    model: ModelOpt = DEFAULT_MODEL,
     json_out: JsonOpt = False,
     direction: Annotated[
         str, typer.Option("--dir", help="rx: robot packets (default); tx: client commands.")

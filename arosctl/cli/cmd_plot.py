@@ -7,6 +7,7 @@ from typing import Annotated
 import typer
 
 from arosctl.cli.main import app
+from arosctl.cli.output import info
 
 
 @app.command(epilog="Examples: arosctl plot session.aroslog -o path.svg   |   arosctl plot session.aroslog -o path.png "
@@ -35,7 +36,6 @@ def plot(
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No summary line on stderr.")] = False,
 ) -> None:
     """Plot a capture's trajectory (SIP odometry), heading and sonar returns, over an optional map."""
-    import sys
 
     from arosctl.errors import BadArgument, BadFile
     from arosctl.io.reader import open_records
@@ -53,7 +53,7 @@ def plot(
     if walls is not None and pose is None:
         pose = walls.start or (0.0, 0.0, 0.0)
     def problem(p: object) -> None:
-        print(f"arosctl: {capture}: {p} (skipped)", file=sys.stderr)
+        info(f"arosctl: {capture}: {p} (skipped)")
 
     records = open_records(capture, fmt, direction="rx", on_problem=problem)  # raw bytes in a plot are the robot's
     track = read_track(capture_events(records), model=model, start=pose, t_from=t_from, t_to=t_to)
@@ -63,6 +63,6 @@ def plot(
     draw(track, output, walls=walls, title=title, sonar=sonar)
     if not quiet:
         x0, y0, x1, y1 = track.extent()
-        print(f"arosctl: plot: wrote {output}: {track.sips} SIPs, {track.length_mm / 1000:.2f} m of path, "
+        info(f"arosctl: plot: wrote {output}: {track.sips} SIPs, {track.length_mm / 1000:.2f} m of path, "
               f"x {x0 / 1000:.2f}…{x1 / 1000:.2f} m, y {y0 / 1000:.2f}…{y1 / 1000:.2f} m, "
-              f"{len(track.sonar)} sonar returns", file=sys.stderr)
+              f"{len(track.sonar)} sonar returns")

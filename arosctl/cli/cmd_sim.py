@@ -2,15 +2,15 @@
 
 from __future__ import annotations
 
-import sys
 from typing import Annotated
 
 import typer
 
 from arosctl.cli.complete import model_names
 from arosctl.cli.main import app, standalone
-from arosctl.cli.output import emit_line
+from arosctl.cli.output import emit_line, info
 from arosctl.errors import BadArgument, CannotOpen
+from arosctl.protocol.models import DEFAULT_MODEL
 
 
 @standalone
@@ -23,7 +23,7 @@ def sim(
     pty: Annotated[bool, typer.Option("--pty", help="Serve a virtual serial port instead of TCP.")] = False,
     link: Annotated[str | None, typer.Option("--link", help="With --pty: also make this symlink to it.")] = None,
     model: Annotated[str, typer.Option("--model", "-m", help="Robot model to simulate.",
-                                       autocompletion=model_names)] = "p3dx-sh",
+                                       autocompletion=model_names)] = DEFAULT_MODEL,
     map_file: Annotated[str | None, typer.Option("--map", help="A MobileSim/Mapper3 .map file.")] = None,
     start: Annotated[str | None, typer.Option("--start", help="Start pose X,Y,TH (mm, mm, deg), outside (2 m left "
                                               "of the map) or random; default: the map's RobotHome, else its Dock, "
@@ -58,7 +58,7 @@ def sim(
 
     def log(message: str) -> None:
         if not quiet:
-            print(message, file=sys.stderr, flush=True)
+            info(message)
 
     clock = SimClock(speed)
     server = SimServer(clock, log)

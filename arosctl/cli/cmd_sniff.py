@@ -10,7 +10,7 @@ import typer
 
 from arosctl.cli.main import app
 from arosctl.cli.options import Connection, JsonOpt, connection_options
-from arosctl.cli.output import emit_json, emit_line, stdout_is_terminal
+from arosctl.cli.output import emit_json, emit_line, info, stdout_is_terminal
 from arosctl.errors import BadArgument
 
 
@@ -75,7 +75,7 @@ def sniff(
                 sys.stdout.flush()  # the data before the summary, where both go to one terminal
             except BrokenPipeError:
                 pass
-            print(f"arosctl: sniff: {decoder.summary.text()}", file=sys.stderr)
+            info(f"arosctl: sniff: {decoder.summary.text()}")
 
 
 def robot_packet_names() -> list[str]:
@@ -130,7 +130,7 @@ def _offline(printer: Any, path: str, fmt: str | None, direction: str | None, du
     from arosctl.io.reader import open_records
 
     def problem(p: Any) -> None:
-        print(f"arosctl: {path}: {p} (skipped)", file=sys.stderr)
+        info(f"arosctl: {path}: {p} (skipped)")
 
     _show(printer, open_records(path, fmt, direction=direction, on_problem=problem), duration)
 

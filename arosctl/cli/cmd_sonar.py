@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import sys
 import time
 from typing import Annotated, Any
 
@@ -10,7 +9,7 @@ import typer
 
 from arosctl.cli.main import app
 from arosctl.cli.options import Connection, JsonOpt, connection_options
-from arosctl.cli.output import emit_json, emit_line, stdout_is_terminal
+from arosctl.cli.output import emit_json, emit_line, info, stdout_is_terminal
 from arosctl.errors import BadArgument
 
 
@@ -109,7 +108,7 @@ def _stream(robot: Any, seq: list[int] | None, count: int | None, duration: floa
         if readings:
             _emit(t, readings, model, csv, json_out, t0)
     if once:
-        print(f"arosctl: warning: only {len(ring)} of {len(wanted)} transducers reported", file=sys.stderr)
+        info(f"arosctl: warning: only {len(ring)} of {len(wanted)} transducers reported")
         _emit(round(time.time(), 3), ring, model, csv, json_out, t0)
 
 

@@ -82,7 +82,9 @@ def _send(args: Sequence[str]) -> int | None:
 
 def _decode(args: Sequence[str]) -> int | None:
     json_out = False
-    model = os.environ.get("AROSCTL_MODEL") or "p3dx-sh"
+    from arosctl.protocol.models import DEFAULT_MODEL
+
+    model = os.environ.get("AROSCTL_MODEL") or DEFAULT_MODEL
     direction = "rx"
     words: list[str] = []
     it = iter(args)

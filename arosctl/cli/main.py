@@ -15,6 +15,7 @@ import typer
 
 from arosctl import __version__
 from arosctl.cli.exitcodes import ExitStatus
+from arosctl.cli.output import info
 
 app = typer.Typer(
     name="arosctl",
@@ -69,9 +70,9 @@ def runs_in_batch(name: str) -> bool:
     if name not in COMMAND_MODULES:
         return True
     load_commands([name])
-    for info in app.registered_commands:
-        callback = info.callback
-        if callback is not None and (info.name or callback.__name__.replace("_", "-")) == name:
+    for registered in app.registered_commands:
+        callback = registered.callback
+        if callback is not None and (registered.name or callback.__name__.replace("_", "-")) == name:
             return bool(getattr(callback, "in_batch", True))
     return True
 
@@ -157,13 +158,13 @@ def main(argv: Sequence[str] | None = None, *, parse_only: bool = False) -> int:
         code = int(getattr(exc, "exit_code", ExitStatus.USAGE))
         error(_usage_message(exc))
         if code == ExitStatus.USAGE:
-            print(f"  hint: {current_place().help_hint}", file=sys.stderr)
+            info(f"  hint: {current_place().help_hint}")
         return code
     except ScriptChecked:
         return ExitStatus.OK
     except typer.Abort as exc:
         if isinstance(exc.__context__, EOFError):  # click's Abort also stands for an EOFError: not a Ctrl-C
-            print(f"arosctl: error: unexpected end of input: {exc.__context__}", file=sys.stderr)
+            info(f"arosctl: error: unexpected end of input: {exc.__context__}")
             return ExitStatus.ERROR
         return ExitStatus.INTERRUPTED
     except BrokenPipeError:
@@ -192,5 +193,5 @@ def _interrupted(exc: BaseException) -> int:
 
     if in_shared_session():
         raise exc
-    print(interrupted_line(exc), file=sys.stderr)
+    info(interrupted_line(exc))
     return ExitStatus.INTERRUPTED

@@ -17,6 +17,7 @@ from typing import Annotated, Any
 import typer
 
 from arosctl.cli import complete
+from arosctl.cli.output import info
 
 JsonOpt = Annotated[bool, typer.Option("--json", help="Machine-readable output: one JSON object per line.")]
 ModelOpt = Annotated[
@@ -42,7 +43,7 @@ class Connection:
 
     def __post_init__(self) -> None:
         """Fill what the command line and environment left unset from the config file."""
-        from arosctl.cli.profiles import LIMIT_KEYS, config_is_explicit, config_path, load_settings
+        from arosctl.runtime.profiles import LIMIT_KEYS, config_is_explicit, config_path, load_settings
 
         if self.profile is None and not config_is_explicit() and not config_path().is_file():
             return
@@ -77,9 +78,8 @@ class Connection:
     def say(self, message: str) -> None:
         """A progress message on stderr (suppressed by -q)."""
         if not self.quiet:
-            import sys
 
-            print(message, file=sys.stderr, flush=True)
+            info(message)
 
     @property
     def connect_timeout(self) -> float:

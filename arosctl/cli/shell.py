@@ -11,7 +11,6 @@ lines like `arosctl run -` and never touches prompt-toolkit.
 from __future__ import annotations
 
 import os
-import sys
 import time
 from collections.abc import Iterable, Iterator
 from pathlib import Path
@@ -21,6 +20,7 @@ from prompt_toolkit.completion import Completer, Completion
 
 from arosctl.cli.boundary import error
 from arosctl.cli.exitcodes import ExitStatus
+from arosctl.cli.output import info
 
 SHELL_WORDS = ("connect", "disconnect", "teleop", "view", "get", "help", "exit", "quit", "wait")
 CTRL_C_WINDOW_S = 2.0
@@ -87,7 +87,7 @@ class Shell:
         if self.robot is not None and self.robot.lost:
             reason = self.robot.lost
             self.disconnect()
-            print(f"arosctl: link lost: {reason}", file=sys.stderr)
+            info(f"arosctl: link lost: {reason}")
 
     def prompt_text(self) -> str:
         r = self.robot
@@ -303,7 +303,7 @@ class Shell:
                     done = "the robot was stopped"
                 else:
                     done = lost_outcome(self.robot)
-            print(f"arosctl: interrupted (SIGINT); {done}", file=sys.stderr)
+            info(f"arosctl: interrupted (SIGINT); {done}")
             return ExitStatus.INTERRUPTED
 
 

@@ -5,10 +5,11 @@
     socket://, rfc2217://, loop://, spy://…   any pyserial URL
     sim://[MODEL][?options]    the built-in simulator, in-process (a pyserial URL handler)
 
-Layer rule: imports `protocol` and `arosctl.errors` only (pyserial inside the functions that
-open a port); owns every transport. Nothing above this package knows which kind of link it has:
-a link describes itself (`Link.description`, `baud_matters`, `no_sync_hint`) and paces its own
-writes. `listen.Listener` is the other end: one client accepted on HOST:PORT or a pty, as a Link.
+Layer rule: imports `protocol`, `arosctl.errors` and, for sim://, the simulator (pyserial inside
+the functions that open a port); never `runtime`, `ui` or `cli`. Owns every transport. Nothing
+above this package knows which kind of link it has: a link describes itself (`description`,
+`baud_matters`, `no_sync_hint`) and paces its own writes. `listen.Listener` is the other end:
+one client accepted on HOST:PORT or a pty, as a Link.
 """
 
 from arosctl.links.base import Link

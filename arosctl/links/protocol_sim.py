@@ -115,12 +115,13 @@ class Serial(SerialBase):  # type: ignore[misc]
 
 
 def _build(url: str) -> tuple[Any, float]:
+    from arosctl.protocol.models import DEFAULT_MODEL
     from arosctl.sim.factory import SimSpec, make_robot, parse_start
 
     parts = urllib.parse.urlsplit(url)
     if parts.scheme != "sim":
         raise SerialException(f"expected sim://, got {url!r}")
-    model = (parts.netloc or parts.path.strip("/") or "p3dx-sh").lower()
+    model = (parts.netloc or parts.path.strip("/") or DEFAULT_MODEL).lower()
     query = dict(urllib.parse.parse_qsl(parts.query))
     known = {"map", "start", "seed", "speed", "name"}
     unknown = set(query) - known

@@ -9,7 +9,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any, TypeAlias
 
-from arosctl.protocol.models import RobotModel, get_model
+from arosctl.protocol.models import DEFAULT_MODEL, RobotModel, get_model
 from arosctl.protocol.packet import Packet
 from arosctl.protocol.packet_types import CONFIG_TYPE, RESET, RESET_WITH_DATA, SIP_TYPES
 from arosctl.protocol.sip import Sip, convert_sip, decode_sip_raw, decode_sip_wire
@@ -140,7 +140,7 @@ def decode_payload(ptype: int, payload: bytes, model: RobotModel | None = None) 
     """Decode a robot packet given its type byte and payload (no header, count or checksum)."""
     try:
         if ptype in SIP_TYPES:
-            return convert_sip(decode_sip_raw(ptype, payload), model or get_model("p3dx-sh"))
+            return convert_sip(decode_sip_raw(ptype, payload), model or get_model(DEFAULT_MODEL))
         if ptype in (0x00, 0x01) and not payload:
             from arosctl.protocol.session_packets import SyncEcho
 
@@ -161,7 +161,7 @@ def decode_payload(ptype: int, payload: bytes, model: RobotModel | None = None) 
 def decode_packet(packet: Packet, model: RobotModel | None = None) -> Decoded:
     wire = packet.wire
     if wire[3] in SIP_TYPES and len(wire) >= 25:  # the common case, read in place
-        return convert_sip(decode_sip_wire(wire), model or get_model("p3dx-sh"))
+        return convert_sip(decode_sip_wire(wire), model or get_model(DEFAULT_MODEL))
     return decode_payload(wire[3], wire[4:-2], model)
 
 

@@ -1,1 +1,8 @@
-"""The threaded runtime: one live robot session over a link (`Robot`), and how to open one."""
+"""The threaded runtime: one live robot session over a link (`Robot`), and how to open one.
+
+Layer rule: imports `protocol`, `links`, `io` and `arosctl.errors`; never `ui`, `cli` or the
+simulator. Owns the I/O thread, keep-alive timing, listeners, signals during the safe close
+(`signals`), the one way to open a --port with `--baud auto` (`connect.open_port`), the config
+file's profiles (`profiles`), live traffic for sniff (`traffic`) and motions (`motion`). The
+protocol state it reads belongs to `ClientSession`; it reports a failed link in, never sets it.
+"""

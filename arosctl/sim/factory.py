@@ -21,7 +21,7 @@ import random
 from dataclasses import dataclass
 
 from arosctl.errors import BadArgument
-from arosctl.protocol.models import get_model
+from arosctl.protocol.models import DEFAULT_MODEL, get_model
 from arosctl.sim.firmware import SimFirmware, SimOptions
 from arosctl.sim.world import World, builtin_world, load_map
 
@@ -33,7 +33,7 @@ RANDOM_TRIES = 2000
 
 @dataclass
 class SimSpec:
-    model: str = "p3dx-sh"
+    model: str = DEFAULT_MODEL
     map_file: str | None = None
     start: Pose | str | None = None  # a pose, "outside" or "random"
     seed: int | None = None

@@ -1,0 +1,145 @@
+"""The layers, read from the source: imports point down only (ui -> cli included), nothing above
+`links/` asks a link what kind it is, and only `protocol/session.py` changes a session's phase."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+import arosctl
+
+ROOT = Path(arosctl.__file__).parent
+MODULES = sorted(p for p in ROOT.rglob("*.py"))
+
+# Lowest first. A module may import its own package and any lower rank; of the same rank only
+# the declared siblings: the in-process sim:// link embeds the simulator, which serves over links.
+RANKS = {
+    "protocol": 0,
+    "errors": 1, "render": 1,
+    "io": 2, "maps": 2,
+    "sniffing": 3, "trajectory": 3, "links": 3, "sim": 3,
+    "runtime": 4,
+    "ui": 5, "plotting": 5, "api": 5,
+    "cli": 6,
+    "docgen": 7, "__main__": 7,
+}
+SIBLINGS = {frozenset({"links", "sim"})}
+
+
+def layer_of(module: str) -> str | None:
+    """`arosctl.X.y` -> "X" (None for the package root, which only carries the version)."""
+    parts = module.split(".")
+    return parts[1] if len(parts) > 1 and parts[0] == "arosctl" else None
+
+
+def module_name(path: Path) -> str:
+    rel = path.relative_to(ROOT.parent).with_suffix("")
+    parts = list(rel.parts)
+    if parts[-1] == "__init__":
+        parts.pop()
+    return ".".join(parts)
+
+
+def _type_checking_only(node: ast.AST) -> bool:
+    return isinstance(node, ast.If) and "TYPE_CHECKING" in ast.unparse(node.test)
+
+
+def imports_of(path: Path) -> list[tuple[int, str]]:
+    """(line, module) of every arosctl import that runs (type-checking-only blocks left out)."""
+    tree = ast.parse(path.read_text(), str(path))
+    skip = {id(n) for block in ast.walk(tree) if _type_checking_only(block) for n in ast.walk(block)}
+    here = module_name(path).split(".")
+    out = []
+    for node in ast.walk(tree):
+        if id(node) in skip:
+            continue
+        if isinstance(node, ast.Import):
+            out += [(node.lineno, a.name) for a in node.names if a.name.startswith("arosctl")]
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                package = here[: len(here) - node.level + (1 if path.name == "__init__.py" else 0)]
+                base = ".".join(package + ([node.module] if node.module else []))
+            else:
+                base = node.module or ""
+            if base.startswith("arosctl"):
+                out += [(node.lineno, f"{base}.{a.name}" if base == "arosctl" else base) for a in node.names]
+    return out
+
+
+def upward_imports(path: Path) -> list[str]:
+    me = layer_of(module_name(path))
+    if me is None:
+        return []
+    bad = []
+    for line, target in imports_of(path):
+        them = layer_of(target)
+        if them is None or them == me or them not in RANKS:
+            continue
+        if RANKS[them] > RANKS[me] or (RANKS[them] == RANKS[me] and frozenset({me, them}) not in SIBLINGS):
+            bad.append(f"{path.relative_to(ROOT.parent)}:{line} ({me}) imports {target} ({them})")
+    return bad
+
+
+def test_every_layer_is_ranked():
+    layers = {layer_of(module_name(p)) for p in MODULES} - {None}
+    assert layers <= set(RANKS), f"give these a rank: {sorted(layers - set(RANKS))}"
+
+
+@pytest.mark.parametrize("path", MODULES, ids=lambda p: str(p.relative_to(ROOT)))
+def test_imports_point_down(path):
+    bad = upward_imports(path)
+    assert not bad, "imports that run back up:\n" + "\n".join(bad)
+
+
+def test_the_import_check_catches_ui_importing_cli(tmp_path):
+    ui = tmp_path / "arosctl" / "ui"
+    ui.mkdir(parents=True)
+    sample = ui / "bad.py"
+    sample.write_text("def f():\n    from arosctl.cli.batch import run_line\n")
+    global ROOT
+    saved, ROOT = ROOT, tmp_path / "arosctl"
+    try:
+        assert upward_imports(sample) == ["arosctl/ui/bad.py:2 (ui) imports arosctl.cli.batch (cli)"]
+    finally:
+        ROOT = saved
+
+
+def _reads_link_kind(tree: ast.AST) -> list[int]:
+    return [n.lineno for n in ast.walk(tree) if isinstance(n, ast.Attribute) and n.attr == "kind"
+            and "link" in ast.unparse(n.value).lower()]
+
+
+def _assigns_phase(tree: ast.AST) -> list[tuple[int, str]]:
+    """(line, innermost enclosing function) of every assignment to an attribute named `phase`."""
+    found = []
+
+    def visit(node: ast.AST, fn: str) -> None:
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+            fn = node.name
+        targets = node.targets if isinstance(node, ast.Assign) else \
+            [node.target] if isinstance(node, (ast.AugAssign, ast.AnnAssign)) else []
+        found.extend((t.lineno, fn) for t in targets if isinstance(t, ast.Attribute) and t.attr == "phase")
+        for child in ast.iter_child_nodes(node):
+            visit(child, fn)
+
+    visit(tree, "<module>")
+    return found
+
+
+def test_nothing_above_links_reads_a_links_kind():
+    bad = [f"{p.relative_to(ROOT.parent)}:{line}" for p in MODULES if "links" not in p.relative_to(ROOT).parts[:1]
+           for line in _reads_link_kind(ast.parse(p.read_text()))]
+    assert not bad, "a link describes itself (Link.baud_matters, no_sync_hint); kind read at " + ", ".join(bad)
+    assert _reads_link_kind(ast.parse("if self.link.kind == 'serial': pass")) == [1]
+
+
+def test_only_the_session_changes_its_phase():
+    session = ROOT / "protocol" / "session.py"
+    bad = [f"{p.relative_to(ROOT.parent)}:{line}" for p in MODULES if p != session
+           for line, _fn in _assigns_phase(ast.parse(p.read_text()))]
+    assert not bad, "only ClientSession changes its phase; assigned at " + ", ".join(bad)
+    inside = {fn for _line, fn in _assigns_phase(ast.parse(session.read_text()))}
+    assert inside == {"__init__", "_set_phase"}, "every change goes through _set_phase (which emits PhaseChanged)"
+    assert _assigns_phase(ast.parse("def f(r):\n    r.session.phase = 1\n")) == [(2, "f")]
