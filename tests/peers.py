@@ -5,13 +5,12 @@ from __future__ import annotations
 
 import os
 import select
-import socket
 import termios
 import threading
 import time
-import tty
 from dataclasses import dataclass, field
 
+from arosctl.links.listen import listening_socket, open_pty
 from arosctl.protocol.models import get_model
 from arosctl.protocol.packet import Packet, PacketParser
 from arosctl.sim.firmware import SimFirmware
@@ -55,14 +54,10 @@ class ScriptedRobot:
             self.firmware.receive_data(b"".join(_sync_script()), 0.0)
             self.firmware.data_to_send()
         if self.transport == "tcp":
-            self._listener = socket.socket()
-            self._listener.bind(("127.0.0.1", 0))
-            self._listener.listen(1)
+            self._listener = listening_socket("127.0.0.1", 0)
             self.port = f"127.0.0.1:{self._listener.getsockname()[1]}"
         else:
-            self._master, self._slave = os.openpty()
-            tty.setraw(self._slave)
-            self.port = os.ttyname(self._slave)
+            self._master, self._slave, self.port = open_pty()
         self._thread = threading.Thread(target=self._serve, name="arosctl-test-peer", daemon=True)
         self._thread.start()
 

@@ -1,5 +1,7 @@
 """The other end of a link: wait for one client on HOST:PORT or on a new pty, and give it back as
-a `Link` (what `sniff --listen`, `replay --serve`, the simulator and the tests' robots serve on).
+a `Link` (what `sniff --listen` and `replay --serve` serve on). The simulator's server, which
+keeps many robots and clients in one loop, and the tests' robots set up their sockets and ptys
+with the same two functions, `listening_socket` and `open_pty`.
 
 A pty is ready at once: its path is where the client opens it, and its master side is the link.
 The slave side stays open here for the pty's lifetime, so a client that closes and reopens the
@@ -17,6 +19,29 @@ from arosctl.links.base import SERVER_HINT, Link, LinkClosed
 from arosctl.links.tcp import TcpLink
 
 
+def listening_socket(host: str, port: int, backlog: int = 1) -> socket.socket:
+    """A TCP socket bound to HOST:PORT (port 0: the system picks one) and listening; OSError if
+    the address is taken or not ours."""
+    sock = socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET, socket.SOCK_STREAM)
+    sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    try:
+        sock.bind((host, port))
+        sock.listen(backlog)
+    except OSError:
+        sock.close()
+        raise
+    return sock
+
+
+def open_pty() -> tuple[int, int, str]:
+    """A new pty in raw mode: (master fd, slave fd, the path a client opens)."""
+    import tty
+
+    master, slave = os.openpty()
+    tty.setraw(slave)
+    return master, slave, os.ttyname(slave)
+
+
 class PtyLink:
     """The master side of a pty a client opens by path."""
 
@@ -25,11 +50,7 @@ class PtyLink:
     no_sync_hint = SERVER_HINT
 
     def __init__(self) -> None:
-        import tty
-
-        self._master, self._slave = os.openpty()
-        tty.setraw(self._slave)
-        self.path = os.ttyname(self._slave)
+        self._master, self._slave, self.path = open_pty()
         self.description = self.path
         self._closed = False
 
@@ -89,15 +110,11 @@ class Listener:
         from arosctl.links.resolve import parse_listen
 
         host, port = parse_listen(where)
-        sock = socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET)
-        sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         try:
-            sock.bind((host, port))
+            sock = listening_socket(host, port)
         except OSError as exc:
-            sock.close()
             raise CannotOpen(f"cannot listen on {host}:{port}: {exc.strerror or exc}",
                              "choose another port to listen on") from None
-        sock.listen(1)
         self._sock = sock
         self.address = "{}:{}".format(*sock.getsockname()[:2])
         self.url = f"tcp://{self.address}"

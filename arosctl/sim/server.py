@@ -77,10 +77,9 @@ class SimServer:
     # ---- endpoints ---------------------------------------------------------------------------------
 
     def add_tcp(self, robot: SimFirmware, host: str = "127.0.0.1", port: int = 8101) -> Endpoint:
-        listener = socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET, socket.SOCK_STREAM)
-        listener.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-        listener.bind((host, port))
-        listener.listen(4)
+        from arosctl.links.listen import listening_socket
+
+        listener = listening_socket(host, port, backlog=4)
         listener.setblocking(False)
         ep = Endpoint(robot, f"{host}:{listener.getsockname()[1]}", listener=listener)
         self._sel.register(listener, selectors.EVENT_READ, ("accept", ep))
@@ -88,12 +87,10 @@ class SimServer:
         return ep
 
     def add_pty(self, robot: SimFirmware, link: str | None = None) -> Endpoint:
-        import tty
+        from arosctl.links.listen import open_pty
 
-        master, slave = os.openpty()
-        tty.setraw(slave)
+        master, slave, path = open_pty()
         os.set_blocking(master, False)
-        path = os.ttyname(slave)
         ep = Endpoint(robot, path, pty_master=master, pty_slave=slave, pty_path=path)
         if link:
             if os.path.islink(link):
