@@ -307,3 +307,12 @@ def test_sniff_names_35_to_38_by_the_session_it_reads(tmp_path):
     sniffed = run_cli("sniff", "--input", str(capture))
     assert sniffed.returncode == 0, sniffed.stderr
     assert "tx SIM_LASER_FOV_START (36) -90" in sniffed.stdout and "GRIPPERVAL" not in sniffed.stdout
+
+
+def test_decode_names_the_laser_commands_when_told_the_robot_is_a_simulator():
+    wire = com_int(36, -90).hex(" ")
+    as_sim = run_cli("decode", "--dir", "tx", "--sim", wire)
+    plain = run_cli("decode", "--dir", "tx", wire)
+    assert as_sim.returncode == plain.returncode == 0, as_sim.stderr + plain.stderr
+    assert as_sim.stdout.strip() == "SIM_LASER_FOV_START (36) -90"
+    assert plain.stdout.strip() == "GRIPPERVAL (36) -90"
