@@ -5,12 +5,12 @@ from __future__ import annotations
 
 import os
 import select
-import socket
+import termios
 import threading
 import time
-import tty
 from dataclasses import dataclass, field
 
+from arosctl.links.listen import listening_socket, open_pty
 from arosctl.protocol.models import get_model
 from arosctl.protocol.packet import Packet, PacketParser
 from arosctl.sim.firmware import SimFirmware
@@ -35,6 +35,7 @@ class ScriptedRobot:
     transport: str = "tcp"  # or "pty"
     mute: bool = False
     start_open: bool = False  # a robot left open by an earlier client: SIPs before any SYNC
+    baud: int | None = None  # (pty) the robot's rate: at any other, neither side hears the other
     world: object = None  # a sim World (default: the built-in room)
     start: tuple[float, float, float] = (0.0, 0.0, 0.0)
     received: list[Seen] = field(default_factory=list)
@@ -53,14 +54,10 @@ class ScriptedRobot:
             self.firmware.receive_data(b"".join(_sync_script()), 0.0)
             self.firmware.data_to_send()
         if self.transport == "tcp":
-            self._listener = socket.socket()
-            self._listener.bind(("127.0.0.1", 0))
-            self._listener.listen(1)
+            self._listener = listening_socket("127.0.0.1", 0)
             self.port = f"127.0.0.1:{self._listener.getsockname()[1]}"
         else:
-            self._master, self._slave = os.openpty()
-            tty.setraw(self._slave)
-            self.port = os.ttyname(self._slave)
+            self._master, self._slave, self.port = open_pty()
         self._thread = threading.Thread(target=self._serve, name="arosctl-test-peer", daemon=True)
         self._thread.start()
 
@@ -130,6 +127,8 @@ class ScriptedRobot:
                 if not data and self.transport == "tcp":
                     return
             now = self.now()
+            if not self._line_speed_matches():
+                data = b""
             with self._cond:
                 if data:
                     for item in self._rx.feed(data):
@@ -145,7 +144,7 @@ class ScriptedRobot:
                         if isinstance(item, Packet):
                             self.sent.append(Seen(now, item.wire))
                 self._cond.notify_all()
-            if out and not self.mute:
+            if out and not self.mute and self._line_speed_matches():
                 try:
                     send(out)
                 except OSError:
@@ -153,6 +152,15 @@ class ScriptedRobot:
             if self.transport == "tcp" and self.firmware.closed_by_client:
                 self.firmware.closed_by_client = False
                 return
+
+    def _line_speed_matches(self) -> bool:
+        """A pty's speed is what the client set on its end (the two ends share their settings)."""
+        if self.baud is None or self.transport != "pty":
+            return True
+        try:
+            return termios.tcgetattr(self._master)[4] == getattr(termios, f"B{self.baud}")
+        except termios.error:
+            return False
 
 
 def _sync_script() -> list[bytes]:

@@ -142,9 +142,9 @@ def _noting_close(robot: Robot) -> Iterator[Robot]:
 
 def say_lost(robot: Robot) -> None:
     """The one line after a loss, -q or not: what could (not) be done about the robot."""
-    import sys
+    from arosctl.cli.output import info
 
-    print(f"arosctl: {close_outcome(robot)}", file=sys.stderr, flush=True)
+    info(f"arosctl: {close_outcome(robot)}")
 
 
 def check_link(robot: Robot) -> None:

@@ -11,7 +11,6 @@ lines like `arosctl run -` and never touches prompt-toolkit.
 from __future__ import annotations
 
 import os
-import sys
 import time
 from collections.abc import Iterable, Iterator
 from pathlib import Path
@@ -21,6 +20,7 @@ from prompt_toolkit.completion import Completer, Completion
 
 from arosctl.cli.boundary import error
 from arosctl.cli.exitcodes import ExitStatus
+from arosctl.cli.output import info
 
 SHELL_WORDS = ("connect", "disconnect", "teleop", "view", "get", "help", "exit", "quit", "wait")
 CTRL_C_WINDOW_S = 2.0
@@ -91,7 +91,7 @@ class Shell:
         and the user is told what could not be done."""
         if self.robot is not None and self.robot.lost:
             if self.last_code != ExitStatus.LINK_LOST:  # else the failed command has just said why
-                print(f"arosctl: link lost: {self.robot.lost}", file=sys.stderr)
+                info(f"arosctl: link lost: {self.robot.lost}")
             self.disconnect()
 
     def prompt_text(self) -> str:
@@ -192,7 +192,7 @@ class Shell:
     def get(self, rest: list[str]) -> int:
         sip = None
         if self.robot is None:
-            print("arosctl: error: not connected (use 'connect [PORT]')", file=sys.stderr)
+            info("arosctl: error: not connected (use 'connect [PORT]')")
             return ExitStatus.USAGE
         if self.robot is not None:
             from arosctl.cli.session import first_sip
@@ -315,7 +315,7 @@ class Shell:
                     done = "the robot was stopped"
                 else:
                     done = lost_outcome(self.robot)
-            print(f"arosctl: interrupted (SIGINT); {done}", file=sys.stderr)
+            info(f"arosctl: interrupted (SIGINT); {done}")
             return ExitStatus.INTERRUPTED
 
 
