@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from arosctl import __version__
-from arosctl.cli.profiles import KINDS
+from arosctl.runtime.profiles import KINDS
 
 CONFIG_KEYS = list(KINDS)  # every key a profile may hold, in the README's order
 

@@ -89,7 +89,7 @@ def test_the_man_page_lists_every_profile_key_the_readme_shows():
     files = (ROOT / "man" / "arosctl.1").read_text().split(".SH FILES", 1)[1].split(".SH ", 1)[0]
     for key in keys:
         assert key.replace("_", "_") in files, key
-    from arosctl.cli.profiles import KEYS
+    from arosctl.runtime.profiles import KEYS
 
     assert all(k in files for k in KEYS)
 
