@@ -227,6 +227,18 @@ class Terminal:
                 self._lock.wait(left)
             return True
 
+    def wait_for_raw_mode(self, timeout: float = 10.0) -> bool:
+        """Wait until the program has the terminal in raw mode (a prompt reading keys, not the line
+        discipline turning Ctrl-C into SIGINT)."""
+        import termios
+
+        end = time.monotonic() + timeout
+        while termios.tcgetattr(self.fd)[3] & termios.ISIG:
+            if time.monotonic() > end:
+                return False
+            time.sleep(0.02)
+        return True
+
     def type(self, text: str) -> None:
         os.write(self.fd, text.encode())
 
@@ -344,6 +356,9 @@ def test_pty_shell_ctrl_c_stops_then_twice_exits(tmp_path):
             term.type("\x03")
             assert term.wait_for("Ctrl-C again to exit"), term.text()
             assert peer.wait_until(lambda p: vel_packets(p)[-2:] == [encode("VEL", 0), encode("RVEL", 0)], timeout=10)
+            # The second Ctrl-C is a key for the prompt only once the prompt is reading keys again;
+            # before that the line discipline makes it a SIGINT (exit 130, tested elsewhere).
+            assert term.wait_for_raw_mode(), term.text()
             term.type("\x03")
             assert peer.wait_until(lambda p: p.received and p.received[-1].type == 2, timeout=10)
         finally:

@@ -158,7 +158,8 @@ def test_shared_maps_load_and_serve(name):
     world = load_map(MAPS / name)
     assert world.segments
     if name == "AMROffice.map":
-        assert len(world.points) == 23181 and len(world.segments) == 243
+        # 243 map lines, and the four sides of each of its five Sim.BoxObstacle boxes
+        assert len(world.points) == 23181 and len(world.segments) == 243 + 5 * 4
     if name == "triangle.map":
         assert world.home == (5090.0, 3580.0, 54.0)
     fw = make_robot(SimSpec("p3dx-sh", str(MAPS / name)), now=0.0, world=world)
