@@ -21,8 +21,6 @@ from arosctl.protocol.packet import Packet
 from arosctl.protocol.server_packets import Sync2
 from arosctl.protocol.sip import Sip
 
-NO_ECHO_MM = 5000  # a Pioneer sonar reports its maximum range when nothing answered
-
 
 @dataclass
 class Track:
@@ -77,10 +75,9 @@ def read_track(events: Iterable[CaptureEvent], *, model: str | None = None, star
         track.sips += 1
         c, s = math.cos(th), math.sin(th)
         for index, rng in decoded.sonar:
-            sp = current.sonar_pose(index)
-            if sp is None or not sp.is_transducer or rng <= 0 or rng >= NO_ECHO_MM:
+            echo = current.sonar_echo(index, rng)
+            if echo is None:
                 continue
-            h = math.radians(sp.heading_deg)
-            rx, ry = sp.x_mm + rng * math.cos(h), sp.y_mm + rng * math.sin(h)
+            rx, ry = echo
             track.sonar.append((t, x + c * rx - s * ry, y + s * rx + c * ry))
     return track

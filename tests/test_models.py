@@ -64,3 +64,16 @@ def test_polling_numbers_sonar_from_one():
 
     vectors = {v["name"]: v for v in load_vectors("commands.json")["vectors"]}
     assert polling([0, 7, 3, 4]) == parse_hex(vectors["POLLING 1,8,4,5 (comStrN)"]["hex"])
+
+
+def test_a_sonar_echo_lies_along_its_transducer_and_no_echo_is_none():
+    from arosctl.protocol.models import SONAR_NO_ECHO_MM, get_model
+
+    m = get_model("p3dx-sh")
+    pose = m.sonar_pose(4)  # a front transducer facing forward
+    assert pose is not None and pose.is_transducer
+    x, y = m.sonar_echo(4, 1000)
+    h = math.radians(pose.heading_deg)
+    assert (x, y) == pytest.approx((pose.x_mm + 1000 * math.cos(h), pose.y_mm + 1000 * math.sin(h)))
+    assert m.sonar_echo(4, SONAR_NO_ECHO_MM) is None and m.sonar_echo(4, 0) is None
+    assert m.sonar_echo(99, 1000) is None

@@ -20,6 +20,7 @@ from typing import Any, NamedTuple
 from arosctl.protocol.errors import UnknownModel
 
 DEFAULT_MODEL = "p3dx-sh"
+SONAR_NO_ECHO_MM = 5000  # a Pioneer sonar reports its maximum range when nothing answered
 
 
 class SonarPose(NamedTuple):
@@ -84,6 +85,15 @@ class RobotModel(NamedTuple):
 
     def sonar_pose(self, index: int) -> SonarPose | None:
         return self.sonar_poses[index] if 0 <= index < len(self.sonar_poses) else None
+
+    def sonar_echo(self, index: int, range_mm: float) -> tuple[float, float] | None:
+        """Where a sonar reading's echo is, in the robot's frame (mm, x forward): at the range along
+        the transducer's heading from its pose. None for no echo, a placeholder row or an unknown index."""
+        pose = self.sonar_pose(index)
+        if pose is None or not pose.is_transducer or range_mm <= 0 or range_mm >= SONAR_NO_ECHO_MM:
+            return None
+        h = math.radians(pose.heading_deg)
+        return pose.x_mm + range_mm * math.cos(h), pose.y_mm + range_mm * math.sin(h)
 
     def with_overrides(self, **changes: Any) -> RobotModel:
         """A copy with some parameters changed (e.g. a robot whose factors were recalibrated)."""

@@ -31,7 +31,6 @@ from arosctl.protocol.laser_scan import LASER_MAX_MM
 from arosctl.protocol.sip import Sip
 from arosctl.ui.braille import Canvas
 
-NO_ECHO_MM = 5000  # a Pioneer sonar reports its maximum range when nothing answered
 SONAR_FRESH_S = 2.0
 SONAR_KEEP_S = 20.0
 SONAR_MAX_POINTS = 4000
@@ -119,11 +118,10 @@ class MapView:
                 return
             c, sn = math.cos(wth), math.sin(wth)
             for index, rng in sip.sonar:
-                pose = model.sonar_pose(index)
-                if pose is None or not pose.is_transducer or rng <= 0 or rng >= NO_ECHO_MM:
+                echo = model.sonar_echo(index, rng)
+                if echo is None:
                     continue
-                h = math.radians(pose.heading_deg)
-                rx, ry = pose.x_mm + rng * math.cos(h), pose.y_mm + rng * math.sin(h)
+                rx, ry = echo
                 self.sonar.append((wx + c * rx - sn * ry, wy + sn * rx + c * ry, now))
 
     def take_scan(self, ranges_mm: list[int], start_deg: float, step_deg: float) -> None:
