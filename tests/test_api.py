@@ -12,6 +12,7 @@ import pytest
 
 import arosctl
 from arosctl.protocol.commands import encode as protocol_encode
+from arosctl.sim.world import World
 from conftest import CAPTURES
 from peers import ScriptedRobot
 
@@ -194,7 +195,9 @@ print("not reached")
 def test_a_script_stopped_mid_drive_leaves_the_robot_stopped(how, tmp_path):
     script = tmp_path / "script.py"
     script.write_text(SCRIPT)
-    with ScriptedRobot() as peer:
+    # An open floor: however late a loaded machine delivers the signal, the robot has nothing to
+    # stall on, so the drive is still running when the signal comes.
+    with ScriptedRobot(world=World(name="open floor")) as peer:
         proc = subprocess.Popen([sys.executable, str(script), peer.port, how], stdout=subprocess.PIPE,
                                 stderr=subprocess.PIPE, text=True)
         try:
