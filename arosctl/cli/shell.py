@@ -45,6 +45,7 @@ class Shell:
         self.teleop_options: dict[str, Any] = dict(max_vel=max_vel, max_rvel=max_rvel, deadman_s=deadman_s,
                                                    latched=latched, ros=ros)
         self.interactive = False
+        self.after_teleop = False  # teleop has just ended and nothing has been typed at the prompt since
         self.keep_going = False  # piped input: go on after a failing line (the first failure's code at the end)
         self.last_code = 0  # the last command's exit status
         self.walls, self.start = walls, start  # for the map view
@@ -227,6 +228,10 @@ class Shell:
         limits = Limits.for_robot(self.robot, o.pop("max_vel"), o.pop("max_rvel"))
         controller = TeleopController(self.robot.send, limits, **o)
         run_teleop(self.robot, self.board, controller)
+        self.after_teleop = True
+        if self.robot.lost is not None:  # said once: check_link then closes the session without repeating it
+            error(f"link lost: {self.robot.lost}")
+            return ExitStatus.LINK_LOST
         print(controller.message or "left teleop (stopped)")
         return ExitStatus.OK
 
@@ -247,18 +252,33 @@ class Shell:
 
     def run_interactive(self, initial: list[str]) -> int:
         from prompt_toolkit import PromptSession
+        from prompt_toolkit.filters import Condition
         from prompt_toolkit.formatted_text import ANSI
         from prompt_toolkit.history import FileHistory
+        from prompt_toolkit.key_binding import KeyBindings
         from prompt_toolkit.styles import Style
 
         from arosctl.cli.batch import ExitRequested
         from arosctl.ui.render_ansi import render_ansi
 
+        keys = KeyBindings()
+
+        @keys.add("escape", eager=True, filter=Condition(lambda: self.after_teleop))
+        def _stray_escape(_event: Any) -> None:
+            """An Esc at the prompt before anything is typed after teleop is teleop's (a second press on
+            the way out, read by the prompt): dropped, not the start of an Alt-key with the next key."""
+
         hist = history_path()
         hist.parent.mkdir(parents=True, exist_ok=True)
         session: PromptSession[str] = PromptSession(history=FileHistory(str(hist)), completer=ShellCompleter(self),
                                                     complete_while_typing=False, refresh_interval=0.1,
+                                                    key_bindings=keys,
                                                     style=Style.from_dict({"bottom-toolbar": "noreverse"}))
+
+        def typed(_buffer: Any) -> None:
+            self.after_teleop = False
+
+        session.default_buffer.on_text_changed += typed
 
         def toolbar() -> Any:
             if self.board is None:
@@ -278,6 +298,7 @@ class Shell:
             self.check_link()
             try:
                 line = session.prompt(self.prompt_text, bottom_toolbar=toolbar)
+                self.after_teleop = False
             except KeyboardInterrupt:
                 if self.robot is not None and self.robot.lost is None:
                     self.robot.stop()

@@ -25,6 +25,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
+from arosctl.errors import LinkLost
 from arosctl.ui.dashboard import VIEWS
 
 DEADMAN_S = 0.6
@@ -202,10 +203,21 @@ def run_teleop(robot: Any, board: Any, controller: TeleopController, *, input: A
         if not app_ref[0].is_done:  # a second Esc (or Esc and a lost link) while leaving is no error
             app_ref[0].exit()
 
+    def link_gone(exc: LinkLost) -> None:
+        """The link died under a command (a key, or the deadman): leave, saying why. Raised into
+        the event loop instead, it would stop the screen behind prompt-toolkit's "Press ENTER"."""
+        controller.leave = True
+        controller.message = f"link lost: {robot.lost}" if robot.lost else str(exc)
+        leave()
+
     def handle(name: str) -> None:
         if controller.leave:
             return  # leaving already: the robot has been stopped
-        controller.key(name, time.monotonic())
+        try:
+            controller.key(name, time.monotonic())
+        except LinkLost as exc:
+            link_gone(exc)
+            return
         if name in ZOOM_KEYS and board.map is not None:
             board.map.zoom(ZOOM_KEYS[name])
         if controller.view:
@@ -238,7 +250,11 @@ def run_teleop(robot: Any, board: Any, controller: TeleopController, *, input: A
     async def deadman() -> None:
         while True:
             await asyncio.sleep(0.05)
-            controller.tick(time.monotonic())
+            try:
+                controller.tick(time.monotonic())
+            except LinkLost as exc:
+                link_gone(exc)
+                return
             if robot.lost:
                 controller.message = f"link lost: {robot.lost}"
                 leave()
