@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 import os
+import pty
+import sys
 import threading
+import types
 
 import pytest
 from prompt_toolkit.input import create_pipe_input
@@ -110,3 +113,45 @@ def test_a_link_lost_in_teleop_is_said_once(tmp_path):
         finally:
             code = term.close()
         assert code == 0
+
+
+def test_teleop_holds_the_echo_until_the_prompt_after_it_has_read_a_line(monkeypatch):
+    """Between teleop and the next prompt the terminal is in cooked mode for a few milliseconds (more
+    on a busy machine): a key typed then was echoed by the line discipline, and the prompt drew itself
+    over the echo at a column it did not know, so the screen did not show the line being edited. Echo
+    is now off from teleop's start until the prompt after it has read a line; the keys are read."""
+    import termios
+
+    from arosctl.cli.shell import Shell
+
+    master, slave = pty.openpty()
+    seen = {}
+
+    class Robot:
+        config = None
+        lost = None
+
+        class model:
+            max_vel_mm_s, max_rvel_deg_s = 2200, 300
+
+        def send(self, *_args):
+            pass
+
+    def fake_teleop(robot, board, controller, **_kw):
+        seen["echo in teleop"] = bool(termios.tcgetattr(slave)[3] & termios.ECHO)
+
+    with os.fdopen(slave, "r", closefd=False) as tty:
+        monkeypatch.setattr(sys, "stdin", tty)
+        monkeypatch.setattr("arosctl.ui.teleop.run_teleop", fake_teleop)
+        shell = Shell(types.SimpleNamespace(port="sim://"))
+        shell.interactive, shell.robot = True, Robot()
+        try:
+            assert termios.tcgetattr(slave)[3] & termios.ECHO
+            assert shell.teleop([]) == 0
+            assert not termios.tcgetattr(slave)[3] & termios.ECHO, "echo is back before the prompt reads keys"
+            assert seen["echo in teleop"] is False
+            shell.echo_again()  # what the prompt loop does once it has the line
+            assert termios.tcgetattr(slave)[3] & termios.ECHO
+        finally:
+            os.close(master)
+            os.close(slave)

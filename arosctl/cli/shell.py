@@ -11,6 +11,7 @@ lines like `arosctl run -` and never touches prompt-toolkit.
 from __future__ import annotations
 
 import os
+import sys
 import time
 from collections.abc import Iterable, Iterator
 from pathlib import Path
@@ -46,6 +47,7 @@ class Shell:
                                                    latched=latched, ros=ros)
         self.interactive = False
         self.after_teleop = False  # teleop has just ended and nothing has been typed at the prompt since
+        self._echo_attrs: list[Any] | None = None  # the terminal's modes while its echo is held off
         self.keep_going = False  # piped input: go on after a failing line (the first failure's code at the end)
         self.last_code = 0  # the last command's exit status
         self.walls, self.start = walls, start  # for the map view
@@ -227,6 +229,7 @@ class Shell:
             o["latched"] = True
         limits = Limits.for_robot(self.robot, o.pop("max_vel"), o.pop("max_rvel"))
         controller = TeleopController(self.robot.send, limits, **o)
+        self.hold_echo()
         run_teleop(self.robot, self.board, controller)
         self.after_teleop = True
         if self.robot.lost is not None:  # said once: check_link then closes the session without repeating it
@@ -234,6 +237,38 @@ class Shell:
             return ExitStatus.LINK_LOST
         print(controller.message or "left teleop (stopped)")
         return ExitStatus.OK
+
+    def hold_echo(self) -> None:
+        """No echo from teleop's start until the prompt after it has read a line (`echo_again`).
+
+        Between two prompt-toolkit applications (the prompt, teleop, the prompt again) the terminal
+        is in cooked mode for a moment. A key typed then (text right after Esc) was echoed by the
+        line discipline, and the prompt drew itself over the echo, at a column it no longer knew:
+        the line on the screen was not the line being edited. The keys are still read, by the
+        prompt; only the echo is held."""
+        import termios
+
+        if self._echo_attrs is not None:
+            return
+        try:
+            fd = sys.stdin.fileno()
+            attrs = termios.tcgetattr(fd)
+            quiet = [*attrs[:3], attrs[3] & ~termios.ECHO, *attrs[4:]]
+            termios.tcsetattr(fd, termios.TCSANOW, quiet)
+        except (OSError, ValueError, termios.error):
+            return  # not a terminal: nothing echoes
+        self._echo_attrs = attrs
+
+    def echo_again(self) -> None:
+        import termios
+
+        if self._echo_attrs is None:
+            return
+        attrs, self._echo_attrs = self._echo_attrs, None
+        try:
+            termios.tcsetattr(sys.stdin.fileno(), termios.TCSANOW, attrs)
+        except (OSError, ValueError, termios.error):
+            pass
 
     # ---- the two ways of reading commands ----------------------------------------------------
 
@@ -258,7 +293,6 @@ class Shell:
         from prompt_toolkit.key_binding import KeyBindings
         from prompt_toolkit.styles import Style
 
-        from arosctl.cli.batch import ExitRequested
         from arosctl.ui.render_ansi import render_ansi
 
         keys = KeyBindings()
@@ -287,6 +321,14 @@ class Shell:
             return ANSI(render_ansi(self.board.render(size.columns, size.rows), size.columns))
 
         try:
+            return self._read_lines(session, toolbar, initial)
+        finally:
+            self.echo_again()
+
+    def _read_lines(self, session: Any, toolbar: Any, initial: list[str]) -> int:
+        from arosctl.cli.batch import ExitRequested
+
+        try:
             for line in initial:
                 print(f"{self.prompt_text()}{line}")
                 self.execute_interruptible(line)
@@ -310,6 +352,8 @@ class Shell:
                 continue
             except EOFError:
                 return ExitStatus.OK
+            finally:
+                self.echo_again()  # the prompt has the keys again: the command's own output and typing echo
             try:
                 self.execute_interruptible(line)
             except ExitRequested as req:
