@@ -91,3 +91,34 @@ def test_a_packets_decoder_module_loads_when_that_packet_arrives():
     rc, modules = loaded("decode", "FA FB 0B 90 40 E2 01 00 0F 04 F6 FF 77 B9")  # ENCODER
     assert rc == 0 and "arosctl.protocol.server_packets" in modules
     assert "arosctl.protocol.config_packet" not in modules
+
+
+_GC_PROBE = """
+import gc, json, sys
+import arosctl.cli.main as m
+seen = {}
+real = m.main
+def main(argv):
+    seen.update(enabled=gc.isenabled(), frozen=gc.get_freeze_count())
+    return real(argv)
+m.main = main
+sys.argv = ["arosctl", *sys.argv[1:]]
+from arosctl.cli.entry import run
+try:
+    run()
+except SystemExit as exc:
+    seen.update(rc=exc.code, frozen_at_exit=gc.get_freeze_count())
+print("GC " + json.dumps(seen), file=sys.stderr)
+"""
+
+
+def test_start_up_is_frozen_for_the_collector_and_the_command_runs_with_it_on(tcp_sim):
+    """Start-up's objects live until the exit: frozen, never scanned; a long-running command
+    (`sim`, `shell`) still has its garbage collected; and at the exit nothing is scanned."""
+    r = subprocess.run([sys.executable, "-c", _GC_PROBE, "sync", "--port", tcp_sim], capture_output=True, text=True,
+                       timeout=60)
+    seen = json.loads(next(line for line in r.stderr.splitlines() if line.startswith("GC "))[3:])
+    assert seen["rc"] == 0
+    assert seen["enabled"] is True
+    assert seen["frozen"] > 10_000  # Typer and the app, imported with collection off
+    assert seen["frozen_at_exit"] > seen["frozen"]  # what the command loaded and made, too

@@ -72,6 +72,25 @@ def test_no_sips_until_open_then_one_per_cycle():
     assert len(sips(fw)) in (10, 11)  # 10 Hz over [1.0, 2.0]
 
 
+@pytest.mark.parametrize("opened_at", [0.0, 0.004, 1.2345])
+def test_the_deadline_is_when_the_next_sip_goes_out_not_before(opened_at):
+    """A server sleeps until `next_deadline()`: a deadline with nothing due there would make it
+    wake, find nothing, and spin (it did so for a whole step after every OPEN)."""
+    fw = firmware()
+    for cmd in ("SYNC0", "SYNC1", "SYNC2"):
+        fw.receive_data(encode(cmd), opened_at)
+    fw.receive_data(encode("OPEN"), opened_at)
+    fw.data_to_send()
+    for _ in range(3):
+        deadline = fw.next_deadline()
+        assert deadline is not None and deadline > opened_at
+        fw.advance(deadline - 1e-6)
+        assert sips(fw) == []
+        fw.advance(deadline)
+        assert len(sips(fw)) == 1
+        opened_at = deadline
+
+
 def test_watchdog_stops_a_robot_whose_client_went_silent():
     fw = opened()
     fw.receive_data(encode("ENABLE", 1) + encode("VEL", 200), 0.0)

@@ -135,7 +135,10 @@ class SimFirmware:
         return data
 
     def next_deadline(self) -> float | None:
-        return self._next_sip if self.is_open else None
+        """When `advance` next has something to send: the simulation step that carries the next
+        SIP (time moves in whole steps, so never before the step after the current one; a driver
+        that woke earlier would only find nothing to do, and spin until then)."""
+        return max(self._next_sip, self._t + STEP_S) if self.is_open else None
 
     def advance(self, now: float) -> None:
         """Run physics, sonar and the SIP timer up to `now`."""
