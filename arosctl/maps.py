@@ -19,11 +19,25 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import NamedTuple
 
 from arosctl.errors import BadArgument, BadFile
 
 Pose = tuple[float, float, float]  # x mm, y mm, heading degrees
 BOX_OBSTACLE = "Sim.BoxObstacle"  # a cairn the simulator makes a solid box
+
+
+class Placed(NamedTuple):
+    """Where a robot (or anything with a frame of its own) stands: x mm, y mm, heading in radians."""
+
+    x: float
+    y: float
+    th: float
+
+    def to_world(self, fx: float, fy: float) -> tuple[float, float]:
+        """A point given in this frame (fx mm ahead, fy mm to the left) in the outer frame."""
+        c, s = math.cos(self.th), math.sin(self.th)
+        return (self.x + c * fx - s * fy, self.y + s * fx + c * fy)
 
 
 @dataclass
@@ -68,10 +82,11 @@ class Frame:
         self._ty = sy - (self._s * x + self._c * y)
         self._set = True
 
-    def pose(self, x: float, y: float, th_deg: float) -> tuple[float, float, float]:
+    def pose(self, x: float, y: float, th_deg: float) -> Placed:
+        """An odometry pose (mm, mm, degrees) in the world: x, y mm and the heading in radians."""
         self.anchor(x, y, th_deg)
-        return (self._c * x - self._s * y + self._tx, self._s * x + self._c * y + self._ty,
-                math.radians(th_deg + self._dth))
+        return Placed(self._c * x - self._s * y + self._tx, self._s * x + self._c * y + self._ty,
+                      math.radians(th_deg + self._dth))
 
 
 def load_map(path: str | Path) -> MapFile:
@@ -162,8 +177,8 @@ def _box(parts: list[str]) -> list[tuple[float, float]] | None:
         x1, y1, x2, y2 = (float(v) for v in parts[-4:])
     except ValueError:
         return None
-    c, s = math.cos(math.radians(th)), math.sin(math.radians(th))
-    return [(x + px * c - py * s, y + px * s + py * c) for px, py in ((x1, y1), (x2, y1), (x2, y2), (x1, y2))]
+    cairn = Placed(x, y, math.radians(th))
+    return [cairn.to_world(px, py) for px, py in ((x1, y1), (x2, y1), (x2, y2), (x1, y2))]
 
 
 def parse_pose(text: str | None) -> Pose | None:

@@ -67,17 +67,15 @@ def read_track(events: Iterable[CaptureEvent], *, model: str | None = None, star
         frame.anchor(pose.x_mm, pose.y_mm, pose.th_deg)  # the start pose is where the capture starts
         if (t_from is not None and t < t_from) or (t_to is not None and t > t_to):
             continue
-        x, y, th = frame.pose(pose.x_mm, pose.y_mm, pose.th_deg)
+        placed = frame.pose(pose.x_mm, pose.y_mm, pose.th_deg)
+        x, y, th = placed
         track.t.append(t)
         track.x.append(x)
         track.y.append(y)
         track.th.append(th)
         track.sips += 1
-        c, s = math.cos(th), math.sin(th)
         for index, rng in decoded.sonar:
             echo = current.sonar_echo(index, rng)
-            if echo is None:
-                continue
-            rx, ry = echo
-            track.sonar.append((t, x + c * rx - s * ry, y + s * rx + c * ry))
+            if echo is not None:
+                track.sonar.append((t, *placed.to_world(*echo)))
     return track

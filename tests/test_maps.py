@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import math
+
 import pytest
 
 from arosctl.errors import BadArgument, BadFile
-from arosctl.maps import parse_map, parse_pose
+from arosctl.maps import Frame, Placed, parse_map, parse_pose
 
 MAP = """2D-Map
 LineMinPos: 0 0
@@ -48,3 +50,11 @@ def test_start_poses_from_the_command_line():
         parse_pose("1,2,3,4")
     with pytest.raises(BadArgument):
         parse_pose("north")
+
+
+def test_a_point_in_a_robots_frame_is_placed_in_the_world():
+    facing_north = Placed(1000.0, 500.0, math.pi / 2)
+    ahead, left = facing_north.to_world(100.0, 0.0), facing_north.to_world(0.0, 100.0)
+    assert ahead == pytest.approx((1000.0, 600.0)) and left == pytest.approx((900.0, 500.0))
+    placed = Frame((0.0, 0.0, 90.0)).pose(0.0, 0.0, 0.0)  # the frame gives a placed pose, heading in radians
+    assert isinstance(placed, Placed) and placed.to_world(100.0, 0.0) == pytest.approx((0.0, 100.0))

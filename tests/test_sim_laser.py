@@ -16,6 +16,7 @@ import time
 import pytest
 
 from arosctl.protocol.command_view import CommandNamer
+from arosctl.protocol.config_packet import decode_config
 from arosctl.protocol.laser_scan import LaserScan, ScanAssembler
 from arosctl.protocol.models import get_model
 from arosctl.protocol.packet import Packet, PacketParser, frame
@@ -256,6 +257,7 @@ def test_status_laser_shows_the_nearest_return_per_sector():
     assert text.returncode == 0 and "LASER 181 readings: " in text.stdout and "0..22° 4979@0°" in text.stdout
 
 
+@pytest.mark.filterwarnings("error::pytest.PytestUnhandledThreadExceptionWarning")  # the peer must not crash
 def test_status_laser_on_a_robot_that_is_not_a_simulator_is_refused():
     from peers import ScriptedRobot
 
@@ -265,7 +267,9 @@ def test_status_laser_on_a_robot_that_is_not_a_simulator_is_refused():
     with robot:
         r = run_cli("status", "--port", robot.port, "--laser")
     assert r.returncode == 2 and "--laser needs a simulator" in r.stderr
-    assert any(p.type == 0x20 for p in robot.sent), "the robot sent its CONFIG (serial X1)"
+    configs = [decode_config(p.wire[4:-2]) for p in robot.sent if p.type == 0x20]
+    assert configs and all(c.serial == "X1" for c in configs), "the robot's CONFIG said serial X1, not SIM"
+    assert not any(p.type in (35, 230) for p in robot.received), "no laser command was sent to a non-simulator"
 
 
 def test_dashboard_laser_view_and_log_name_the_laser_commands():

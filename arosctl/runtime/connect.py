@@ -51,41 +51,34 @@ def open_port(settings: ConnectSettings, say: Callable[[str], None], *, passive:
 
 def find_baud(link: Link, per_rate: float = 0.3) -> int | None:
     """Try each baud rate of PROTOCOL.md §1.1 until SYNC0 is echoed (or a SIP shows an open robot)."""
-    for rate in BAUD_RATES:
-        link.set_baud(rate)
-        link.discard_input()
-        parser = PacketParser()
-        link.write(encode("SYNC0"))
-        import time
-
-        end = time.monotonic() + per_rate
-        while time.monotonic() < end:
-            try:
-                data = link.read(256, end - time.monotonic())
-            except LinkClosed:
-                return None
-            for item in parser.feed(data):
-                if isinstance(item, Packet) and (item.type == SYNC0_ECHO or item.type in STILL_OPEN_TYPES):
-                    return rate
-    return None
+    return _scan_baud(link, per_rate, encode("SYNC0"),
+                      lambda packet: packet.type == SYNC0_ECHO or packet.type in STILL_OPEN_TYPES)
 
 
 def hear_baud(link: Link, per_rate: float = 0.6) -> int | None:
     """Listen at each baud rate until a whole packet (good checksum) arrives; sends nothing.
     A robot that is open sends a SIP every 100 ms, so a rate's window hears several."""
+    return _scan_baud(link, per_rate, None, lambda _packet: True)
+
+
+def _scan_baud(link: Link, per_rate: float, send: bytes | None, wanted: Callable[[Packet], bool]) -> int | None:
+    """The first rate at which, within `per_rate` seconds of sending `send` (if any), a `wanted`
+    packet arrives; None if none did, or the link failed."""
     import time
 
     for rate in BAUD_RATES:
         link.set_baud(rate)
         link.discard_input()
         parser = PacketParser()
+        if send is not None:
+            link.write(send)
         end = time.monotonic() + per_rate
         while time.monotonic() < end:
             try:
                 data = link.read(256, end - time.monotonic())
             except LinkClosed:
                 return None
-            if any(isinstance(item, Packet) for item in parser.feed(data)):
+            if any(isinstance(item, Packet) and wanted(item) for item in parser.feed(data)):
                 return rate
     return None
 

@@ -228,28 +228,29 @@ def _ray_cell(x: float, y: float) -> Cell:
     return (math.floor(x / RAY_CELL_MM), math.floor(y / RAY_CELL_MM))
 
 
+def _grid_steps(g: float, d: float) -> tuple[int, float, float]:
+    """One axis of a walk through the ray grid from grid coordinate `g`, the direction's component
+    along that axis being `d`: (the cell step, the distance to the first cell border, the distance
+    from one border to the next); (0, inf, inf) when the walk runs parallel to the axis's borders."""
+    i = math.floor(g)
+    if d > 1e-12:
+        return 1, (i + 1 - g) * RAY_CELL_MM / d, RAY_CELL_MM / d
+    if d < -1e-12:
+        return -1, (g - i) * RAY_CELL_MM / -d, RAY_CELL_MM / -d
+    return 0, math.inf, math.inf
+
+
 def _ray_static(grid: dict[Cell, RayCell], x: float, y: float, c: float, s: float, max_range: float) -> float:
     """Distance along the unit direction (c, s) to the nearest filed primitive; > max_range if none.
 
     The grid walk visits cells in the order the ray crosses them; a hit found in a cell is final
     once it is no farther than that cell's far side (nothing in a later cell can be nearer)."""
-    inf = math.inf
     gx, gy = x / RAY_CELL_MM, y / RAY_CELL_MM
     ix, iy = math.floor(gx), math.floor(gy)
-    if c > 1e-12:
-        step_x, t_x, d_x = 1, (ix + 1 - gx) * RAY_CELL_MM / c, RAY_CELL_MM / c
-    elif c < -1e-12:
-        step_x, t_x, d_x = -1, (gx - ix) * RAY_CELL_MM / -c, RAY_CELL_MM / -c
-    else:
-        step_x, t_x, d_x = 0, inf, inf
-    if s > 1e-12:
-        step_y, t_y, d_y = 1, (iy + 1 - gy) * RAY_CELL_MM / s, RAY_CELL_MM / s
-    elif s < -1e-12:
-        step_y, t_y, d_y = -1, (gy - iy) * RAY_CELL_MM / -s, RAY_CELL_MM / -s
-    else:
-        step_y, t_y, d_y = 0, inf, inf
+    step_x, t_x, d_x = _grid_steps(gx, c)
+    step_y, t_y, d_y = _grid_steps(gy, s)
     r, r2 = POINT_RADIUS_MM, POINT_RADIUS_MM * POINT_RADIUS_MM
-    best = inf
+    best = math.inf
     get = grid.get
     while True:
         t_exit = t_x if t_x < t_y else t_y
@@ -300,12 +301,8 @@ def _cells_crossed(s: Segment) -> set[Cell]:
         gx, gy = x0 / RAY_CELL_MM, y0 / RAY_CELL_MM
         ix, iy = math.floor(gx), math.floor(gy)
         end = _ray_cell(x0 + dx, y0 + dy)
-        step_x = 1 if c > 0 else -1
-        step_y = 1 if sn > 0 else -1
-        t_x = ((ix + 1 - gx) if c > 0 else (gx - ix)) * RAY_CELL_MM / abs(c) if abs(c) > 1e-12 else math.inf
-        t_y = ((iy + 1 - gy) if sn > 0 else (gy - iy)) * RAY_CELL_MM / abs(sn) if abs(sn) > 1e-12 else math.inf
-        d_x = RAY_CELL_MM / abs(c) if abs(c) > 1e-12 else math.inf
-        d_y = RAY_CELL_MM / abs(sn) if abs(sn) > 1e-12 else math.inf
+        step_x, t_x, d_x = _grid_steps(gx, c)
+        step_y, t_y, d_y = _grid_steps(gy, sn)
         cells.add((ix, iy))
         while (ix, iy) != end and min(t_x, t_y) <= length:
             if t_x < t_y:

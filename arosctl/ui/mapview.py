@@ -25,7 +25,7 @@ from typing import Any
 
 from rich.text import Text
 
-from arosctl.maps import Frame, MapFile, Pose
+from arosctl.maps import Frame, MapFile, Placed, Pose
 from arosctl.protocol import session as s
 from arosctl.protocol.laser_scan import LASER_MAX_MM
 from arosctl.protocol.sip import Sip
@@ -57,7 +57,7 @@ class MapView:
         self.frame = Frame((start or (walls.start if walls else None) or (0.0, 0.0, 0.0)) if walls else start)
         self.clock = clock
         self.span_m = span_m
-        self.pose: tuple[float, float, float] | None = None  # world x mm, y mm, heading rad
+        self.pose: Placed | None = None  # world x mm, y mm, heading rad
         self.path: list[tuple[float, float]] = []
         self.sonar: deque[tuple[float, float, float]] = deque(maxlen=SONAR_MAX_POINTS)  # x, y, time
         self.scan: list[tuple[float, float]] = []
@@ -107,8 +107,8 @@ class MapView:
         th = odo.th_deg if odo is not None else sip.th_deg
         now = self.clock()
         with self._lock:
-            wx, wy, wth = self.frame.pose(x, y, th)
-            self.pose = (wx, wy, wth)
+            self.pose = placed = self.frame.pose(x, y, th)
+            wx, wy, _wth = placed
             if not self.path or math.hypot(wx - self.path[-1][0], wy - self.path[-1][1]) >= PATH_STEP_MM:
                 self.path.append((wx, wy))
                 if len(self.path) > PATH_MAX_POINTS:
@@ -116,23 +116,19 @@ class MapView:
             model = self.robot.model if self.robot is not None else None
             if model is None:
                 return
-            c, sn = math.cos(wth), math.sin(wth)
             for index, rng in sip.sonar:
                 echo = model.sonar_echo(index, rng)
-                if echo is None:
-                    continue
-                rx, ry = echo
-                self.sonar.append((wx + c * rx - sn * ry, wy + sn * rx + c * ry, now))
+                if echo is not None:
+                    self.sonar.append((*placed.to_world(*echo), now))
 
     def take_scan(self, ranges_mm: list[int], start_deg: float, step_deg: float) -> None:
         """A laser scan: reading k at `start_deg + k·step_deg` from the laser's mount, in mm (0 = none)."""
         with self._lock:
             if self.pose is None:
                 return
-            wx, wy, wth = self.pose
+            wth = self.pose.th
             mx, my, mth = self.laser_mount
-            c, sn = math.cos(wth), math.sin(wth)
-            lx, ly = wx + c * mx - sn * my, wy + sn * mx + c * my
+            lx, ly = self.pose.to_world(mx, my)
             points = []
             for k, r in enumerate(ranges_mm):
                 if r <= 0:
@@ -228,10 +224,10 @@ class MapView:
         model = self.robot.model if self.robot is not None else None
         half_l = (model.length_mm if model else 450.0) / 2
         half_w = (model.width_mm if model else 380.0) / 2
-        c, sn = math.cos(th), math.sin(th)
+        robot = Placed(cx, cy, th)
 
         def at(fx: float, fy: float) -> tuple[float, float]:
-            return to_dot(cx + c * fx - sn * fy, cy + sn * fx + c * fy)
+            return to_dot(*robot.to_world(fx, fy))
 
         corners = [at(half_l, half_w), at(-half_l, half_w), at(-half_l, -half_w), at(half_l, -half_w)]
         for (a, b), (p, q) in zip(corners, corners[1:] + corners[:1], strict=True):
