@@ -30,6 +30,7 @@ send VEL 99999
 drive --vel abc
 wait soon
 drive --distance 100 --turn 90
+decode FA FB 03 00 zz
 """
 
 
@@ -46,20 +47,21 @@ def test_a_bad_script_fails_whole_before_anything_is_sent_and_each_error_names_i
         "arosctl: error: script.txt:6: Invalid value for '--vel': 'abc' is not a valid float.",
         "arosctl: error: script.txt:7: usage: wait SECONDS (a number, 0 or more)",
         "arosctl: error: script.txt:8: choose one motion: --distance, --turn",
+        "arosctl: error: script.txt:9: bad hex input: not a hex digit: 'z'",
     ]
     assert r.stdout == "" and "Traceback" not in r.stderr
 
 
 def test_check_only_checks(tmp_path):
     (tmp_path / "good.txt").write_text("sync --json\ndrive --enable --distance 100\nwait 0.5\nsay C5:100\n"
-                                       "send --dry-run VEL 10\nexit 0\n")
+                                       "send --dry-run VEL 10\ndecode FAFB03000000\ndecode -\nexit 0\n")
     (tmp_path / "bad.txt").write_text(BAD_SCRIPT)
     with ScriptedRobot() as peer:
         good = run("run", "--check", "--port", peer.port, "good.txt", cwd=tmp_path)
         bad = run("run", "--check", "--port", peer.port, "bad.txt", cwd=tmp_path)
         assert peer.received == []
     assert good.returncode == 0 and good.stdout == "" and good.stderr == "", good.stderr
-    assert bad.returncode == 2 and len(errors(bad)) == 6
+    assert bad.returncode == 2 and len(errors(bad)) == 7
 
 
 def test_the_checked_script_then_runs(tmp_path):

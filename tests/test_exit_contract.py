@@ -69,6 +69,14 @@ ROWS = {
     # values checked up front
     "sim --listen ports past 65535": row("sim", "--listen", "127.0.0.1:65535", "--robots", "3", code=2,
                                          words=("65535",)),
+    "drive --vel nan": row("drive", "--port", "sim://", "--enable", "--vel", "nan", "--for", "1", code=2,
+                           words=("--vel: nan is not a finite number",)),
+    "drive --vel inf": row("drive", "--port", "sim://", "--enable", "--vel", "inf", "--for", "1", code=2,
+                           words=("--vel: inf is not a finite number",)),
+    "sim --start X,Y": row("sim", "--start", "1,2", code=2, words=("bad start pose '1,2'", "X,Y,TH")),
+    "decode of bad hex": row("decode", "FA FB zz", code=2, words=("not a hex digit",)),
+    "drive --vel above CONFIG: limited, said": row("drive", "--port", "sim://", "--enable", "--vel", "3000", "--for",
+                                                   "0.1", code=0, words=("limited to 2200 mm/s",)),
     "sniff --type NOSUCH": row("sniff", "--input", str(CAPTURE), "--type", "NOSUCH", code=2,
                                words=("NOSUCH", "SIP", "CONFIG")),
     # a reader that leaves early: quietly, 141 as coreutils

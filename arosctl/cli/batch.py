@@ -16,10 +16,10 @@ from collections.abc import Callable, Iterable
 from arosctl.cli.exitcodes import ExitStatus
 from arosctl.cli.output import info
 
-# Commands whose only way to the outside is `robot_session`: the check runs them up to it, so the
-# values they check before connecting are checked too. The others (they read files, listen, print
-# without a robot) are only parsed.
-CHECKED_BY_RUNNING = {"sync", "status", "config", "drive", "send", "sonar-poll", "say"}
+# Commands whose only way to the outside is `robot_session` (or, for decode, stdout, which the check
+# discards): the check runs them up to it, so the values they check before connecting are checked
+# too. The others (they read files, listen, print without a robot) are only parsed.
+CHECKED_BY_RUNNING = {"sync", "status", "config", "drive", "send", "sonar-poll", "say", "decode"}
 BATCH_WORDS = ("wait", "exit", "quit")
 
 

@@ -27,6 +27,11 @@ def checking_only() -> Iterator[None]:
         _CHECKING.reset(token)
 
 
+def checking() -> bool:
+    """Whether this command runs only to be checked (see `checking_only`)."""
+    return _CHECKING.get()
+
+
 _CLOSED: list[str] = []  # what each closed session's safe close did, for the interrupt message
 
 
