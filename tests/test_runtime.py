@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import itertools
+import threading
+import time
 
 import pytest
 
@@ -125,3 +127,75 @@ def test_capture_reads_back_to_exactly_the_packets_on_the_wire(tmp_path, peer):
     assert tx == [s.wire for s in peer.received]
     assert rx == [s.wire for s in peer.sent][: len(rx)]
     assert len(rx) >= len(peer.sent) - 2  # at most the packets in flight at CLOSE are unread
+
+
+# ---- closing does not wait out the I/O thread's read -------------------------------------------
+
+
+class LongReads:
+    """A link whose every read waits up to 10 s for data: only `cancel_read` ends one sooner."""
+
+    def __init__(self, inner) -> None:
+        self.inner = inner
+
+    def __getattr__(self, name: str):
+        return getattr(self.inner, name)
+
+    def read(self, max_bytes: int, timeout: float) -> bytes:
+        return self.inner.read(max_bytes, 10.0)
+
+
+def test_close_does_not_wait_out_a_read_on_a_robot_quiet_after_close():
+    """A serial robot stays on the line and falls silent at CLOSE: the I/O thread's read is cut
+    short, not waited out (which each one-shot command paid on the way out)."""
+    with ScriptedRobot(transport="pty") as peer:
+        robot = Robot(LongReads(open_link(parse_port(peer.port))), SessionOptions())
+        robot.connect(timeout=3.0)
+        t0 = time.monotonic()
+        robot.close()
+        took = time.monotonic() - t0
+        assert peer.wait_until(lambda p: CLOSE in p.names(), timeout=3.0)
+    assert took < 1.0
+
+
+def _read_in_a_thread(read) -> tuple[threading.Thread, list]:
+    got: list = []
+    thread = threading.Thread(target=lambda: got.append(read()), name="arosctl-test-reader")
+    thread.start()
+    return thread, got
+
+
+def _cancelled_at_once(thread: threading.Thread, got: list, cancel) -> bool:
+    time.sleep(0.05)  # the reader is (most likely) waiting by now; a cancel before it waits counts too
+    t0 = time.monotonic()
+    cancel()
+    thread.join(timeout=5.0)
+    return not thread.is_alive() and got == [b""] and time.monotonic() - t0 < 1.0
+
+
+def test_a_tcp_read_returns_at_once_when_cancelled():
+    from arosctl.links.listen import listening_socket
+
+    with listening_socket("127.0.0.1", 0) as server:
+        link = open_link(parse_port(f"127.0.0.1:{server.getsockname()[1]}"))
+        conn, _ = server.accept()
+        with conn:
+            thread, got = _read_in_a_thread(lambda: link.read(64, 10.0))
+            assert _cancelled_at_once(thread, got, link.cancel_read)
+            conn.sendall(b"\xfa\xfb")
+            assert link.read(64, 5.0) == b"\xfa\xfb"  # a cancel ends one wait, not the link
+        link.close()
+
+
+def test_a_sim_url_read_returns_at_once_when_cancelled():
+    import serial
+
+    from arosctl.links import sim_url
+
+    sim_url.register()
+    port = serial.serial_for_url("sim://", timeout=10.0)  # not opened: the robot sends nothing
+    try:
+        thread, got = _read_in_a_thread(lambda: port.read(1))
+        assert _cancelled_at_once(thread, got, port.cancel_read)
+    finally:
+        port.close()

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import subprocess
+import threading
 import time
 
 import pytest
@@ -117,7 +118,8 @@ def test_identity_per_model_over_tcp(model):
 
 
 def test_a_client_that_leaves_without_close_leaves_the_simulator_serving():
-    server = SimServer(SimClock())
+    gone = threading.Event()
+    server = SimServer(SimClock(), log=lambda line: gone.set() if "client disconnected" in line else None)
     ep = server.add_tcp(make_robot(SimSpec(), now=0.0), "127.0.0.1", 0)
     with server:
         link = open_link(parse_port(f"tcp://{ep.label}"))
@@ -127,6 +129,7 @@ def test_a_client_that_leaves_without_close_leaves_the_simulator_serving():
         robot.send("VEL", 300)
         robot._halt_thread()
         link._sock.close()  # vanish: no CLOSE, no stop
+        assert gone.wait(timeout=3.0)  # the next client comes once the simulator has seen this one go
         with connect(f"tcp://{ep.label}") as again:
             sip = again.wait_for_sip(timeout=2.0)
             assert not sip.motors_enabled and sip.vel_mm_s == 0

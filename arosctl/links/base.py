@@ -14,7 +14,11 @@ class Link(Protocol):
     A link describes itself, so nothing above this package asks what kind it is: what it is
     (`description`), whether its baud rate must match the robot's (`baud_matters`: a real serial
     line, where `--baud auto` scans), and what to suggest when no robot answers on it. A link
-    that needs pacing between packets (a serial line) does it inside `write`."""
+    that needs pacing between packets (a serial line) does it inside `write`.
+
+    A link may also offer `cancel_read()` (pyserial's name): a `read` waiting in another thread
+    returns at once. The session's I/O thread is stopped so on close, rather than by waiting
+    out its read's timeout on a robot that has gone quiet after CLOSE."""
 
     description: str  # what was opened, for messages and `--json` output
     baud_matters: bool
@@ -50,3 +54,36 @@ def check_busy(first: bytes) -> None:
     if first.startswith(BUSY_PREFIX):
         holder = first[len(BUSY_PREFIX):].split(b"\r", 1)[0].strip().decode("ascii", "replace")
         raise LinkBusy(f"robot busy: another client holds {holder}")
+
+
+class ReadCanceller:
+    """What a link that waits in `select` adds to the descriptors it waits on, so that
+    `cancel()` from another thread ends the wait (a socket pair: it works with select anywhere)."""
+
+    def __init__(self) -> None:
+        import socket
+
+        self._r, self._w = socket.socketpair()
+        self._r.setblocking(False)
+        self._w.setblocking(False)
+
+    def fileno(self) -> int:
+        return self._r.fileno()
+
+    def cancel(self) -> None:
+        try:
+            self._w.send(b"x")
+        except OSError:  # already woken (the pair is full) or closed: nothing to wake
+            pass
+
+    def clear(self) -> None:
+        """Called when the wait ended on this: the next wait waits again."""
+        try:
+            while self._r.recv(64):
+                pass
+        except OSError:
+            pass
+
+    def close(self) -> None:
+        self._r.close()
+        self._w.close()

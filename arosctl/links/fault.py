@@ -96,6 +96,11 @@ class FaultyLink:
             time.sleep(self.faults.delay_s)
         return self._mangle(data, self._rng_in) if data else data
 
+    def cancel_read(self) -> None:
+        cancel = getattr(self.inner, "cancel_read", None)
+        if cancel is not None:
+            cancel()
+
     def write(self, data: bytes) -> None:
         if self._cut:
             return  # into the void, as on a cut cable

@@ -37,6 +37,7 @@ class Serial(SerialBase):  # type: ignore[misc]
         self._t0 = time.monotonic()
         self._buf = bytearray()
         self._cond = threading.Condition()
+        self._cancelled = False
         self.is_open = True
 
     def _is_open_flag(self) -> bool:
@@ -80,6 +81,8 @@ class Serial(SerialBase):  # type: ignore[misc]
                 self._pump()
                 if len(self._buf) >= size or (self._buf and end is not None and time.monotonic() >= end):
                     break
+                if self._cancelled:
+                    break
                 wait = 0.05
                 deadline = self._firmware.next_deadline()
                 if deadline is not None:
@@ -90,9 +93,16 @@ class Serial(SerialBase):  # type: ignore[misc]
                         break
                     wait = min(wait, left)
                 self._cond.wait(wait)
+            self._cancelled = False
             data = bytes(self._buf[:size])
             del self._buf[:size]
             return data
+
+    def cancel_read(self) -> None:
+        """A `read` waiting in another thread returns now with what it has (pyserial's API)."""
+        with self._cond:
+            self._cancelled = True
+            self._cond.notify_all()
 
     def write(self, data: bytes) -> int:
         if not self.is_open:

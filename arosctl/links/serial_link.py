@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from arosctl.links.base import SERIAL_HINT, SERVER_HINT, LinkClosed
+from arosctl.links.base import SERIAL_HINT, SERVER_HINT, LinkClosed, ReadCanceller
 
 COMMAND_GAP = 0.004  # the AROS manual: at most one command every 3–5 ms on a serial line
 
@@ -25,6 +25,7 @@ class SerialLink:
         except Exception:
             self._fd = None
         port.timeout = 0 if self._fd is not None else self.POLL
+        self._canceller = ReadCanceller() if self._fd is not None else None
 
     @classmethod
     def open_device(cls, device: str, baud: int) -> SerialLink:
@@ -45,17 +46,30 @@ class SerialLink:
         kind = "sim" if url.startswith("sim://") else "url"
         return cls(port, kind=kind, description=url if kind == "sim" else f"{url} @ {baud} baud")
 
+    def cancel_read(self) -> None:
+        """A `read` waiting in another thread returns now (b"" if nothing came); a URL handler
+        without a descriptor is asked to, if it can (pyserial's `cancel_read`, as `sim://` has)."""
+        if self._canceller is not None:
+            self._canceller.cancel()
+            return
+        cancel = getattr(self._port, "cancel_read", None)
+        if cancel is not None:
+            cancel()
+
     def read(self, max_bytes: int, timeout: float) -> bytes:
         import serial
 
         if self._closed:
             raise LinkClosed("link closed")
         try:
-            if self._fd is not None:
+            if self._fd is not None and self._canceller is not None:
                 import select
 
-                ready, _, _ = select.select([self._fd], [], [], max(0.0, timeout))
-                if not ready:
+                cancelled = self._canceller.fileno()
+                ready, _, _ = select.select([self._fd, cancelled], [], [], max(0.0, timeout))
+                if cancelled in ready:
+                    self._canceller.clear()
+                if self._fd not in ready:
                     return b""
                 data: bytes = self._port.read(min(max_bytes, max(1, self._port.in_waiting)))
                 if not data:  # readable but empty: the device went away
@@ -102,3 +116,5 @@ class SerialLink:
         except Exception:
             pass
         self._port.close()
+        if self._canceller is not None:
+            self._canceller.close()

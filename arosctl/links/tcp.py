@@ -5,7 +5,7 @@ from __future__ import annotations
 import select
 import socket
 
-from arosctl.links.base import BUSY_PREFIX, SERVER_HINT, LinkClosed, check_busy
+from arosctl.links.base import BUSY_PREFIX, SERVER_HINT, LinkClosed, ReadCanceller, check_busy
 
 
 class TcpLink:
@@ -28,15 +28,23 @@ class TcpLink:
         self._sock.setblocking(False)
         self._closed = False
         self._fresh = True  # nothing read yet: the first bytes may be a simulator's refusal
+        self._canceller = ReadCanceller()
 
     def fileno(self) -> int:
         return self._sock.fileno()
 
+    def cancel_read(self) -> None:
+        """A `read` waiting in another thread returns now (b"" if nothing came)."""
+        self._canceller.cancel()
+
     def read(self, max_bytes: int, timeout: float) -> bytes:
         if self._closed:
             raise LinkClosed("link closed")
-        ready, _, _ = select.select([self._sock], [], [], max(0.0, timeout))
-        if not ready:
+        sock, cancelled = self._sock.fileno(), self._canceller.fileno()
+        ready, _, _ = select.select([sock, cancelled], [], [], max(0.0, timeout))
+        if cancelled in ready:
+            self._canceller.clear()
+        if sock not in ready:
             return b""
         try:
             data = self._sock.recv(max_bytes)
@@ -109,3 +117,4 @@ class TcpLink:
         except OSError:
             pass
         self._sock.close()
+        self._canceller.close()

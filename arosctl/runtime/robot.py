@@ -157,6 +157,9 @@ class Robot:
     def _halt_thread(self) -> None:
         self._stop.set()
         if self._thread is not None and self._thread is not threading.current_thread():
+            cancel = getattr(self.link, "cancel_read", None)  # a robot quiet after CLOSE: no read to wait out
+            if cancel is not None:
+                cancel()
             self._thread.join(timeout=2.0)
 
     # ---- commands --------------------------------------------------------------------------
