@@ -403,3 +403,16 @@ def test_a_profile_sets_teleop_limits(tmp_path, monkeypatch):
 
     lim = Limits.for_robot(FakeRobot, conn.limits["max_vel"], conn.limits["max_rvel"])
     assert (lim.max_vel, lim.max_rvel) == (250, 20)
+
+
+@pytest.mark.parametrize("port", ["sim://p3at-sh", "sim://?start=0,0,90"])
+def test_the_prompt_names_a_simulator_as_sim(tmp_path, port):
+    os.environ["AROSCTL_TEST_HISTORY"] = str(tmp_path / "history")
+    model = "p3at-sh" if "p3at" in port else "p3dx-sh"
+    term = Terminal("shell", "--port", port)
+    try:
+        assert term.wait_for(f"aros[{model}@sim]>", timeout=30), term.text()
+        term.type("exit\r")
+    finally:
+        code = term.close()
+    assert code == 0

@@ -99,7 +99,8 @@ class Shell:
         if r is None:
             return "aros[disconnected]> "
         scheme, _, rest = r.link.description.rpartition("://")
-        where = rest.split(" @")[0] or scheme
+        # A simulator's URL says the model and options, which the prompt shows already or not at all.
+        where = "sim" if scheme == "sim" else rest.split(" @")[0] or scheme
         state = "LOST " if r.lost else ""
         return f"aros[{state}{r.model.subclass}@{where}]> "
 
