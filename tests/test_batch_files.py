@@ -31,6 +31,7 @@ drive --vel abc
 wait soon
 drive --distance 100 --turn 90
 decode FA FB 03 00 zz
+sim --robots 2
 """
 
 
@@ -48,6 +49,7 @@ def test_a_bad_script_fails_whole_before_anything_is_sent_and_each_error_names_i
         "arosctl: error: script.txt:7: usage: wait SECONDS (a number, 0 or more)",
         "arosctl: error: script.txt:8: choose one motion: --distance, --turn",
         "arosctl: error: script.txt:9: bad hex input: not a hex digit: 'z'",
+        "arosctl: error: script.txt:10: 'sim' cannot run inside a batch or the shell",
     ]
     assert r.stdout == "" and "Traceback" not in r.stderr
 
@@ -61,7 +63,7 @@ def test_check_only_checks(tmp_path):
         bad = run("run", "--check", "--port", peer.port, "bad.txt", cwd=tmp_path)
         assert peer.received == []
     assert good.returncode == 0 and good.stdout == "" and good.stderr == "", good.stderr
-    assert bad.returncode == 2 and len(errors(bad)) == 7
+    assert bad.returncode == 2 and len(errors(bad)) == 8
 
 
 def test_the_checked_script_then_runs(tmp_path):

@@ -59,6 +59,19 @@ def unknown_command(head: str, extra: Iterable[str] = ()) -> int | None:
     return ExitStatus.USAGE
 
 
+def refuse_in_batch(head: str) -> int | None:
+    """USAGE (said) when `head` is no command, or one that cannot be a line of a batch; else None."""
+    from arosctl.cli.main import runs_in_batch
+
+    bad = unknown_command(head) if not head.startswith("-") else None
+    if bad is not None:
+        return bad
+    if not runs_in_batch(head):
+        _error(f"'{head}' cannot run inside a batch or the shell")
+        return ExitStatus.USAGE
+    return None
+
+
 def check_exit(words: list[str]) -> None:
     """`exit [CODE]` / `quit` end the batch (or the shell)."""
     if words and words[0].lower() in ("exit", "quit"):
@@ -67,7 +80,7 @@ def check_exit(words: list[str]) -> None:
 
 def run_line(line: str, robot: object) -> int:
     """One command line over the shared session; returns its exit status."""
-    from arosctl.cli.main import main, runs_in_batch
+    from arosctl.cli.main import main
     from arosctl.cli.session import shared_session
 
     words = split_line(line)
@@ -79,12 +92,9 @@ def run_line(line: str, robot: object) -> int:
     head = words[0].lower()
     if head == "wait":
         return _wait(words, robot)
-    bad = unknown_command(head) if not head.startswith("-") else None
-    if bad is not None:
-        return bad
-    if not runs_in_batch(head):
-        _error(f"'{head}' cannot run inside a batch or the shell")
-        return ExitStatus.USAGE
+    refused = refuse_in_batch(head)
+    if refused is not None:
+        return refused
     with shared_session(robot):  # type: ignore[arg-type]
         return main(words)
 
@@ -117,7 +127,7 @@ def check_line(line: str) -> int:
     import contextlib
     import io
 
-    from arosctl.cli.main import main, runs_in_batch
+    from arosctl.cli.main import main
     from arosctl.cli.session import checking_only
 
     words = split_line(line)
@@ -133,12 +143,9 @@ def check_line(line: str) -> int:
         return ExitStatus.OK
     if head == "wait":
         return ExitStatus.OK if _wait_seconds(words) is not None else ExitStatus.USAGE
-    bad = unknown_command(head) if not head.startswith("-") else None
-    if bad is not None:
-        return bad
-    if not runs_in_batch(head):
-        _error(f"'{head}' cannot run inside a batch or the shell")
-        return ExitStatus.USAGE
+    refused = refuse_in_batch(head)
+    if refused is not None:
+        return refused
     # What the check prints (a --dry-run's packets, notes) is not the run's: only its errors are shown.
     out, err = io.StringIO(), io.StringIO()
     with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err), checking_only():
