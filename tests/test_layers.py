@@ -1,5 +1,6 @@
-"""The layers, read from the source: imports point down only (ui -> cli included), nothing above
-`links/` asks a link what kind it is, and only `protocol/session.py` changes a session's phase."""
+"""The layers, read from the source: imports point down only (ui -> cli included; no two packages
+import each other, links and sim neither), nothing above `links/` asks a link what kind it is, and
+only `protocol/session.py` changes a session's phase."""
 
 from __future__ import annotations
 
@@ -13,19 +14,20 @@ import arosctl
 ROOT = Path(arosctl.__file__).parent
 MODULES = sorted(p for p in ROOT.rglob("*.py"))
 
-# Lowest first. A module may import its own package and any lower rank; of the same rank only
-# the declared siblings: the in-process sim:// link embeds the simulator, which serves over links.
+# Lowest first. A module may import its own package and any lower rank, never one of its own rank.
+# links/ is below sim/: the simulator's server accepts clients through links.listen, and sim://
+# (sim/protocol_sim.py) is joined to the links by the runtime, above both.
 RANKS = {
     "protocol": 0,
     "errors": 1, "render": 1,
     "io": 2, "maps": 2,
-    "sniffing": 3, "trajectory": 3, "links": 3, "sim": 3,
-    "runtime": 4,
-    "ui": 5, "plotting": 5, "api": 5,
-    "cli": 6,
-    "docgen": 7, "__main__": 7,
+    "sniffing": 3, "trajectory": 3, "links": 3,
+    "sim": 4,
+    "runtime": 5,
+    "ui": 6, "plotting": 6, "api": 6,
+    "cli": 7,
+    "docgen": 8, "__main__": 8,
 }
-SIBLINGS = {frozenset({"links", "sim"})}
 
 
 def layer_of(module: str) -> str | None:
@@ -77,7 +79,7 @@ def upward_imports(path: Path) -> list[str]:
         them = layer_of(target)
         if them is None or them == me or them not in RANKS:
             continue
-        if RANKS[them] > RANKS[me] or (RANKS[them] == RANKS[me] and frozenset({me, them}) not in SIBLINGS):
+        if RANKS[them] >= RANKS[me]:
             bad.append(f"{path.relative_to(ROOT.parent)}:{line} ({me}) imports {target} ({them})")
     return bad
 
@@ -102,6 +104,23 @@ def test_the_import_check_catches_ui_importing_cli(tmp_path):
     saved, ROOT = ROOT, tmp_path / "arosctl"
     try:
         assert upward_imports(sample) == ["arosctl/ui/bad.py:2 (ui) imports arosctl.cli.batch (cli)"]
+    finally:
+        ROOT = saved
+
+
+def test_links_and_the_simulator_do_not_import_each_other(tmp_path):
+    assert RANKS["links"] < RANKS["sim"] < RANKS["runtime"]
+    links = [p for p in MODULES if p.relative_to(ROOT).parts[0] == "links"]
+    named = [f"{p.relative_to(ROOT.parent)}:{n.lineno}" for p in links for n in ast.walk(ast.parse(p.read_text()))
+             if isinstance(n, ast.Constant) and isinstance(n.value, str) and n.value.startswith("arosctl.sim")]
+    assert not named, "links/ names the simulator's package (the runtime joins sim:// to the links): " + ", ".join(named)
+    sample = tmp_path / "arosctl" / "links" / "bad.py"
+    sample.parent.mkdir(parents=True)
+    sample.write_text("from arosctl.sim.factory import make_robot\n")
+    global ROOT
+    saved, ROOT = ROOT, tmp_path / "arosctl"
+    try:
+        assert upward_imports(sample) == ["arosctl/links/bad.py:1 (links) imports arosctl.sim.factory (sim)"]
     finally:
         ROOT = saved
 

@@ -101,7 +101,7 @@ def test_sim_start_with_two_numbers_is_a_usage_error():
 
 
 def test_sim_url_takes_the_start_modes():
-    from arosctl.links.protocol_sim import _build
+    from arosctl.sim.protocol_sim import _build
 
     fw, _speed = _build("sim://?start=outside")
     assert fw.pose == pytest.approx((-7000, 5000, 0))  # the built-in room spans ±5 m

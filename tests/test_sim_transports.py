@@ -12,6 +12,7 @@ from arosctl.errors import BadFile
 from arosctl.links.resolve import open_link, parse_port
 from arosctl.protocol.models import MODELS, get_model
 from arosctl.protocol.session import SessionOptions
+from arosctl.runtime.connect import ConnectSettings, open_port
 from arosctl.runtime.robot import Robot
 from arosctl.sim.factory import SimSpec, make_robot
 from arosctl.sim.server import SimClock, SimServer
@@ -51,7 +52,8 @@ def endpoint(request, tmp_path):
 
 
 def connect(port: str) -> Robot:
-    robot = Robot(open_link(parse_port(port)), SessionOptions())
+    link, _spec = open_port(ConnectSettings(port=port), lambda _message: None)  # the way every command opens
+    robot = Robot(link, SessionOptions())
     robot.connect(timeout=3.0)
     return robot
 

@@ -8,6 +8,17 @@ from arosctl.links.base import SERIAL_HINT, SERVER_HINT, LinkClosed
 
 COMMAND_GAP = 0.004  # the AROS manual: at most one command every 3–5 ms on a serial line
 
+URL_HANDLER_PACKAGES: list[str] = []
+"""Packages that hold pyserial URL handlers (`protocol_SCHEME` modules) of the layers above this
+one, put on pyserial's search path when a URL is opened: the runtime adds the simulator's, for
+sim://. Named, not imported, so this package never loads them until a URL of theirs is opened."""
+
+
+def add_url_handlers(package: str) -> None:
+    """Let pyserial URLs find the `protocol_SCHEME` modules of `package` (once is enough)."""
+    if package not in URL_HANDLER_PACKAGES:
+        URL_HANDLER_PACKAGES.append(package)
+
 
 class SerialLink:
     POLL = 0.02  # read timeout for URL handlers that have no file descriptor to select on
@@ -38,9 +49,9 @@ class SerialLink:
     def open_url(cls, url: str, baud: int) -> SerialLink:
         import serial
 
-        from arosctl.links import sim_url  # registers sim:// with pyserial
-
-        sim_url.register()
+        for package in URL_HANDLER_PACKAGES:
+            if package not in serial.protocol_handler_packages:
+                serial.protocol_handler_packages.append(package)
         port = serial.serial_for_url(url, baudrate=baud, timeout=0)
         kind = "sim" if url.startswith("sim://") else "url"
         return cls(port, kind=kind, description=url if kind == "sim" else f"{url} @ {baud} baud")

@@ -8,6 +8,7 @@ from typing import NamedTuple
 from arosctl.errors import NoSync
 from arosctl.links.base import Link, LinkClosed
 from arosctl.links.resolve import BAUD_RATES, PortSpec, open_link, parse_baud, parse_port
+from arosctl.links.serial_link import add_url_handlers
 from arosctl.protocol.commands import encode
 from arosctl.protocol.packet import Packet, PacketParser
 from arosctl.protocol.packet_types import SYNC0_ECHO
@@ -15,6 +16,11 @@ from arosctl.protocol.session import STILL_OPEN_TYPES, SessionOptions
 from arosctl.runtime.robot import Robot, capture_listener
 
 AUTO_DETECTED = "(auto-detected)"
+
+# sim:// is the simulator's pyserial URL (sim/protocol_sim.py). The simulator sits above links/
+# (its server accepts clients through links.listen), so links/ cannot name it: the runtime, above
+# both, joins them here. The simulator is imported only when a sim:// port is opened.
+add_url_handlers("arosctl.sim")
 
 
 class ConnectSettings(NamedTuple):

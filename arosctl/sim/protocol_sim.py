@@ -1,4 +1,5 @@
-"""pyserial URL handler for the in-process simulator.
+"""pyserial URL handler for the in-process simulator (pyserial finds it as `protocol_sim` in
+`arosctl.sim`, a package the runtime adds to `links.serial_link.URL_HANDLER_PACKAGES`).
 
 URL format::
 
