@@ -188,12 +188,9 @@ def test_a_tcp_read_returns_at_once_when_cancelled():
 
 
 def test_a_sim_url_read_returns_at_once_when_cancelled():
-    import serial
+    from arosctl.sim.protocol_sim import Serial
 
-    from arosctl.links import sim_url
-
-    sim_url.register()
-    port = serial.serial_for_url("sim://", timeout=10.0)  # not opened: the robot sends nothing
+    port = Serial("sim://", timeout=10.0)  # the robot is not opened: it sends nothing
     try:
         thread, got = _read_in_a_thread(lambda: port.read(1))
         assert _cancelled_at_once(thread, got, port.cancel_read)
