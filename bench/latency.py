@@ -8,12 +8,12 @@ of them (at least 300) for a p99 that is not just the maximum."""
 
 from __future__ import annotations
 
-import select
-import socket
 import threading
 import time
 
 import arosctl.sim.firmware as firmware
+from arosctl.links.base import LinkClosed
+from arosctl.links.listen import Listener
 from arosctl.protocol.commands import encode
 from arosctl.protocol.models import get_model
 from arosctl.protocol.packet import Packet, PacketParser
@@ -40,10 +40,8 @@ class _TimedRobot:
 
     def __init__(self) -> None:
         self.fw = SimFirmware(get_model("p3dx-sh"), builtin_world(), seed=1)
-        self.listener = socket.socket()
-        self.listener.bind(("127.0.0.1", 0))
-        self.listener.listen(1)
-        self.port = f"tcp://127.0.0.1:{self.listener.getsockname()[1]}"
+        self.listener = Listener("127.0.0.1:0")
+        self.port = self.listener.url
         self.received: list[tuple[float, bytes]] = []
         self.sip_sent: list[tuple[float, bytes]] = []
         self.stop = threading.Event()
@@ -52,16 +50,16 @@ class _TimedRobot:
         self.thread.start()
 
     def _serve(self) -> None:
-        conn, _ = self.listener.accept()
-        conn.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+        conn = self.listener.accept()
+        assert conn is not None
         rx = PacketParser()
         while not self.stop.is_set():
-            ready, _, _ = select.select([conn], [], [], 0.005)
+            try:
+                data = conn.read(65536, 0.005)
+            except LinkClosed:
+                break
             now = time.perf_counter()
-            if ready:
-                data = conn.recv(65536)
-                if not data:
-                    break
+            if data:
                 for item in rx.feed(data):
                     if isinstance(item, Packet):
                         self.received.append((now, item.wire))
@@ -71,9 +69,10 @@ class _TimedRobot:
             if out:
                 sips = [p.wire for p in PacketParser().feed(out) if isinstance(p, Packet) and p.type in (0x32, 0x33)]
                 stamp = time.perf_counter()
-                conn.sendall(out)
+                conn.write(out)
                 self.sip_sent += [(stamp, w) for w in sips]
         conn.close()
+        self.listener.close()
 
 
 def _delays(starts: list[tuple[float, bytes]], ends: list[tuple[float, bytes]]) -> list[float]:

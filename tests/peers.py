@@ -4,13 +4,13 @@ recording every packet both ways and able to misbehave on cue (fall silent, stay
 from __future__ import annotations
 
 import os
-import select
 import termios
 import threading
 import time
 from dataclasses import dataclass, field
 
-from arosctl.links.listen import listening_socket, open_pty
+from arosctl.links.base import LinkClosed
+from arosctl.links.listen import Listener
 from arosctl.protocol.models import get_model
 from arosctl.protocol.packet import Packet, PacketParser
 from arosctl.sim.firmware import SimFirmware
@@ -53,11 +53,11 @@ class ScriptedRobot:
         if self.start_open:
             self.firmware.receive_data(b"".join(_sync_script()), 0.0)
             self.firmware.data_to_send()
-        if self.transport == "tcp":
-            self._listener = listening_socket("127.0.0.1", 0)
-            self.port = f"127.0.0.1:{self._listener.getsockname()[1]}"
-        else:
-            self._master, self._slave, self.port = open_pty()
+        self._listener = Listener("127.0.0.1:0" if self.transport == "tcp" else "pty")
+        self.port = self._listener.address
+        self._pty = self._listener.accept() if self.transport == "pty" else None  # a pty's one client, at once
+        if self._pty is not None:
+            os.set_blocking(self._pty.fileno(), False)
         self._thread = threading.Thread(target=self._serve, name="arosctl-test-peer", daemon=True)
         self._thread.start()
 
@@ -67,11 +67,9 @@ class ScriptedRobot:
     def close(self) -> None:
         self._stop.set()
         self._thread.join(timeout=3)
-        if self.transport == "tcp":
-            self._listener.close()
-        else:
-            os.close(self._master)
-            os.close(self._slave)
+        self._listener.close()
+        if self._pty is not None:
+            self._pty.close()
 
     def __enter__(self) -> ScriptedRobot:
         return self
@@ -95,37 +93,30 @@ class ScriptedRobot:
     # ---- serving ------------------------------------------------------------------------------
 
     def _serve(self) -> None:
-        if self.transport == "tcp":
-            self._listener.settimeout(0.1)
-            while not self._stop.is_set():
-                try:
-                    conn, _ = self._listener.accept()
-                except TimeoutError:
-                    continue
-                except OSError:
-                    return
-                with conn:
-                    self._pump(conn.fileno(), conn.recv, conn.sendall)
-                self.firmware.client_gone()
-        else:
-            os.set_blocking(self._master, False)
-            self._pump(self._master, lambda n: os.read(self._master, n), lambda d: os.write(self._master, d))
+        if self._pty is not None:
+            self._pump(self._pty)
+            return
+        while not self._stop.is_set():
+            try:
+                client = self._listener.accept(timeout=0.1)
+            except OSError:
+                return
+            if client is None:
+                continue
+            try:
+                self._pump(client)
+            finally:
+                client.close()
+            self.firmware.client_gone()
 
-    def _pump(self, fd, recv, send) -> None:
+    def _pump(self, link) -> None:
         while not self._stop.is_set():
             deadline = self.firmware.next_deadline()
             wait = 0.05 if deadline is None else max(0.0, min(0.05, deadline - self.now()))
-            ready, _, _ = select.select([fd], [], [], wait)
-            data = b""
-            if ready:
-                try:
-                    data = recv(65536)
-                except (BlockingIOError, InterruptedError):
-                    data = b""
-                except OSError:
-                    return
-                if not data and self.transport == "tcp":
-                    return
+            try:
+                data = link.read(65536, wait)
+            except LinkClosed:
+                return
             now = self.now()
             if not self._line_speed_matches():
                 data = b""
@@ -146,8 +137,8 @@ class ScriptedRobot:
                 self._cond.notify_all()
             if out and not self.mute and self._line_speed_matches():
                 try:
-                    send(out)
-                except OSError:
+                    link.write(out)
+                except LinkClosed:
                     return
             if self.transport == "tcp" and self.firmware.closed_by_client:
                 self.firmware.closed_by_client = False
@@ -158,7 +149,8 @@ class ScriptedRobot:
         if self.baud is None or self.transport != "pty":
             return True
         try:
-            return termios.tcgetattr(self._master)[4] == getattr(termios, f"B{self.baud}")
+            assert self._pty is not None
+            return termios.tcgetattr(self._pty.fileno())[4] == getattr(termios, f"B{self.baud}")
         except termios.error:
             return False
 

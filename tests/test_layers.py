@@ -162,3 +162,48 @@ def test_only_the_session_changes_its_phase():
     inside = {fn for _line, fn in _assigns_phase(ast.parse(session.read_text()))}
     assert inside == {"__init__", "_set_phase"}, "every change goes through _set_phase (which emits PhaseChanged)"
     assert _assigns_phase(ast.parse("def f(r):\n    r.session.phase = 1\n")) == [(2, "f")]
+
+
+TESTS = Path(__file__).parent
+BENCH = TESTS.parent / "bench"
+LISTEN = ROOT / "links" / "listen.py"
+
+
+def _listens_by_hand(tree: ast.AST) -> list[int]:
+    """Lines that listen or accept without `links.listen`: a socket's `.listen(…)`, a socket-style
+    accept (`conn, peer = s.accept()` or `s.accept()[0]`; `Listener.accept` gives one link),
+    `os.openpty`/`pty.openpty`, a `create_server`/`start_server`, or `socketserver`."""
+    found = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Call):
+            name = node.func.attr if isinstance(node.func, ast.Attribute) else \
+                node.func.id if isinstance(node.func, ast.Name) else ""
+            by_hand = ("openpty", "create_server", "start_server", "start_unix_server")
+            if name in by_hand or (name == "listen" and isinstance(node.func, ast.Attribute)):
+                found.append(node.lineno)
+        pair = node.value if isinstance(node, ast.Assign) and isinstance(node.targets[0], ast.Tuple) else \
+            node.value if isinstance(node, ast.Subscript) else None
+        if isinstance(pair, ast.Call) and isinstance(pair.func, ast.Attribute) and pair.func.attr == "accept":
+            found.append(node.lineno)
+        if isinstance(node, (ast.Import, ast.ImportFrom)):
+            names = [a.name for a in node.names]
+            if isinstance(node, ast.ImportFrom) and node.module:
+                names.append(node.module)
+            if "socketserver" in names or "openpty" in names:
+                found.append(node.lineno)
+    return sorted(set(found))
+
+
+def test_only_links_listen_accepts_clients():
+    """One way to accept a client: the simulator's server, sniff, replay, the tests' robots and the
+    benchmarks' all go through `links.listen` (pty.fork, which runs a program on a terminal, is not serving one)."""
+    files = [p for p in MODULES if p != LISTEN] + sorted(TESTS.glob("*.py")) + sorted(BENCH.glob("*.py"))
+    bad = [f"{p}:{line}" for p in files for line in _listens_by_hand(ast.parse(p.read_text()))]
+    assert not bad, "listening or accepting outside links/listen.py: " + ", ".join(bad)
+    assert _listens_by_hand(ast.parse(LISTEN.read_text())), "the check finds links/listen.py's own"
+    samples = ("s.listen(4)", "conn, addr = s.accept()", "conn = s.accept()[0]", "m, s = os.openpty()",
+               "m, s = pty.openpty()", "from os import openpty", "import socketserver",
+               "srv = socket.create_server(('', 0))")
+    assert all(_listens_by_hand(ast.parse(code)) for code in samples)
+    fine = ("link = listener.accept(0)", "Listener(listen)", "pid, fd = pty.fork()", "with Listener('pty') as l: pass")
+    assert not any(_listens_by_hand(ast.parse(code)) for code in fine)

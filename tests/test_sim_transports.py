@@ -222,3 +222,52 @@ def test_every_model_over_sim_url_has_its_identity_and_units(model):
         sip = robot.wait_for_sip(timeout=2.0)
         assert sip.model == model
         assert robot.config.transvelmax_mm_s <= get_model(model).max_vel_mm_s
+
+
+def test_a_listener_polled_from_a_loop_takes_one_client_and_turns_the_next_away():
+    """What the simulator's one loop does with each robot's listener: look (nothing waiting: no
+    client, nobody refused), take the first client, then refuse the second with the busy line."""
+    import select
+
+    from arosctl.links.base import LinkBusy
+    from arosctl.links.listen import Listener
+    from arosctl.links.tcp import TcpLink
+
+    with Listener.tcp("127.0.0.1", 0) as listener:
+        assert listener.accept(0) is None and listener.turn_away("nobody") is None
+        first = TcpLink("127.0.0.1", listener.port)
+        assert select.select([listener], [], [], 3.0)[0], "a waiting client makes the listener readable"
+        held = listener.accept(0)
+        assert held is not None
+        second = TcpLink("127.0.0.1", listener.port)
+        assert select.select([listener], [], [], 3.0)[0]
+        holder = held.description.removeprefix("tcp://")
+        refused = listener.turn_away(holder)
+        assert refused is not None and refused.startswith("127.0.0.1:") and refused != holder
+        with pytest.raises(LinkBusy, match=f"another client holds {holder}"):
+            second.read(256, 3.0)
+        first.write(b"still here")
+        assert held.read(256, 3.0) == b"still here"  # the first client is undisturbed
+        for link in (first, second, held):
+            link.close()
+
+
+def test_a_client_that_reads_nothing_is_dropped_not_waited_for():
+    """The simulator's listeners give their clients `send_timeout=0`: one stuck client must not
+    stall the loop that serves every robot."""
+    from arosctl.links.base import LinkClosed
+    from arosctl.links.listen import Listener
+    from arosctl.links.tcp import TcpLink
+
+    with Listener.tcp("127.0.0.1", 0, send_timeout=0.0) as listener:
+        stuck = TcpLink("127.0.0.1", listener.port)  # connects, then never reads
+        served = listener.accept(3.0)
+        assert served is not None
+        chunk = bytes(1 << 20)
+        t0 = time.monotonic()
+        with pytest.raises(LinkClosed, match="reads nothing"):
+            for _ in range(512):  # far more than any socket buffers
+                served.write(chunk)
+        assert time.monotonic() - t0 < 5.0
+        served.close()
+        stuck.close()

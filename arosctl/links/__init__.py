@@ -10,8 +10,8 @@
 Layer rule: imports `protocol` and `arosctl.errors` (pyserial inside the functions that open a
 port); never `sim`, `runtime`, `ui` or `cli`. Owns every transport. Nothing above this package
 knows which kind of link it has: a link describes itself (`description`, `baud_matters`,
-`no_sync_hint`) and paces its own writes. `listen` is the other end: one client accepted on
-HOST:PORT or a pty, as a Link.
+`no_sync_hint`) and paces its own writes. `listen` is the other end and the only place that listens:
+clients accepted on HOST:PORT or a pty as Links, waited on or polled, a busy robot's refusal.
 """
 
 from arosctl.links.base import Link

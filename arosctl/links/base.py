@@ -35,6 +35,10 @@ class LinkClosed(Exception):
     """The other end closed the link (EOF, socket closed, device unplugged)."""
 
 
+class HungUp(LinkClosed):
+    """The other end closed the connection in good order (EOF), rather than failing."""
+
+
 class LinkBusy(LinkClosed):
     """The robot's server hung up at once: another client holds the robot."""
 

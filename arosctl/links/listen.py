@@ -1,9 +1,19 @@
-"""The other end of a link: wait for one client on HOST:PORT or on a new pty, and give it back as
-a `Link` (what `sniff --listen` and `replay --serve` serve on). The simulator's server, which
-keeps many robots and clients in one loop, and the tests' robots set up their sockets and ptys
-with the same two functions, `listening_socket` and `open_pty`.
+"""The other end of a link, and the only place that listens: wait for clients on HOST:PORT or on a
+new pty, and give each back as a `Link`.
 
-A pty is ready at once: its path is where the client opens it, and its master side is the link.
+`Listener("127.0.0.1:8102")` or `Listener("pty")` (what `sniff --listen` and `replay --serve`
+take), or, for a server that names its own addresses, `Listener.tcp(host, port)`. A listener can
+be waited on (`accept(timeout)`) or polled: its `fileno()` goes into a selector and `accept(0)`
+takes the client that made it readable. The simulator's server serves many robots this way from
+one loop (one listener per robot, on consecutive ports), the tests' robots one client at a time.
+
+One client per robot: a server that already has one calls `turn_away(holder)` for the next, who
+reads at once `AROS-BUSY another client holds HOST:PORT` (`busy_line`; the client side knows it as
+`base.BUSY_PREFIX`) and is hung up on — a real robot's serial port has one end too, and a client
+left waiting in the backlog looked like a dead robot.
+
+A pty has one client, ready at once (`PtyLink`, which a server of ptys makes directly, with a
+symlink to it if asked): its path is where the client opens it, and its master side is the link.
 The slave side stays open here for the pty's lifetime, so a client that closes and reopens the
 device does not end the link.
 """
@@ -15,7 +25,7 @@ import select
 import socket
 
 from arosctl.errors import CannotOpen
-from arosctl.links.base import SERVER_HINT, Link, LinkClosed
+from arosctl.links.base import BUSY_PREFIX, SERVER_HINT, LinkClosed
 from arosctl.links.tcp import TcpLink
 
 
@@ -42,17 +52,33 @@ def open_pty() -> tuple[int, int, str]:
     return master, slave, os.ttyname(slave)
 
 
+def busy_line(holder: str) -> bytes:
+    """What a second client of a robot reads before the server hangs up: `holder` has it."""
+    return BUSY_PREFIX + f" {holder}\r\n".encode("ascii")
+
+
 class PtyLink:
-    """The master side of a pty a client opens by path."""
+    """The master side of a pty a client opens by path (or by `symlink`, a name made for it and
+    removed when the link closes)."""
 
     kind = "pty"
     baud_matters = False
     no_sync_hint = SERVER_HINT
 
-    def __init__(self) -> None:
+    def __init__(self, symlink: str | None = None) -> None:
         self._master, self._slave, self.path = open_pty()
         self.description = self.path
         self._closed = False
+        self.symlink: str | None = None
+        if symlink:
+            try:
+                if os.path.islink(symlink):
+                    os.unlink(symlink)
+                os.symlink(self.path, symlink)
+            except OSError:
+                self.close()
+                raise
+            self.symlink = symlink
 
     def fileno(self) -> int:
         return self._master
@@ -93,46 +119,110 @@ class PtyLink:
         self._closed = True
         for fd in (self._master, self._slave):
             os.close(fd)
+        if self.symlink and os.path.islink(self.symlink):
+            os.unlink(self.symlink)
+        self.symlink = None
 
 
 class Listener:
-    """`Listener("127.0.0.1:8102")` or `Listener("pty")`; `accept()` gives the client's `Link`."""
+    """Clients come here: TCP connections on HOST:PORT, or the one client of a new pty.
 
-    def __init__(self, where: str) -> None:
+    `address` is what a client connects to (HOST:PORT, or the pty's path), `url` the same as a
+    `--port` value, `port_chosen_here` whether nobody else knows it (port 0, a new pty)."""
+
+    def __init__(self, where: str, *, backlog: int = 1) -> None:
+        """`where` is HOST:PORT (port 0: any free port) or "pty"; `CannotOpen` if it cannot listen."""
         self._sock: socket.socket | None = None
         self._pty: PtyLink | None = None
+        self._send_timeout: float | None = None
         if where == "pty":
             self._pty = PtyLink()
-            self.address = self._pty.path
-            self.url = self._pty.path
+            self.host, self.port = "", 0
+            self.address = self.url = self._pty.path
             self.port_chosen_here = True
             return
         from arosctl.links.resolve import parse_listen
 
         host, port = parse_listen(where)
         try:
-            sock = listening_socket(host, port)
+            self._serve_tcp(host, port, backlog)
         except OSError as exc:
             raise CannotOpen(f"cannot listen on {host}:{port}: {exc.strerror or exc}",
                              "choose another port to listen on") from None
+
+    @classmethod
+    def tcp(cls, host: str, port: int, *, backlog: int = 1, send_timeout: float | None = None) -> Listener:
+        """Listen on HOST:PORT (port 0: any free port); OSError if the address is taken or not ours.
+        Each client's link gets `send_timeout` (`TcpLink.send_timeout`: 0 drops a client the
+        moment it falls behind, for a server that must not wait on one)."""
+        listener = cls.__new__(cls)
+        listener._pty = None
+        listener._send_timeout = send_timeout
+        listener._serve_tcp(host, port, backlog)
+        return listener
+
+    def _serve_tcp(self, host: str, port: int, backlog: int) -> None:
+        sock = listening_socket(host, port, backlog)
+        sock.setblocking(False)
         self._sock = sock
-        self.address = "{}:{}".format(*sock.getsockname()[:2])
+        bound = sock.getsockname()
+        self.host, self.port = str(bound[0]), int(bound[1])
+        self.address = f"{self.host}:{self.port}"
         self.url = f"tcp://{self.address}"
         self.port_chosen_here = port == 0  # the caller must say where: nobody else knows
 
     def fileno(self) -> int:
-        return self._sock.fileno() if self._sock is not None else self._pty.fileno()  # type: ignore[union-attr]
+        """Readable when a client is waiting (a pty: at once), for `select` and selectors."""
+        if self._sock is not None:
+            return self._sock.fileno()
+        if self._pty is not None:
+            return self._pty.fileno()
+        raise ValueError("listener closed")
 
-    def accept(self, timeout: float | None = None) -> Link | None:
-        """The next client as a link (None if none came within `timeout`); a pty has one, at once."""
+    def accept(self, timeout: float | None = None) -> TcpLink | PtyLink | None:
+        """The next client as a link: None if none came within `timeout` (0: only look). A pty has
+        one client, given at once; the link is then the caller's, and closing it ends the pty."""
         if self._pty is not None:
             pty, self._pty = self._pty, None
             return pty
-        assert self._sock is not None
-        if timeout is not None and not select.select([self._sock], [], [], timeout)[0]:
+        conn_peer = self._next(timeout)
+        if conn_peer is None:
             return None
-        conn, peer = self._sock.accept()
-        return TcpLink(str(peer[0]), int(peer[1]), sock=conn)
+        conn, peer = conn_peer
+        link = TcpLink(str(peer[0]), int(peer[1]), sock=conn)
+        link.send_timeout = self._send_timeout
+        return link
+
+    def turn_away(self, holder: str) -> str | None:
+        """Refuse the next client at once: it reads `busy_line(holder)`, then is hung up on. The
+        refused client's HOST:PORT, or None if none was waiting."""
+        conn_peer = self._next(0)
+        if conn_peer is None:
+            return None
+        conn, peer = conn_peer
+        try:
+            conn.setblocking(True)
+            conn.settimeout(0.5)
+            conn.sendall(busy_line(holder))
+        except OSError:
+            pass
+        finally:
+            conn.close()
+        return f"{peer[0]}:{peer[1]}"
+
+    def _next(self, timeout: float | None) -> tuple[socket.socket, tuple[str, int]] | None:
+        """The next connection waiting (within `timeout`; None: as long as it takes)."""
+        while self._sock is not None:
+            if timeout != 0 and not select.select([self._sock], [], [], timeout)[0]:
+                return None
+            try:
+                conn, peer = self._sock.accept()
+            except (BlockingIOError, InterruptedError):  # it went away before we took it
+                if timeout is None:
+                    continue
+                return None
+            return conn, peer
+        return None
 
     def close(self) -> None:
         if self._sock is not None:

@@ -5,20 +5,25 @@ from __future__ import annotations
 import select
 import socket
 
-from arosctl.links.base import BUSY_PREFIX, SERVER_HINT, LinkClosed, check_busy
+from arosctl.links.base import BUSY_PREFIX, SERVER_HINT, HungUp, LinkClosed, check_busy
 
 
 class TcpLink:
     kind = "tcp"
     baud_matters = False
     no_sync_hint = SERVER_HINT
+    send_timeout: float | None = None  # how long `write` waits for a peer that reads nothing (None: for good)
 
     def __init__(self, host: str, port: int, *, connect_timeout: float = 2.0,
                  sock: socket.socket | None = None) -> None:
         """Connect to HOST:PORT, or (with `sock`) take over a connection already made, such as one
         a listener accepted from HOST:PORT."""
         self.host, self.port = host, port
-        self.description = f"tcp://{host}:{port}"
+        self.address = f"{host}:{port}"
+        self.description = f"tcp://{self.address}"
+        # Nothing read yet from a robot we connected to: its first bytes may be a simulator's
+        # refusal. A client we accepted never refuses us.
+        self._fresh = sock is None
         if sock is None:
             # An ASCII host goes as bytes: a str is IDNA-encoded first, which imports the idna codec.
             address = host.encode("ascii") if host.isascii() else host
@@ -27,7 +32,6 @@ class TcpLink:
         self._sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
         self._sock.setblocking(False)
         self._closed = False
-        self._fresh = True  # nothing read yet: the first bytes may be a simulator's refusal
 
     def fileno(self) -> int:
         return self._sock.fileno()
@@ -45,7 +49,7 @@ class TcpLink:
         except OSError as exc:
             raise LinkClosed(f"connection to {self.host}:{self.port} failed: {exc.strerror or exc}") from exc
         if not data:
-            raise LinkClosed(f"{self.host}:{self.port} closed the connection")
+            raise HungUp(f"{self.host}:{self.port} closed the connection")
         if self._fresh:
             self._fresh = False
             if BUSY_PREFIX.startswith(data[: len(BUSY_PREFIX)]):
@@ -75,7 +79,9 @@ class TcpLink:
             try:
                 sent = self._sock.send(view)
             except BlockingIOError:
-                select.select([], [self._sock], [], 1.0)
+                writable = select.select([], [self._sock], [], 1.0 if self.send_timeout is None else self.send_timeout)[1]
+                if not writable and self.send_timeout is not None:
+                    raise LinkClosed(f"{self.host}:{self.port} reads nothing of what is sent") from None
                 continue
             except OSError as exc:
                 raise LinkClosed(f"cannot write to {self.host}:{self.port}: {exc.strerror or exc}") from exc

@@ -1,11 +1,11 @@
 """Serve simulated robots over TCP and pseudo-terminals, all from one thread.
 
-One selector loop owns every listening socket, client connection and pty: it reads, feeds each
-robot's firmware, advances every robot to the current simulation time (`--speed` scales wall
-time) and writes what the firmware produced. One robot per TCP port (8101, 8102, … for
-`--robots N`), one client per robot at a time; a second client is refused at once with a
-`busy_line` naming the first. A client that disconnects without CLOSE leaves the robot stopped
-and ready for the next one. Listeners bind 127.0.0.1 unless told otherwise.
+One selector loop owns every listener, client link and pty: it reads, feeds each robot's
+firmware, advances every robot to the current simulation time (`--speed` scales wall time) and
+writes what the firmware produced. Clients are accepted through `links.listen`: one robot per TCP
+port (8101, 8102, … for `--robots N`), one client per robot at a time; a second client is turned
+away at once with a `listen.busy_line` naming the first. A client that disconnects without CLOSE leaves
+the robot stopped and ready for the next one. Listeners bind 127.0.0.1 unless told otherwise.
 """
 
 from __future__ import annotations
@@ -18,6 +18,9 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
+from arosctl.links.base import HungUp, LinkClosed
+from arosctl.links.listen import Listener, PtyLink
+from arosctl.links.tcp import TcpLink
 from arosctl.sim.firmware import SimFirmware
 
 Log = Callable[[str], None]
@@ -39,26 +42,18 @@ class SimClock:
 
 @dataclass
 class Endpoint:
-    """One simulated robot and how it is reached."""
+    """One simulated robot and how it is reached: a TCP listener and the client it has now, or a
+    pty, whose link is its one client for good (a serial line stays up after CLOSE)."""
 
     robot: SimFirmware
     label: str
-    listener: socket.socket | None = None
-    client: socket.socket | None = None
-    pty_master: int | None = None
-    pty_slave: int | None = None
+    listener: Listener | None = None
+    client: TcpLink | PtyLink | None = None
+    serial_line: bool = False
     pty_path: str | None = None
     link_path: str | None = None
     log_seen: int = field(default=0)
     client_addr: str = ""
-
-
-def busy_line(holder: str) -> bytes:
-    """What a second client of a simulated robot reads before the simulator hangs up (see
-    `links.base.BUSY_PREFIX`: the client recognises it as the first bytes of a connection)."""
-    from arosctl.links.base import BUSY_PREFIX
-
-    return BUSY_PREFIX + f" {holder}\r\n".encode("ascii")
 
 
 class SimServer:
@@ -77,27 +72,20 @@ class SimServer:
     # ---- endpoints ---------------------------------------------------------------------------------
 
     def add_tcp(self, robot: SimFirmware, host: str = "127.0.0.1", port: int = 8101) -> Endpoint:
-        from arosctl.links.listen import listening_socket
-
-        listener = listening_socket(host, port, backlog=4)
-        listener.setblocking(False)
-        ep = Endpoint(robot, f"{host}:{listener.getsockname()[1]}", listener=listener)
-        self._sel.register(listener, selectors.EVENT_READ, ("accept", ep))
+        """Serve `robot` on HOST:PORT (port 0: any free port); OSError if the address is taken."""
+        # One loop serves every robot: a client that reads nothing is dropped, not waited for.
+        listener = Listener.tcp(host, port, backlog=4, send_timeout=0.0)
+        ep = Endpoint(robot, f"{host}:{listener.port}", listener=listener)
+        self._sel.register(listener.fileno(), selectors.EVENT_READ, ("accept", ep))
         self._add(ep)
         return ep
 
     def add_pty(self, robot: SimFirmware, link: str | None = None) -> Endpoint:
-        from arosctl.links.listen import open_pty
-
-        master, slave, path = open_pty()
-        os.set_blocking(master, False)
-        ep = Endpoint(robot, path, pty_master=master, pty_slave=slave, pty_path=path)
-        if link:
-            if os.path.islink(link):
-                os.unlink(link)
-            os.symlink(path, link)
-            ep.link_path = link
-        self._sel.register(master, selectors.EVENT_READ, ("pty", ep))
+        """Serve `robot` on a new pty (and on `link`, a symlink to it, if given)."""
+        pty = PtyLink(link)
+        os.set_blocking(pty.fileno(), False)  # bytes nobody reads are dropped, as on a serial line
+        ep = Endpoint(robot, pty.path, client=pty, serial_line=True, pty_path=pty.path, link_path=pty.symlink)
+        self._sel.register(pty.fileno(), selectors.EVENT_READ, ("client", ep))
         self._add(ep)
         return ep
 
@@ -110,7 +98,7 @@ class SimServer:
         """The first TCP endpoint's port (for tests that bind port 0)."""
         ep = next(e for e in self.endpoints if e.listener is not None)
         assert ep.listener is not None
-        return int(ep.listener.getsockname()[1])
+        return ep.listener.port
 
     # ---- running -----------------------------------------------------------------------------------
 
@@ -153,8 +141,6 @@ class SimServer:
                         self._accept(ep)
                     elif kind == "client":
                         self._read_client(ep)
-                    elif kind == "pty":
-                        self._read_pty(ep)
                 now = self.clock.now()
                 for ep in self.endpoints:
                     ep.robot.advance(now)
@@ -173,38 +159,30 @@ class SimServer:
 
     def _accept(self, ep: Endpoint) -> None:
         assert ep.listener is not None
-        try:
-            conn, addr = ep.listener.accept()
-        except BlockingIOError:
-            return
         if ep.client is not None:
-            self._refuse(ep, conn, f"{addr[0]}:{addr[1]}")
+            self._refuse(ep)
             return
-        conn.setblocking(False)
-        conn.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
-        ep.client = conn
-        ep.client_addr = f"{addr[0]}:{addr[1]}"
-        self._sel.register(conn, selectors.EVENT_READ, ("client", ep))
+        client = ep.listener.accept(0)
+        if client is None:
+            return
+        ep.client = client
+        ep.client_addr = client.description.removeprefix("tcp://")
+        self._sel.register(client.fileno(), selectors.EVENT_READ, ("client", ep))
         self.log(f"sim: {ep.label}: client connected from {ep.client_addr}")
 
-    def _refuse(self, ep: Endpoint, conn: socket.socket, who: str) -> None:
+    def _refuse(self, ep: Endpoint) -> None:
         """One client per robot: a second one is told at once who holds it, then hung up on (a
         real robot's serial port has one end too; waiting in the backlog looked like a dead robot)."""
-        try:
-            conn.setblocking(True)
-            conn.settimeout(0.5)
-            conn.sendall(busy_line(ep.client_addr))
-        except OSError:
-            pass
-        finally:
-            conn.close()
-        number = self.endpoints.index(ep) + 1
-        self.log(f"sim: robot {number} busy: refused {who} (held by {ep.client_addr})")
+        assert ep.listener is not None
+        who = ep.listener.turn_away(ep.client_addr)
+        if who is not None:
+            number = self.endpoints.index(ep) + 1
+            self.log(f"sim: robot {number} busy: refused {who} (held by {ep.client_addr})")
 
     def _drop_client(self, ep: Endpoint, why: str) -> None:
         if ep.client is None:
             return
-        self._sel.unregister(ep.client)
+        self._sel.unregister(ep.client.fileno())
         try:
             ep.client.close()
         except OSError:
@@ -217,48 +195,35 @@ class SimServer:
     def _read_client(self, ep: Endpoint) -> None:
         assert ep.client is not None
         try:
-            data = ep.client.recv(65536)
-        except BlockingIOError:
+            data = ep.client.read(65536, 0)
+        except HungUp:
+            self._drop_client(ep, "closed by the client")
             return
-        except OSError as exc:
+        except LinkClosed as exc:
             self._drop_client(ep, str(exc))
             return
         if not data:
-            self._drop_client(ep, "closed by the client")
-            return
+            return  # nothing after all, or (a pty) no client has the device open right now
         ep.robot.receive_data(data, self.clock.now())
+        if ep.serial_line:
+            ep.robot.closed_by_client = False  # a serial line stays up after CLOSE
+            self._flush(ep)
+            return
         self._flush(ep)
         if ep.robot.closed_by_client:
             ep.robot.closed_by_client = False
             if ep.robot.options.close_link_on_close:
                 self._drop_client(ep, "CLOSE")
 
-    def _read_pty(self, ep: Endpoint) -> None:
-        assert ep.pty_master is not None
-        try:
-            data = os.read(ep.pty_master, 65536)
-        except BlockingIOError:
-            return
-        except OSError:
-            return  # no client has the slave open right now
-        ep.robot.receive_data(data, self.clock.now())
-        ep.robot.closed_by_client = False  # a serial line stays up after CLOSE
-        self._flush(ep)
-
     def _flush(self, ep: Endpoint) -> None:
         data = ep.robot.data_to_send()
-        if not data:
+        if not data or ep.client is None:
             return
-        if ep.client is not None:
-            try:
-                ep.client.sendall(data)
-            except OSError as exc:
+        try:
+            ep.client.write(data)
+        except LinkClosed as exc:
+            if not ep.serial_line:  # nobody reading a pty: a real serial line drops the bytes too
                 self._drop_client(ep, str(exc))
-        elif ep.pty_master is not None:
-            try:
-                os.write(ep.pty_master, data)
-            except OSError:
-                pass  # nobody reading: a real serial line drops the bytes too
 
     def _drain_log(self, ep: Endpoint) -> None:
         log = ep.robot.log
@@ -270,23 +235,14 @@ class SimServer:
 
     def _shutdown(self) -> None:
         for ep in self.endpoints:
-            for sock in (ep.client, ep.listener):
-                if sock is not None:
+            for part in (ep.client, ep.listener):
+                if part is not None:
                     try:
-                        sock.close()
+                        part.close()
                     except OSError:
                         pass
             ep.client = ep.listener = None
-            for fd in (ep.pty_master, ep.pty_slave):
-                if fd is not None:
-                    try:
-                        os.close(fd)
-                    except OSError:
-                        pass
-            ep.pty_master = ep.pty_slave = None
-            if ep.link_path and os.path.islink(ep.link_path):
-                os.unlink(ep.link_path)
-                ep.link_path = None
+            ep.link_path = None
         for s in (self._wake_r, self._wake_w):
             try:
                 s.close()
