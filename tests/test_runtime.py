@@ -174,17 +174,20 @@ def _cancelled_at_once(thread: threading.Thread, got: list, cancel) -> bool:
 
 
 def test_a_tcp_read_returns_at_once_when_cancelled():
-    from arosctl.links.listen import listening_socket
+    from arosctl.links.listen import Listener
 
-    with listening_socket("127.0.0.1", 0) as server:
-        link = open_link(parse_port(f"127.0.0.1:{server.getsockname()[1]}"))
-        conn, _ = server.accept()
-        with conn:
+    with Listener("127.0.0.1:0") as listener:
+        link = open_link(parse_port(listener.url))
+        peer = listener.accept(timeout=5.0)
+        assert peer is not None
+        try:
             thread, got = _read_in_a_thread(lambda: link.read(64, 10.0))
             assert _cancelled_at_once(thread, got, link.cancel_read)
-            conn.sendall(b"\xfa\xfb")
+            peer.write(b"\xfa\xfb")
             assert link.read(64, 5.0) == b"\xfa\xfb"  # a cancel ends one wait, not the link
-        link.close()
+        finally:
+            peer.close()
+            link.close()
 
 
 def test_a_sim_url_read_returns_at_once_when_cancelled():
