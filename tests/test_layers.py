@@ -1,5 +1,6 @@
-"""The layers, read from the source: imports point down only (ui -> cli included), nothing above
-`links/` asks a link what kind it is, and only `protocol/session.py` changes a session's phase."""
+"""The layers, read from the source: imports point down only (ui -> cli included; no two packages
+import each other, links and sim neither), nothing above `links/` asks a link what kind it is, and
+only `protocol/session.py` changes a session's phase."""
 
 from __future__ import annotations
 
@@ -13,19 +14,20 @@ import arosctl
 ROOT = Path(arosctl.__file__).parent
 MODULES = sorted(p for p in ROOT.rglob("*.py"))
 
-# Lowest first. A module may import its own package and any lower rank; of the same rank only
-# the declared siblings: the in-process sim:// link embeds the simulator, which serves over links.
+# Lowest first. A module may import its own package and any lower rank, never one of its own rank.
+# links/ is below sim/: the simulator's server accepts clients through links.listen, and sim://
+# (sim/protocol_sim.py) is joined to the links by the runtime, above both.
 RANKS = {
     "protocol": 0,
     "errors": 1, "render": 1,
     "io": 2, "maps": 2,
-    "sniffing": 3, "trajectory": 3, "links": 3, "sim": 3,
-    "runtime": 4,
-    "ui": 5, "plotting": 5, "api": 5,
-    "cli": 6,
-    "docgen": 7, "__main__": 7,
+    "sniffing": 3, "trajectory": 3, "links": 3,
+    "sim": 4,
+    "runtime": 5,
+    "ui": 6, "plotting": 6, "api": 6,
+    "cli": 7,
+    "docgen": 8, "__main__": 8,
 }
-SIBLINGS = {frozenset({"links", "sim"})}
 
 
 def layer_of(module: str) -> str | None:
@@ -77,7 +79,7 @@ def upward_imports(path: Path) -> list[str]:
         them = layer_of(target)
         if them is None or them == me or them not in RANKS:
             continue
-        if RANKS[them] > RANKS[me] or (RANKS[them] == RANKS[me] and frozenset({me, them}) not in SIBLINGS):
+        if RANKS[them] >= RANKS[me]:
             bad.append(f"{path.relative_to(ROOT.parent)}:{line} ({me}) imports {target} ({them})")
     return bad
 
@@ -102,6 +104,23 @@ def test_the_import_check_catches_ui_importing_cli(tmp_path):
     saved, ROOT = ROOT, tmp_path / "arosctl"
     try:
         assert upward_imports(sample) == ["arosctl/ui/bad.py:2 (ui) imports arosctl.cli.batch (cli)"]
+    finally:
+        ROOT = saved
+
+
+def test_links_and_the_simulator_do_not_import_each_other(tmp_path):
+    assert RANKS["links"] < RANKS["sim"] < RANKS["runtime"]
+    links = [p for p in MODULES if p.relative_to(ROOT).parts[0] == "links"]
+    named = [f"{p.relative_to(ROOT.parent)}:{n.lineno}" for p in links for n in ast.walk(ast.parse(p.read_text()))
+             if isinstance(n, ast.Constant) and isinstance(n.value, str) and n.value.startswith("arosctl.sim")]
+    assert not named, "links/ names the simulator's package (the runtime joins sim:// to the links): " + ", ".join(named)
+    sample = tmp_path / "arosctl" / "links" / "bad.py"
+    sample.parent.mkdir(parents=True)
+    sample.write_text("from arosctl.sim.factory import make_robot\n")
+    global ROOT
+    saved, ROOT = ROOT, tmp_path / "arosctl"
+    try:
+        assert upward_imports(sample) == ["arosctl/links/bad.py:1 (links) imports arosctl.sim.factory (sim)"]
     finally:
         ROOT = saved
 
@@ -143,3 +162,48 @@ def test_only_the_session_changes_its_phase():
     inside = {fn for _line, fn in _assigns_phase(ast.parse(session.read_text()))}
     assert inside == {"__init__", "_set_phase"}, "every change goes through _set_phase (which emits PhaseChanged)"
     assert _assigns_phase(ast.parse("def f(r):\n    r.session.phase = 1\n")) == [(2, "f")]
+
+
+TESTS = Path(__file__).parent
+BENCH = TESTS.parent / "bench"
+LISTEN = ROOT / "links" / "listen.py"
+
+
+def _listens_by_hand(tree: ast.AST) -> list[int]:
+    """Lines that listen or accept without `links.listen`: a socket's `.listen(…)`, a socket-style
+    accept (`conn, peer = s.accept()` or `s.accept()[0]`; `Listener.accept` gives one link),
+    `os.openpty`/`pty.openpty`, a `create_server`/`start_server`, or `socketserver`."""
+    found = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Call):
+            name = node.func.attr if isinstance(node.func, ast.Attribute) else \
+                node.func.id if isinstance(node.func, ast.Name) else ""
+            by_hand = ("openpty", "create_server", "start_server", "start_unix_server")
+            if name in by_hand or (name == "listen" and isinstance(node.func, ast.Attribute)):
+                found.append(node.lineno)
+        pair = node.value if isinstance(node, ast.Assign) and isinstance(node.targets[0], ast.Tuple) else \
+            node.value if isinstance(node, ast.Subscript) else None
+        if isinstance(pair, ast.Call) and isinstance(pair.func, ast.Attribute) and pair.func.attr == "accept":
+            found.append(node.lineno)
+        if isinstance(node, (ast.Import, ast.ImportFrom)):
+            names = [a.name for a in node.names]
+            if isinstance(node, ast.ImportFrom) and node.module:
+                names.append(node.module)
+            if "socketserver" in names or "openpty" in names:
+                found.append(node.lineno)
+    return sorted(set(found))
+
+
+def test_only_links_listen_accepts_clients():
+    """One way to accept a client: the simulator's server, sniff, replay, the tests' robots and the
+    benchmarks' all go through `links.listen` (pty.fork, which runs a program on a terminal, is not serving one)."""
+    files = [p for p in MODULES if p != LISTEN] + sorted(TESTS.glob("*.py")) + sorted(BENCH.glob("*.py"))
+    bad = [f"{p}:{line}" for p in files for line in _listens_by_hand(ast.parse(p.read_text()))]
+    assert not bad, "listening or accepting outside links/listen.py: " + ", ".join(bad)
+    assert _listens_by_hand(ast.parse(LISTEN.read_text())), "the check finds links/listen.py's own"
+    samples = ("s.listen(4)", "conn, addr = s.accept()", "conn = s.accept()[0]", "m, s = os.openpty()",
+               "m, s = pty.openpty()", "from os import openpty", "import socketserver",
+               "srv = socket.create_server(('', 0))")
+    assert all(_listens_by_hand(ast.parse(code)) for code in samples)
+    fine = ("link = listener.accept(0)", "Listener(listen)", "pid, fd = pty.fork()", "with Listener('pty') as l: pass")
+    assert not any(_listens_by_hand(ast.parse(code)) for code in fine)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import subprocess
+import threading
 import time
 
 import pytest
@@ -12,6 +13,7 @@ from arosctl.errors import BadFile
 from arosctl.links.resolve import open_link, parse_port
 from arosctl.protocol.models import MODELS, get_model
 from arosctl.protocol.session import SessionOptions
+from arosctl.runtime.connect import ConnectSettings, open_port
 from arosctl.runtime.robot import Robot
 from arosctl.sim.factory import SimSpec, make_robot
 from arosctl.sim.server import SimClock, SimServer
@@ -51,7 +53,8 @@ def endpoint(request, tmp_path):
 
 
 def connect(port: str) -> Robot:
-    robot = Robot(open_link(parse_port(port)), SessionOptions())
+    link, _spec = open_port(ConnectSettings(port=port), lambda _message: None)  # the way every command opens
+    robot = Robot(link, SessionOptions())
     robot.connect(timeout=3.0)
     return robot
 
@@ -117,7 +120,8 @@ def test_identity_per_model_over_tcp(model):
 
 
 def test_a_client_that_leaves_without_close_leaves_the_simulator_serving():
-    server = SimServer(SimClock())
+    gone = threading.Event()
+    server = SimServer(SimClock(), log=lambda line: gone.set() if "client disconnected" in line else None)
     ep = server.add_tcp(make_robot(SimSpec(), now=0.0), "127.0.0.1", 0)
     with server:
         link = open_link(parse_port(f"tcp://{ep.label}"))
@@ -127,6 +131,7 @@ def test_a_client_that_leaves_without_close_leaves_the_simulator_serving():
         robot.send("VEL", 300)
         robot._halt_thread()
         link._sock.close()  # vanish: no CLOSE, no stop
+        assert gone.wait(timeout=3.0)  # the next client comes once the simulator has seen this one go
         with connect(f"tcp://{ep.label}") as again:
             sip = again.wait_for_sip(timeout=2.0)
             assert not sip.motors_enabled and sip.vel_mm_s == 0
@@ -220,3 +225,52 @@ def test_every_model_over_sim_url_has_its_identity_and_units(model):
         sip = robot.wait_for_sip(timeout=2.0)
         assert sip.model == model
         assert robot.config.transvelmax_mm_s <= get_model(model).max_vel_mm_s
+
+
+def test_a_listener_polled_from_a_loop_takes_one_client_and_turns_the_next_away():
+    """What the simulator's one loop does with each robot's listener: look (nothing waiting: no
+    client, nobody refused), take the first client, then refuse the second with the busy line."""
+    import select
+
+    from arosctl.links.base import LinkBusy
+    from arosctl.links.listen import Listener
+    from arosctl.links.tcp import TcpLink
+
+    with Listener.tcp("127.0.0.1", 0) as listener:
+        assert listener.accept(0) is None and listener.turn_away("nobody") is None
+        first = TcpLink("127.0.0.1", listener.port)
+        assert select.select([listener], [], [], 3.0)[0], "a waiting client makes the listener readable"
+        held = listener.accept(0)
+        assert held is not None
+        second = TcpLink("127.0.0.1", listener.port)
+        assert select.select([listener], [], [], 3.0)[0]
+        holder = held.description.removeprefix("tcp://")
+        refused = listener.turn_away(holder)
+        assert refused is not None and refused.startswith("127.0.0.1:") and refused != holder
+        with pytest.raises(LinkBusy, match=f"another client holds {holder}"):
+            second.read(256, 3.0)
+        first.write(b"still here")
+        assert held.read(256, 3.0) == b"still here"  # the first client is undisturbed
+        for link in (first, second, held):
+            link.close()
+
+
+def test_a_client_that_reads_nothing_is_dropped_not_waited_for():
+    """The simulator's listeners give their clients `send_timeout=0`: one stuck client must not
+    stall the loop that serves every robot."""
+    from arosctl.links.base import LinkClosed
+    from arosctl.links.listen import Listener
+    from arosctl.links.tcp import TcpLink
+
+    with Listener.tcp("127.0.0.1", 0, send_timeout=0.0) as listener:
+        stuck = TcpLink("127.0.0.1", listener.port)  # connects, then never reads
+        served = listener.accept(3.0)
+        assert served is not None
+        chunk = bytes(1 << 20)
+        t0 = time.monotonic()
+        with pytest.raises(LinkClosed, match="reads nothing"):
+            for _ in range(512):  # far more than any socket buffers
+                served.write(chunk)
+        assert time.monotonic() - t0 < 5.0
+        served.close()
+        stuck.close()

@@ -4,9 +4,20 @@ from __future__ import annotations
 
 from typing import Any
 
-from arosctl.links.base import SERIAL_HINT, SERVER_HINT, LinkClosed
+from arosctl.links.base import SERIAL_HINT, SERVER_HINT, LinkClosed, ReadCanceller
 
 COMMAND_GAP = 0.004  # the AROS manual: at most one command every 3–5 ms on a serial line
+
+URL_HANDLER_PACKAGES: list[str] = []
+"""Packages that hold pyserial URL handlers (`protocol_SCHEME` modules) of the layers above this
+one, put on pyserial's search path when a URL is opened: the runtime adds the simulator's, for
+sim://. Named, not imported, so this package never loads them until a URL of theirs is opened."""
+
+
+def add_url_handlers(package: str) -> None:
+    """Let pyserial URLs find the `protocol_SCHEME` modules of `package` (once is enough)."""
+    if package not in URL_HANDLER_PACKAGES:
+        URL_HANDLER_PACKAGES.append(package)
 
 
 class SerialLink:
@@ -25,6 +36,7 @@ class SerialLink:
         except Exception:
             self._fd = None
         port.timeout = 0 if self._fd is not None else self.POLL
+        self._canceller = ReadCanceller() if self._fd is not None else None
 
     @classmethod
     def open_device(cls, device: str, baud: int) -> SerialLink:
@@ -38,12 +50,22 @@ class SerialLink:
     def open_url(cls, url: str, baud: int) -> SerialLink:
         import serial
 
-        from arosctl.links import sim_url  # registers sim:// with pyserial
-
-        sim_url.register()
+        for package in URL_HANDLER_PACKAGES:
+            if package not in serial.protocol_handler_packages:
+                serial.protocol_handler_packages.append(package)
         port = serial.serial_for_url(url, baudrate=baud, timeout=0)
         kind = "sim" if url.startswith("sim://") else "url"
         return cls(port, kind=kind, description=url if kind == "sim" else f"{url} @ {baud} baud")
+
+    def cancel_read(self) -> None:
+        """A `read` waiting in another thread returns now (b"" if nothing came); a URL handler
+        without a descriptor is asked to, if it can (pyserial's `cancel_read`, as `sim://` has)."""
+        if self._canceller is not None:
+            self._canceller.cancel()
+            return
+        cancel = getattr(self._port, "cancel_read", None)
+        if cancel is not None:
+            cancel()
 
     def read(self, max_bytes: int, timeout: float) -> bytes:
         import serial
@@ -51,11 +73,14 @@ class SerialLink:
         if self._closed:
             raise LinkClosed("link closed")
         try:
-            if self._fd is not None:
+            if self._fd is not None and self._canceller is not None:
                 import select
 
-                ready, _, _ = select.select([self._fd], [], [], max(0.0, timeout))
-                if not ready:
+                cancelled = self._canceller.fileno()
+                ready, _, _ = select.select([self._fd, cancelled], [], [], max(0.0, timeout))
+                if cancelled in ready:
+                    self._canceller.clear()
+                if self._fd not in ready:
                     return b""
                 data: bytes = self._port.read(min(max_bytes, max(1, self._port.in_waiting)))
                 if not data:  # readable but empty: the device went away
@@ -102,3 +127,5 @@ class SerialLink:
         except Exception:
             pass
         self._port.close()
+        if self._canceller is not None:
+            self._canceller.close()
