@@ -131,10 +131,48 @@ def test_a_client_that_leaves_without_close_leaves_the_simulator_serving():
         robot.send("VEL", 300)
         robot._halt_thread()
         link._sock.close()  # vanish: no CLOSE, no stop
-        assert gone.wait(timeout=3.0)  # the next client comes once the simulator has seen this one go
-        with connect(f"tcp://{ep.label}") as again:
+        with connect(f"tcp://{ep.label}") as again:  # at once: not refused as busy
+            assert gone.is_set()
             sip = again.wait_for_sip(timeout=2.0)
             assert not sip.motors_enabled and sip.vel_mm_s == 0
+
+
+def test_a_newcomer_seen_before_the_last_clients_leaving_is_not_refused():
+    # The simulator's loop may see a connection waiting before it has read the previous client's
+    # hang-up: the robot is free, and the newcomer must get it, not a "robot busy".
+    import socket
+
+    lines: list[str] = []
+    server = SimServer(SimClock(), log=lines.append)  # not started: the test plays its loop
+    ep = server.add_tcp(make_robot(SimSpec(), now=0.0), "127.0.0.1", 0)
+    try:
+        first = socket.create_connection(("127.0.0.1", server.tcp_port))
+        server._accept(ep)
+        assert ep.client is not None
+        first.close()
+        second = socket.create_connection(("127.0.0.1", server.tcp_port))
+        server._accept(ep)  # the connection handled first, the hang-up not yet read
+        host, port = second.getsockname()
+        assert ep.client_addr == f"{host}:{port}", lines
+        assert not any("busy" in line for line in lines), lines
+        second.settimeout(0.2)
+        with pytest.raises(TimeoutError):
+            second.recv(100)  # no busy line, no hang-up: it holds the robot
+        second.close()
+    finally:
+        server.stop()
+
+
+def test_a_bash_loop_of_one_shot_commands_never_finds_the_robot_busy():
+    with subprocess.Popen([*arosctl_exe(), "sim", "--listen", "127.0.0.1:0", "-q"], stdout=subprocess.PIPE,
+                          text=True) as sim:
+        try:
+            port = sim.stdout.readline().strip()
+            codes = [subprocess.run([*arosctl_exe(), "send", "-q", "--port", port, "PULSE"], capture_output=True,
+                                    text=True, timeout=60).returncode for _ in range(20)]
+            assert codes == [0] * 20
+        finally:
+            sim.terminate()
 
 
 def test_builtin_world_needs_no_file():

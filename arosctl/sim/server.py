@@ -130,7 +130,10 @@ class SimServer:
                 now = self.clock.now()
                 deadlines = [d for d in (ep.robot.next_deadline() for ep in self.endpoints) if d is not None]
                 timeout = 0.5 if not deadlines else min(0.5, self.clock.wall_delay(min(deadlines) - now))
-                for key, _mask in self._sel.select(timeout):
+                # Clients before listeners: a client's leaving and the next one's arrival can be
+                # seen in one round, and the robot must be free before the newcomer is judged.
+                ready = sorted(self._sel.select(timeout), key=lambda event: event[0].data[0] == "accept")
+                for key, _mask in ready:
                     kind, ep = key.data
                     if kind == "wake":
                         try:
@@ -159,6 +162,8 @@ class SimServer:
 
     def _accept(self, ep: Endpoint) -> None:
         assert ep.listener is not None
+        if ep.client is not None:
+            self._read_client(ep)  # has the holder gone already (its CLOSE or hang-up not yet read)?
         if ep.client is not None:
             self._refuse(ep)
             return
