@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import os
-import pty
 import sys
 import threading
 import types
@@ -14,6 +13,7 @@ from prompt_toolkit.output import DummyOutput
 from test_shell import ESC, UP, Terminal
 
 from arosctl.links.base import LinkClosed
+from arosctl.links.listen import open_pty
 from arosctl.links.resolve import open_link, parse_port
 from arosctl.protocol.session import SessionOptions
 from arosctl.runtime.robot import Robot
@@ -124,7 +124,10 @@ def test_teleop_holds_the_echo_until_the_prompt_after_it_has_read_a_line(monkeyp
 
     from arosctl.cli.shell import Shell
 
-    master, slave = pty.openpty()
+    master, slave, _path = open_pty()
+    attrs = termios.tcgetattr(slave)
+    attrs[3] |= termios.ECHO | termios.ICANON  # a terminal as a shell leaves it: cooked, echoing
+    termios.tcsetattr(slave, termios.TCSANOW, attrs)
     seen = {}
 
     class Robot:
