@@ -1,7 +1,7 @@
 """The fast lane: the hottest one-shot forms, answered without importing Typer.
 
 Scripts call `arosctl send --dry-run …` and `arosctl decode …` in tight loops, and Typer (with
-the Pydantic it imports) costs several times Python's own start-up. Only exact, simple forms are
+the click it carries) costs several times Python's own start-up. Only exact, simple forms are
 taken here — `--help`/`--version` at the top level, `send` with `--dry-run`/`-n`, `--json`,
 `--aria-string`, and `decode` with `--json`, `--model`, `--dir` and hex words. Anything else
 (any other option, stdin, a narrow terminal) returns None and goes through the full app. The

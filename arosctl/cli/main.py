@@ -46,8 +46,8 @@ def root(
 
 
 # Each module adds its commands to `app` when imported. Typer builds every parameter of every
-# registered command on each invocation (through Pydantic, some milliseconds apiece), so a run
-# registers only the command it was asked for; --help, completion and errors load them all.
+# registered command on each invocation (inspecting signatures, some milliseconds apiece), so a
+# run registers only the command it was asked for; --help, completion and errors load them all.
 COMMAND_MODULES = {
     "sync": "cmd_sync", "status": "cmd_status", "config": "cmd_status", "ports": "cmd_status",
     "drive": "cmd_drive", "send": "cmd_send", "sonar-poll": "cmd_sonar", "say": "cmd_say", "sniff": "cmd_sniff",
