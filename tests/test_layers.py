@@ -95,17 +95,22 @@ def test_imports_point_down(path):
     assert not bad, "imports that run back up:\n" + "\n".join(bad)
 
 
-def test_the_import_check_catches_ui_importing_cli(tmp_path):
-    ui = tmp_path / "arosctl" / "ui"
-    ui.mkdir(parents=True)
-    sample = ui / "bad.py"
-    sample.write_text("def f():\n    from arosctl.cli.batch import run_line\n")
+def upward_imports_of_sample(tmp_path: Path, package: str, text: str) -> list[str]:
+    """What the check says of a file `arosctl/PACKAGE/bad.py` holding `text`, in a tree of its own."""
     global ROOT
+    sample = tmp_path / "arosctl" / package / "bad.py"
+    sample.parent.mkdir(parents=True)
+    sample.write_text(text)
     saved, ROOT = ROOT, tmp_path / "arosctl"
     try:
-        assert upward_imports(sample) == ["arosctl/ui/bad.py:2 (ui) imports arosctl.cli.batch (cli)"]
+        return upward_imports(sample)
     finally:
         ROOT = saved
+
+
+def test_the_import_check_catches_ui_importing_cli(tmp_path):
+    assert upward_imports_of_sample(tmp_path, "ui", "def f():\n    from arosctl.cli.batch import run_line\n") == [
+        "arosctl/ui/bad.py:2 (ui) imports arosctl.cli.batch (cli)"]
 
 
 def test_links_and_the_simulator_do_not_import_each_other(tmp_path):
@@ -114,15 +119,8 @@ def test_links_and_the_simulator_do_not_import_each_other(tmp_path):
     named = [f"{p.relative_to(ROOT.parent)}:{n.lineno}" for p in links for n in ast.walk(ast.parse(p.read_text()))
              if isinstance(n, ast.Constant) and isinstance(n.value, str) and n.value.startswith("arosctl.sim")]
     assert not named, "links/ names the simulator's package (the runtime joins sim:// to the links): " + ", ".join(named)
-    sample = tmp_path / "arosctl" / "links" / "bad.py"
-    sample.parent.mkdir(parents=True)
-    sample.write_text("from arosctl.sim.factory import make_robot\n")
-    global ROOT
-    saved, ROOT = ROOT, tmp_path / "arosctl"
-    try:
-        assert upward_imports(sample) == ["arosctl/links/bad.py:1 (links) imports arosctl.sim.factory (sim)"]
-    finally:
-        ROOT = saved
+    assert upward_imports_of_sample(tmp_path, "links", "from arosctl.sim.factory import make_robot\n") == [
+        "arosctl/links/bad.py:1 (links) imports arosctl.sim.factory (sim)"]
 
 
 def _reads_link_kind(tree: ast.AST) -> list[int]:
