@@ -73,6 +73,24 @@ def test_no_sips_until_open_then_one_per_cycle():
 
 
 @pytest.mark.parametrize("opened_at", [0.0, 0.004, 1.2345])
+def test_the_first_sip_answers_the_open(opened_at):
+    """The SIP clock starts at OPEN: a client waiting for the robot's state after OPEN (every
+    `status`, `drive`, `sonar-poll`) gets it in the OPEN's reply, not a step later; the next SIP is
+    one SIP cycle on."""
+    fw = firmware()
+    for cmd in ("SYNC0", "SYNC1", "SYNC2"):
+        fw.receive_data(encode(cmd), opened_at)
+    fw.data_to_send()
+    fw.receive_data(encode("OPEN"), opened_at)
+    (first,) = sips(fw)
+    assert first.motors_enabled is False and first.vel_mm_s == 0
+    deadline = fw.next_deadline()
+    assert deadline is not None and deadline > opened_at + 0.09
+    fw.advance(deadline - 1e-6)
+    assert sips(fw) == []
+
+
+@pytest.mark.parametrize("opened_at", [0.0, 0.004, 1.2345])
 def test_the_deadline_is_when_the_next_sip_goes_out_not_before(opened_at):
     """A server sleeps until `next_deadline()`: a deadline with nothing due there would make it
     wake, find nothing, and spin (it did so for a whole step after every OPEN)."""

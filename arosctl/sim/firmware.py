@@ -8,9 +8,9 @@ What it does, compared with AMRISim (PROTOCOL.md §9):
 
 * handshake SYNC0 → SYNC1 → SYNC2 strictly in order (a SYNC0 always restarts it), SYNC2 reply
   with the robot's name, class `Pioneer` and the model's subclass; no SIPs until OPEN;
-* after OPEN one SIP per SIP cycle, type 0x33 while moving and 0x32 when still (AMRISim: always
-  0x32), CONTROL carrying the heading set-point; ENCODER and IO streams after the SIP, SIMSTAT
-  before it;
+* after OPEN one SIP per SIP cycle (the first answers the OPEN), type 0x33 while moving and 0x32
+  when still (AMRISim: always 0x32), CONTROL carrying the heading set-point; ENCODER and IO
+  streams after the SIP, SIMSTAT before it;
 * sonar fired one disc per array per sonar cycle in the POLLING sequence; a SIP carries only the
   readings taken since the previous SIP, in firing order;
 * a laser (`laser.py`) started by 35–38 or SIM_LRF_*: one complete scan per SIP cycle, after the
@@ -415,9 +415,13 @@ class SimFirmware:
     def h_open(self, spec: CommandSpec, arg: object, payload: bytes) -> None:
         if self._phase == "ready":
             self._phase = "open"
-            self._next_sip = self._t
             self._next_fire = self._t
             self.log.append("OPEN: servers started")
+            # The SIP clock starts at OPEN (§4: SIPs every cycle from OPEN on): the first cycle
+            # answers the OPEN itself, with the last step's state, rather than at the next step.
+            # A client's first question after OPEN is the robot's state, and it waits for it.
+            self._emit_cycle()
+            self._next_sip = self._t + SIP_CYCLE_S
 
     def h_close(self, spec: CommandSpec, arg: object, payload: bytes) -> None:
         self.log.append("CLOSE: session ended")
