@@ -34,7 +34,8 @@ print("MODULES " + json.dumps({"rc": code, "modules": sorted(sys.modules)}), fil
 
 NEVER_LIVE = ("arosctl.io", "arosctl.sim", "arosctl.sniffing", "arosctl.protocol.server_packets",
               "arosctl.protocol.laser_scan", "serial",
-              "prompt_toolkit", "rich", "tomllib", "gzip", "arosctl.ui")
+              "prompt_toolkit", "rich", "tomllib", "gzip", "arosctl.ui",
+              "dataclasses")  # defining one costs a one-shot command half a millisecond; the live path has none
 
 
 _HOME = tempfile.mkdtemp(prefix="arosctl-lazy-")  # no config file there: no profile to read

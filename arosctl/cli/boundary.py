@@ -8,7 +8,7 @@ import traceback
 from collections.abc import Iterator
 from contextlib import contextmanager
 from contextvars import ContextVar
-from dataclasses import dataclass
+from typing import NamedTuple
 
 from arosctl import errors
 from arosctl.cli.exitcodes import ExitStatus
@@ -31,8 +31,7 @@ CLI_HELP_HINT = "see 'arosctl --help' or 'arosctl COMMAND --help'"
 SHELL_HELP_HINT = "type 'help' (or 'help COMMAND')"
 
 
-@dataclass(frozen=True)
-class Place:
+class Place(NamedTuple):
     """Where the command being run came from, for its error lines: a batch file's line
     (`script.txt:3: `) and how to ask for help there (the shell has its own `help`)."""
 

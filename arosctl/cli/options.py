@@ -11,7 +11,6 @@ import functools
 import inspect
 import typing
 from collections.abc import Callable
-from dataclasses import dataclass, field
 from typing import Annotated, Any
 
 import typer
@@ -28,20 +27,25 @@ ModelOpt = Annotated[
 DebugOpt = Annotated[bool, typer.Option("--debug", help="Show tracebacks for errors.")]
 
 
-@dataclass
 class Connection:
-    port: str | None
-    baud: str | None
-    model: str | None
-    timeout: float | None
-    capture: str | None
-    verbose: int
-    quiet: bool
-    debug: bool
-    profile: str | None = None
-    limits: dict[str, float] = field(default_factory=dict)  # teleop limits a profile may set
+    """The connection options' values, completed from the config file. (A plain class, not a
+    dataclass: defining a dataclass costs a one-shot command half a millisecond, and importing
+    `dataclasses` another.)"""
 
-    def __post_init__(self) -> None:
+    def __init__(self, port: str | None, baud: str | None, model: str | None, timeout: float | None,
+                 capture: str | None, verbose: int, quiet: bool, debug: bool, profile: str | None = None,
+                 limits: dict[str, float] | None = None) -> None:
+        self.port, self.baud, self.model, self.timeout, self.capture = port, baud, model, timeout, capture
+        self.verbose, self.quiet, self.debug, self.profile = verbose, quiet, debug, profile
+        self.limits: dict[str, float] = {} if limits is None else limits  # teleop limits a profile may set
+        self._fill_from_config()
+
+    def __repr__(self) -> str:
+        return (f"Connection(port={self.port!r}, baud={self.baud!r}, model={self.model!r}, timeout={self.timeout!r}, "
+                f"capture={self.capture!r}, verbose={self.verbose!r}, quiet={self.quiet!r}, debug={self.debug!r}, "
+                f"profile={self.profile!r}, limits={self.limits!r})")
+
+    def _fill_from_config(self) -> None:
         """Fill what the command line and environment left unset from the config file."""
         from arosctl.runtime.profiles import LIMIT_KEYS, config_is_explicit, config_path, load_settings
 

@@ -29,14 +29,12 @@ uses too. The session also keeps the robot's pose (`odometry`, integrated from e
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
 from enum import Enum
 from typing import TYPE_CHECKING, NamedTuple
 
 from arosctl.protocol.command_table import lookup, lookup_number
 from arosctl.protocol.command_view import SIM_SERIAL
 from arosctl.protocol.commands import decode_argument, encode
-from arosctl.protocol.config_packet import Config
 from arosctl.protocol.decode import Decoded, decode_packet
 from arosctl.protocol.models import DEFAULT_MODEL, RobotModel, get_model, model_for_subclass
 from arosctl.protocol.odometry import Odometry
@@ -45,7 +43,8 @@ from arosctl.protocol.packet_types import CONFIG_TYPE, RESET, RESET_WITH_DATA, S
 from arosctl.protocol.session_packets import Sync2
 from arosctl.protocol.sip import Sip
 
-if TYPE_CHECKING:  # loaded when a laser packet or a laser command first comes by
+if TYPE_CHECKING:  # loaded when a laser packet, a laser command or a CONFIG first comes by
+    from arosctl.protocol.config_packet import Config
     from arosctl.protocol.laser_scan import LaserScan, ScanAssembler
 
 SYNC0, SYNC1, SYNC2 = 0, 1, 2
@@ -163,13 +162,22 @@ def _close_packet(aria_forms: bool) -> bytes:
     return encode("CLOSE", 1) if aria_forms else encode("CLOSE")
 
 
-@dataclass
 class SessionStats:
-    packets_by_type: dict[str, int] = field(default_factory=dict)
-    sips: int = 0
-    commands_sent: int = 0
-    pulses_sent: int = 0
-    restarts: int = 0
+    """A session's counters. (A plain slots class, like `ParserStats`: a dataclass costs a
+    one-shot command half a millisecond to define, and `dataclasses` another to import.)"""
+
+    __slots__ = ("commands_sent", "packets_by_type", "pulses_sent", "restarts", "sips")
+
+    def __init__(self) -> None:
+        self.packets_by_type: dict[str, int] = {}
+        self.sips = 0
+        self.commands_sent = 0
+        self.pulses_sent = 0
+        self.restarts = 0
+
+    def __repr__(self) -> str:
+        return (f"SessionStats(packets_by_type={self.packets_by_type}, sips={self.sips}, commands_sent="
+                f"{self.commands_sent}, pulses_sent={self.pulses_sent}, restarts={self.restarts})")
 
 
 class ClientSession:
@@ -406,11 +414,14 @@ class ClientSession:
             self.stats.sips += 1
             self._last_sip_at = now
             self.last_sip = decoded
-        elif ptype == CONFIG_TYPE and isinstance(decoded, Config):
-            self.config = decoded
-            events.append(ConfigReceived(decoded))
-            if self.phase is Phase.OPENING:
-                events.append(self._set_phase(Phase.CONNECTED))
+        elif ptype == CONFIG_TYPE:
+            from arosctl.protocol.config_packet import Config  # loaded: it decoded this packet
+
+            if isinstance(decoded, Config):
+                self.config = decoded
+                events.append(ConfigReceived(decoded))
+                if self.phase is Phase.OPENING:
+                    events.append(self._set_phase(Phase.CONNECTED))
         elif ptype in _LASER_TYPES:
             from arosctl.protocol.server_packets import SimLaser, SimLaserExtended  # loaded: it decoded this packet
 

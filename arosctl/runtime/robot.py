@@ -18,15 +18,14 @@ from __future__ import annotations
 import threading
 import time
 from collections import deque
-from collections.abc import Callable
-from dataclasses import dataclass, field
+from collections.abc import Callable, Mapping
+from types import MappingProxyType
 from typing import TYPE_CHECKING, NamedTuple
 
 from arosctl.errors import CannotOpen, LinkLost, NoSync, RobotRefused
 from arosctl.links.base import Link, LinkBusy, LinkClosed
 from arosctl.protocol import session as s
 from arosctl.protocol.commands import ArgValue, encode
-from arosctl.protocol.config_packet import Config
 from arosctl.protocol.models import RobotModel
 from arosctl.protocol.odometry import Pose
 from arosctl.protocol.packet import Packet
@@ -35,6 +34,7 @@ from arosctl.runtime.signals import signals_blocked
 
 if TYPE_CHECKING:
     from arosctl.io.aroslog import CaptureWriter  # only when --capture is given
+    from arosctl.protocol.config_packet import Config  # decoded only when a CONFIG comes
     from arosctl.protocol.laser_scan import LaserScan  # only when a laser scan comes
 
 Listener = Callable[["RobotEvent"], None]
@@ -47,9 +47,10 @@ class RobotEvent(NamedTuple):
     event: s.SessionEvent
 
 
-@dataclass
-class LinkStats:
-    packets_by_type: dict[str, int] = field(default_factory=dict)
+class LinkStats(NamedTuple):
+    """A snapshot of the link's counters (`Robot.stats()`)."""
+
+    packets_by_type: Mapping[str, int] = MappingProxyType({})  # each stats() gives its own dict
     checksum_failures: int = 0
     junk_bytes: int = 0
     resyncs: int = 0
