@@ -12,6 +12,7 @@ from arosctl.errors import LinkLost, NoSync
 from arosctl.io.aroslog import open_text, read_records
 from arosctl.io.records import capture_events
 from arosctl.links.resolve import open_link, parse_port
+from arosctl.protocol import session as ses
 from arosctl.protocol.commands import encode
 from arosctl.protocol.packet import Packet
 from arosctl.protocol.session import SessionOptions
@@ -127,6 +128,35 @@ def test_capture_reads_back_to_exactly_the_packets_on_the_wire(tmp_path, peer):
     assert tx == [s.wire for s in peer.received]
     assert rx == [s.wire for s in peer.sent][: len(rx)]
     assert len(rx) >= len(peer.sent) - 2  # at most the packets in flight at CLOSE are unread
+
+
+def test_listeners_see_the_events_in_wire_order_while_one_is_slow():
+    """The I/O thread is still handing the CONFIG to a slow listener (a capture writing to a slow
+    disk) when the main thread, which that CONFIG let out of `connect`, sends VEL: every listener
+    still sees the CONFIG first, as the wire had it. (A capture had `tx 36` before the `rx CONFIG`
+    that made the session a simulator's, and sniff then named the command as a real robot's.)"""
+    seen: list[str] = []
+    sent, both = threading.Event(), threading.Event()
+
+    def slow(ev) -> None:
+        e = ev.event
+        if isinstance(e, ses.ConfigReceived):
+            sent.wait(timeout=3.0)  # held here until the main thread's send has returned
+            seen.append("CONFIG")
+        elif isinstance(e, ses.CommandSent) and e.name == "VEL" and "VEL" not in seen:  # (the close sends one too)
+            seen.append("VEL")
+        if {"CONFIG", "VEL"} <= set(seen):
+            both.set()
+
+    with ScriptedRobot(transport="tcp") as peer:
+        robot = Robot(open_link(parse_port(peer.port)), SessionOptions())
+        robot.add_listener(slow)
+        with robot:
+            robot.connect(timeout=3.0)
+            robot.send("VEL", 0)
+            sent.set()
+            assert both.wait(timeout=3.0)
+    assert seen == ["CONFIG", "VEL"]
 
 
 # ---- closing does not wait out the I/O thread's read -------------------------------------------

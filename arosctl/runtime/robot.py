@@ -74,6 +74,8 @@ class Robot:
         self._lock = threading.RLock()
         self._changed = threading.Condition(self._lock)
         self._listeners: list[Listener] = []
+        self._undelivered: deque[RobotEvent] = deque()  # recorded, not yet handed to the listeners
+        self._delivering = threading.Lock()
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
         self._lost: str | None = None
@@ -102,7 +104,8 @@ class Robot:
         with self._lock:
             events = self.session.start(self._clock())
             self._write_events(events)
-        self._dispatch(events)
+            self._record(events)
+        self._deliver()
         self._thread = threading.Thread(target=self._run, name="arosctl-io", daemon=True)
         self._thread.start()
         deadline = self._clock() + timeout
@@ -138,9 +141,8 @@ class Robot:
                         events = self.session.close(self._clock())
                         self._write_events(events)
                         self.stop_sent = True
-                    else:
-                        events = []
-                self._dispatch(events)
+                        self._record(events)
+                self._deliver()
             except LinkClosed:
                 self._link_dead = True
             finally:
@@ -173,15 +175,20 @@ class Robot:
 
     def send_packet(self, wire: bytes) -> None:
         self._check_alive()
+        lost: str | None = None
         with self._lock:
             try:
                 events = self.session.send_command(wire, self._clock())
                 self._write_events(events)
             except LinkClosed as exc:
                 self._link_dead = True
-                self._mark_lost(str(exc))
-                raise LinkLost(str(exc)) from None
-        self._dispatch(events)
+                lost = str(exc)
+                self._record_lost(lost)
+            else:
+                self._record(events)
+        self._deliver()
+        if lost is not None:
+            raise LinkLost(lost)
 
     def stop(self) -> None:
         self.send("VEL", 0)
@@ -342,13 +349,19 @@ class Robot:
                     self._bytes_in += len(data)
                     events += self.session.receive_data(data, now)
                 events += self.session.tick(now)
+                gone: LinkClosed | None = None
                 try:
                     self._write_events(events)
                 except LinkClosed as exc:
+                    gone = exc
+                    events = [e for e in events if not isinstance(e, s.CommandSent)]  # (not all of it went out)
+                self._record(events)
+                if gone is not None:
                     self._link_dead = True
-                    self._mark_lost(str(exc))
-                    return
-            self._dispatch(events)
+                    self._record_lost(str(gone))
+            self._deliver()
+            if gone is not None:
+                return
 
     def _write_events(self, events: list[s.SessionEvent]) -> None:
         """Write what the session queued, packet by packet (a serial link paces them itself)."""
@@ -356,7 +369,10 @@ class Robot:
             self.link.write(wire)
             self._bytes_out += len(wire)
 
-    def _dispatch(self, events: list[s.SessionEvent]) -> None:
+    def _record(self, events: list[s.SessionEvent]) -> None:
+        """Take in what the session just said, in the same hold of the lock that made it happen, so
+        that the queue for the listeners is in the order of the wire: a command another thread
+        sends on seeing this state comes after it. `_deliver` hands the queue out."""
         if not events:
             return
         t = self._wall()
@@ -373,23 +389,40 @@ class Robot:
                     self._lost = e.reason
                 elif isinstance(e, s.SessionWarning):
                     self._say(f"warning: {e.message}")
-            listeners = list(self._listeners)
+            self._undelivered.extend(RobotEvent(t, e) for e in events)
             self._changed.notify_all()
-        for listener in listeners:
-            for e in events:
-                try:
-                    listener(RobotEvent(t, e))
-                except Exception as exc:  # a broken printer must not stop the session
-                    self._say(f"warning: a listener failed: {exc}")
+
+    def _deliver(self) -> None:
+        """Hand the queued events to the listeners, in order and one thread at a time (a capture
+        then shows the CONFIG that came in before the command it let through). Never under the
+        robot's lock, so that a slow listener cannot hold up the keep-alive; a thread that finds
+        another delivering leaves its events to that one, which delivers until the queue is empty."""
+        while self._undelivered:
+            if not self._delivering.acquire(blocking=False):
+                return
+            try:
+                while self._undelivered:
+                    ev = self._undelivered.popleft()
+                    for listener in list(self._listeners):
+                        try:
+                            listener(ev)
+                        except Exception as exc:  # a broken printer must not stop the session
+                            self._say(f"warning: a listener failed: {exc}")
+            finally:
+                self._delivering.release()
 
     def _mark_lost(self, reason: str) -> None:
+        with self._changed:
+            self._record_lost(reason)
+        self._deliver()
+
+    def _record_lost(self, reason: str) -> None:
         with self._changed:
             if self._lost is None:
                 self._lost = reason
                 self._lost_at = self._clock()
-            events = self.session.connection_lost(reason, self._clock())
+            self._record(self.session.connection_lost(reason, self._clock()))
             self._changed.notify_all()
-        self._dispatch(events)
 
 
 def capture_listener(capture: CaptureWriter) -> Listener:
