@@ -95,8 +95,20 @@ def load_map(path: str | Path) -> MapFile:
     try:
         text = p.read_text(encoding="latin-1")
     except OSError as exc:
-        raise BadFile(f"cannot read map {path}: {exc.strerror or exc}") from None
+        raise _unreadable(path, exc) from None
     return parse_map(text.splitlines(), str(path))
+
+
+def check_readable(path: str | Path) -> None:
+    """`BadFile` now, as `load_map` would raise it later, if the file cannot be opened."""
+    try:
+        open(path, "rb").close()
+    except OSError as exc:
+        raise _unreadable(path, exc) from None
+
+
+def _unreadable(path: str | Path, exc: OSError) -> BadFile:
+    return BadFile(f"cannot read map {path}: {exc.strerror or exc}")
 
 
 def parse_map(lines: list[str], name: str = "<map>") -> MapFile:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
@@ -174,6 +175,34 @@ def test_bad_arguments_fail_before_any_port_is_opened(tmp_path):
         assert ok.returncode == 0, ok.stderr
         assert sim.wait_log("client disconnected")
         assert len(sim.clients()) == 1, sim.log
+
+
+SIM_URL_MISTAKES = [("sim://nosuch", 2, "unknown robot model 'nosuch'"),
+                    ("sim://p3dx?start=abc", 2, "bad start pose 'abc'"),
+                    ("sim://p3dx?bogus=1", 2, "unknown sim:// option(s): bogus"),
+                    ("sim://p3dx?map=/no/such.map", 7, "cannot read map /no/such.map")]
+
+
+def test_a_sim_url_mistake_is_the_first_and_only_thing_said(tmp_path):
+    """`sync` said `arosctl: syncing` before it found out that the sim:// port named no robot."""
+    for url, want, message in SIM_URL_MISTAKES:
+        r = subprocess.run([*arosctl_exe(), "sync", "--port", url], capture_output=True, text=True, timeout=30)
+        assert r.returncode == want, (url, r.stderr)
+        assert r.stderr.splitlines()[0] == f"arosctl: error: {message}" + (": No such file or directory"
+                                                                           if want == 7 else ""), (url, r.stderr)
+        assert r.stdout == ""
+
+
+def test_a_shell_connect_to_a_port_that_cannot_be_right_keeps_the_robot_it_has():
+    with SimProcess() as sim:
+        r = _shell("--keep-going", "--port", sim.port, stdin="connect sim://nosuch\nstatus --json\n")
+        assert r.returncode == 2, r.stderr
+        said = r.stderr.splitlines()
+        assert "arosctl: error: <stdin>:1: unknown robot model 'nosuch'" in said, r.stderr
+        assert not any("disconnected" in line for line in said[: said.index(
+            "arosctl: error: <stdin>:1: unknown robot model 'nosuch'")]), r.stderr
+        assert json.loads(r.stdout)["link"]["port"] == f"tcp://{sim.port}", r.stdout  # still on the robot it had
+        assert sim.wait_log("client disconnected") and len(sim.clients()) == 1
 
 
 def test_an_unexpected_exception_is_an_internal_error_not_a_robot_error(monkeypatch, capsys):

@@ -27,6 +27,18 @@ ModelOpt = Annotated[
 DebugOpt = Annotated[bool, typer.Option("--debug", help="Show tracebacks for errors.")]
 
 
+def check_port(port: str | None) -> None:
+    """A --port (or the shell's `connect PORT`) that cannot be right, refused before anything is
+    said or opened: its form, and for `sim://` the robot it describes."""
+    from arosctl.links.resolve import parse_port
+
+    spec = parse_port(port)
+    if spec.kind == "sim":
+        from arosctl.sim.protocol_sim import parse_sim_url  # the simulator is what opens next
+
+        parse_sim_url(spec.target)
+
+
 class Connection:
     """The connection options' values, completed from the config file. (A plain class, not a
     dataclass: defining a dataclass costs a one-shot command half a millisecond, and importing
@@ -65,10 +77,10 @@ class Connection:
         import os
 
         from arosctl.errors import BadFile
-        from arosctl.links.resolve import parse_baud, parse_port
+        from arosctl.links.resolve import parse_baud
         from arosctl.protocol.models import get_model
 
-        parse_port(self.port)
+        check_port(self.port)
         parse_baud(self.baud)
         if self.model is not None:
             get_model(self.model)

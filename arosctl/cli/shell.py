@@ -55,8 +55,10 @@ class Shell:
     # ---- session --------------------------------------------------------------------------------
 
     def connect(self, port: str | None = None) -> None:
+        from arosctl.cli.options import check_port
         from arosctl.runtime.connect import start_robot
 
+        check_port(port)  # a port that cannot be right leaves the robot connected now as it is
         if self.robot is not None:
             self.disconnect()
         self.robot = start_robot(self.conn.settings(port=port if port is not None else self.port), self.conn.say)

@@ -126,13 +126,27 @@ class Serial(SerialBase):  # type: ignore[misc]
 
 
 def _build(url: str) -> tuple[Any, float]:
-    from arosctl.protocol.models import DEFAULT_MODEL
-    from arosctl.sim.factory import SimSpec, make_robot, parse_compat, parse_odometry_error, parse_start
+    from arosctl.sim.factory import make_robot
 
     parts = urllib.parse.urlsplit(url)
     if parts.scheme != "sim":
         raise SerialException(f"expected sim://, got {url!r}")
+    spec, speed = parse_sim_url(url)
+    return make_robot(spec, now=0.0), speed
+
+
+def parse_sim_url(url: str) -> tuple[Any, float]:
+    """The robot a `sim://` URL describes (a `SimSpec`) and its speed factor. Raises arosctl's own
+    error for a mistake, the same one `arosctl sim` gives; a command checks its port with this
+    before it says or opens anything. (The map file is read when the robot is built; here it is
+    only opened.)"""
+    from arosctl.maps import check_readable
+    from arosctl.protocol.models import DEFAULT_MODEL, get_model
+    from arosctl.sim.factory import SimSpec, parse_compat, parse_odometry_error, parse_start
+
+    parts = urllib.parse.urlsplit(url)
     model = (parts.netloc or parts.path.strip("/") or DEFAULT_MODEL).lower()
+    get_model(model)
     query = dict(urllib.parse.parse_qsl(parts.query))
     known = {"map", "start", "seed", "speed", "name", "compat", "odometry_error"}
     unknown = set(query) - known
@@ -146,10 +160,12 @@ def _build(url: str) -> tuple[Any, float]:
         raise BadArgument(f"bad sim:// option: {exc}") from None
     if not speed > 0 or speed == float("inf"):
         raise BadArgument("sim:// speed must be a positive number")
+    if query.get("map"):
+        check_readable(query["map"])
     spec = SimSpec(model=model, map_file=query.get("map"), start=parse_start(query.get("start")), seed=seed,
                    name=query.get("name"), compat=parse_compat(query.get("compat")),
                    odometry_error=parse_odometry_error(query.get("odometry_error")))
-    return make_robot(spec, now=0.0), speed
+    return spec, speed
 
 
 __all__ = ["Serial", "serial"]
