@@ -104,10 +104,12 @@ def _measure(quick: bool) -> list[Row]:
 
     peer = _TimedRobot()
     robot = Robot(open_link(parse_port(peer.port)), s.SessionOptions())
-    robot.connect(timeout=5)
     heard: list[tuple[float, bytes]] = []
+    # Listening from before OPEN: every SIP sent is heard, so pairing the same bytes in order
+    # (a still robot's SIPs are all alike) cannot slip by one.
     robot.add_listener(lambda ev: heard.append((time.perf_counter(), ev.event.packet.wire))
                        if isinstance(ev.event, s.PacketReceived) and ev.event.packet.type in (0x32, 0x33) else None)
+    robot.connect(timeout=5)
     n = MIN_SAMPLES if quick else 1000
     calls: list[tuple[float, bytes]] = []
     for i in range(n):
@@ -124,7 +126,7 @@ def _measure(quick: bool) -> list[Row]:
     peer.thread.join(timeout=2)
     cmd_lat = _delays(calls, peer.received)
     sip_lat = _delays(peer.sip_sent, heard)
-    sip_bytes = len(peer.sip_sent[0][1]) if peer.sip_sent else 50
+    sip_bytes = len(peer.sip_sent[-1][1]) if peer.sip_sent else 50  # (the first, at OPEN, carries no sonar yet)
     rows = []
     for label, values, note in (("command-to-wire", cmd_lat, wire_note("VEL", len(encode("VEL", 0)))),
                                 ("SIP-to-listener", sip_lat, wire_note("SIP", 50)

@@ -15,7 +15,7 @@ from pathlib import Path
 
 from arosctl.protocol.commands import encode
 from arosctl.protocol.models import get_model
-from arosctl.sim.firmware import SimFirmware
+from arosctl.sim.firmware import SIP_CYCLE_S, SimFirmware
 from arosctl.sim.world import Segment, World, load_map
 from bench.common import Row, arosctl_cmd
 
@@ -101,14 +101,17 @@ def _many_in_real_time(world: World, start: tuple[float, float, float], n: int,
     before = sum(fw.sips_sent for fw in robots)
     cpu0 = time.process_time()
     t0 = time.monotonic()
+    fed = 0.0
     while (now := time.monotonic() - t0) < seconds:
         for fw in robots:
             fw.receive_data(encode("PULSE"), now)  # the firmware advances to `now`: physics, sonar, SIPs
             fw.data_to_send()
+        fed = now
         time.sleep(0.02)  # a server would wait in select() here
     made = sum(fw.sips_sent for fw in robots) - before
     busy = (time.process_time() - cpu0) / seconds
-    return n, made / (n * seconds * 10), busy
+    due = n * int(fed / SIP_CYCLE_S + 1e-9)  # the cycles that ended by the last time fed (the first SIP went at OPEN)
+    return n, made / due, busy
 
 
 def _tcp_cost(n: int, seconds: float, map_file: Path | None) -> tuple[float, float]:
