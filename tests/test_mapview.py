@@ -14,13 +14,14 @@ from prompt_toolkit.input import create_pipe_input
 from prompt_toolkit.output import DummyOutput
 from test_shell import Terminal
 
+from arosctl import maps
 from arosctl.links.resolve import open_link, parse_port
 from arosctl.protocol.session import SessionOptions
 from arosctl.runtime.robot import Robot
 from arosctl.sim.world import load_map, parse_map
 from arosctl.ui.braille import Canvas
 from arosctl.ui.dashboard import Dashboard
-from arosctl.ui.mapview import Frame, MapView, parse_span, scale_bar
+from arosctl.ui.mapview import Frame, MapView, for_session, parse_span, scale_bar
 from arosctl.ui.render_ansi import render_ansi
 from arosctl.ui.teleop import Limits, TeleopController, run_teleop
 from conftest import MAPS
@@ -115,6 +116,27 @@ def test_a_simulated_laser_scan_is_drawn_on_the_walls(corridor_robot):
         assert any(span.style == "bright_red" for span in text.spans)
     finally:
         view.close()
+
+
+def test_a_scan_is_drawn_from_the_models_laser_mount():
+    """A P3-AT's laser sits 125 mm ahead of its centre: the shell's map view (`for_session`) puts
+    the return straight ahead on the end wall, not 125 mm short of it."""
+    world = parse_map(CORRIDOR.splitlines())
+    with ScriptedRobot(world=world, model="p3at-sh") as peer:
+        robot = Robot(open_link(parse_port(peer.port)), SessionOptions())
+        robot.connect(timeout=3)
+        view = for_session(robot, walls=maps.parse_map(CORRIDOR.splitlines(), "corridor"))
+        try:
+            assert view.laser_mount == (125.0, 0.0, 0.0)
+            robot.wait_for_sip(timeout=2)
+            robot.send("SIM_LRF_ENABLE", 2)
+            robot.wait_for_scan(timeout=5)
+            robot.wait_for_scan(timeout=5)
+            ahead = [(x, y) for x, y in view.scan if abs(y) < 30]
+            assert ahead and all(x == pytest.approx(8000, abs=25) for x, _y in ahead), ahead
+        finally:
+            view.close()
+            robot.close()
 
 
 def test_the_map_fits_small_and_large_terminals(corridor_robot):

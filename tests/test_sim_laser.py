@@ -17,12 +17,13 @@ import pytest
 
 from arosctl.protocol.command_view import CommandNamer
 from arosctl.protocol.config_packet import decode_config
+from arosctl.protocol.laser_mounts import laser_mount
 from arosctl.protocol.laser_scan import LaserScan, ScanAssembler
 from arosctl.protocol.models import get_model
 from arosctl.protocol.packet import Packet, PacketParser, frame
 from arosctl.protocol.server_packets import decode_sim_laser, decode_sim_laser_ext
 from arosctl.sim.firmware import SimFirmware
-from arosctl.sim.laser import LASER_MAX_MM, laser_mount
+from arosctl.sim.laser import LASER_MAX_MM
 from arosctl.sim.server import SimServer
 from arosctl.sim.world import POINT_RADIUS_MM, parse_map
 

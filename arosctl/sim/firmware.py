@@ -34,6 +34,7 @@ from arosctl.protocol.command_table import CommandSpec, lookup_number
 from arosctl.protocol.commands import decode_argument
 from arosctl.protocol.config_packet import Config, encode_config
 from arosctl.protocol.errors import UnknownCommand
+from arosctl.protocol.laser_mounts import laser_mount
 from arosctl.protocol.models import RobotModel
 from arosctl.protocol.packet import Packet, PacketParser, frame
 from arosctl.protocol.sip import (
@@ -48,7 +49,7 @@ from arosctl.protocol.sip import (
     encode_sip,
 )
 from arosctl.sim.compat import AMRISIM, amrisim_config
-from arosctl.sim.laser import SimLaser, laser_mount
+from arosctl.sim.laser import SimLaser
 from arosctl.sim.physics import STEP_S, DiffDrive, Limits, wrap_pi
 from arosctl.sim.world import Body, World
 

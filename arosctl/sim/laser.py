@@ -9,18 +9,17 @@ Once started the robot sends one complete scan per SIP cycle, split into packets
 (`World.rays`, which walks the same grid index sonar uses), up to 32 m; nothing within range is
 reported as the maximum range.
 
-The mount comes from `laser_poses.json` (the vendor's parameter files); a model whose laser type
-is empty has none, and the start commands are then only logged. Upside-down mounts (`flipped`)
+The mount comes from `protocol.laser_mounts` (the vendor's parameter files); a model whose laser
+type is empty has none, and the start commands are then only logged. Upside-down mounts (`flipped`)
 are not mirrored: the simulated readings run counter-clockwise from the field of view's start,
 as the robot sees them from above.
 """
 
 from __future__ import annotations
 
-import json
 import math
-from dataclasses import dataclass
 
+from arosctl.protocol.laser_mounts import LaserMount
 from arosctl.protocol.server_packets import encode_sim_laser, encode_sim_laser_ext
 from arosctl.sim.world import World
 
@@ -29,30 +28,6 @@ READINGS_PER_PACKET = 32
 MODE_OFF, MODE_BASIC, MODE_EXTENDED = 0, 1, 2
 FLAG_MOVED = 0x01
 MAX_READINGS = 1441  # 0.25° over 360°: far beyond any real scanner, keeps a typo from stalling the loop
-
-
-@dataclass(frozen=True)
-class LaserMount:
-    x_mm: float
-    y_mm: float
-    th_deg: float
-    flipped: bool
-    type: str
-
-
-_MOUNTS: dict[str, LaserMount] | None = None
-
-
-def laser_mount(model: str) -> LaserMount | None:
-    """The model's laser 1 mount, or None when the model has no laser."""
-    global _MOUNTS
-    if _MOUNTS is None:
-        here = __file__.rpartition("/")[0] + "/"
-        text = __spec__.loader.get_data(here + "laser_poses.json").decode("utf-8")  # type: ignore[union-attr]
-        _MOUNTS = {k.lower(): LaserMount(float(v["x_mm"]), float(v["y_mm"]), float(v["th_deg"]), bool(v["flipped"]),
-                                         str(v["type"])) for k, v in json.loads(text)["lasers"].items()}
-    mount = _MOUNTS.get(model.lower())
-    return mount if mount is not None and mount.type else None
 
 
 class SimLaser:

@@ -276,6 +276,7 @@ def for_session(robot: Any, walls: MapFile | None = None, start: Pose | None = N
     the URL's `start=` (else the map's RobotHome or Dock), so the view shows the simulated world.
     """
     from arosctl.maps import builtin_room, load_map, parse_pose
+    from arosctl.protocol.laser_mounts import laser_mount
 
     if walls is None:
         url = str(getattr(robot.link, "description", ""))
@@ -285,4 +286,8 @@ def for_session(robot: Any, walls: MapFile | None = None, start: Pose | None = N
             query = dict(urllib.parse.parse_qsl(urllib.parse.urlsplit(url).query))
             walls = load_map(query["map"]) if query.get("map") else builtin_room()
             start = start or parse_pose(query.get("start"))
-    return MapView(robot, walls=walls, start=start)
+    view = MapView(robot, walls=walls, start=start)
+    mount = laser_mount(robot.model.subclass)
+    if mount is not None:  # a scan's distances are from the scanner, not from the robot's centre
+        view.laser_mount = (mount.x_mm, mount.y_mm, mount.th_deg)
+    return view
