@@ -146,6 +146,18 @@ def test_a_truncated_capture_prints_the_packets_before_the_damage(files: Path) -
     assert whole.stdout.splitlines()[: len(shown)] == p.stdout.splitlines()
 
 
+@pytest.mark.parametrize("args", [["sniff", "--input", "nosuch.aroslog"], ["sniff", "--input", "."],
+                                  ["sniff", "--input", "nosuch.aroslog", "--json"],
+                                  ["replay", "nosuch.aroslog", "--to", "sim://"]])
+def test_an_input_that_cannot_be_opened_is_the_only_thing_said(args: list[str], files: Path) -> None:
+    """sniff said `0 packets in 0.0 s` of a file it never opened, before saying it could not."""
+    p = run_row(row(*args, code=7), files)
+    assert p.returncode == 7, p.stderr
+    said = [line for line in p.stderr.splitlines() if not line.startswith("  hint:")]
+    assert len(said) == 1 and said[0].startswith("arosctl: error: cannot read "), p.stderr
+    assert p.stdout == ""
+
+
 def test_a_missing_default_config_file_is_no_error(tmp_path: Path) -> None:
     env = {**os.environ, "XDG_CONFIG_HOME": str(tmp_path / "none"), "HOME": str(tmp_path)}
     env.pop("AROSCTL_CONFIG", None)

@@ -57,9 +57,11 @@ def sniff(
         out_json, out_line = partial(emit_json, flush=False), partial(emit_line, flush=False)
     printer = TrafficPrinter(decoder, emit_json=out_json, emit_line=out_line, wanted=wanted, direction=direction,
                              count=count, raw=raw, json_out=json_out, junk=junk, capture=capture)
+    # An input that cannot be read is the only thing said: no summary of the nothing read from it.
+    records = None if input_file is None else _open_input(input_file, fmt, direction)
     try:
-        if input_file is not None:
-            _offline(printer, input_file, fmt, direction, duration)
+        if records is not None:
+            _show(printer, records, duration)
         elif listen is not None:
             _proxy(conn, printer, listen, duration)
         else:
@@ -126,13 +128,13 @@ def _show(printer: Any, records: Any, duration: float | None = None) -> None:
             break
 
 
-def _offline(printer: Any, path: str, fmt: str | None, direction: str | None, duration: float | None) -> None:
+def _open_input(path: str, fmt: str | None, direction: str | None) -> Any:
     from arosctl.io.reader import open_records
 
     def problem(p: Any) -> None:
         info(f"arosctl: {path}: {p} (skipped)")
 
-    _show(printer, open_records(path, fmt, direction=direction, on_problem=problem), duration)
+    return open_records(path, fmt, direction=direction, on_problem=problem)
 
 
 def _proxy(conn: Connection, printer: Any, listen: str, duration: float | None) -> None:
