@@ -9,6 +9,7 @@ written in this file (every wall and every map point, no grid).
 from __future__ import annotations
 
 import math
+import re
 import socket
 import struct
 import time
@@ -292,7 +293,7 @@ def test_dashboard_laser_view_and_log_name_the_laser_commands():
             scan = robot.wait_for_scan(timeout=5)
             robot.wait_for_scan(timeout=5)  # the board has taken at least one by now
             text = render_ansi(board.render(100), 100, color=False)
-            assert "laser: 181 readings" in text
+            assert re.search(r"^ *laser: 181 readings, [0-9.]+ s old$", text, re.M), text  # one line, not wrapped
             nearest = min(s.min_mm for s in scan.sectors() if s.min_mm is not None)
             assert str(nearest) in text
             board.view = "log"

@@ -235,15 +235,15 @@ class Dashboard:
             return Text(laser_line(scan))
         sectors = scan.sectors()
         nearest = min((x for x in sectors if x.min_mm is not None), key=lambda x: x.min_mm or 0, default=None)
-        t = Table(box=None, padding=(0, 1), show_header=True, header_style="bold",
-                  title=f"laser: {len(scan.ranges_mm)} readings, {self.clock() - self.scan_at:.1f} s old")
+        title = Text(f"laser: {len(scan.ranges_mm)} readings, {self.clock() - self.scan_at:.1f} s old")
+        t = Table(box=None, padding=(0, 1), show_header=True, header_style="bold")  # (a title would wrap at its width)
         for col in ("sector °", "nearest mm", "at °"):
             t.add_column(col, justify="right")
         for x in reversed(sectors):  # left of the robot first, as on a map seen from above
             style = "bold red" if x is nearest else ""
             t.add_row(f"{x.from_deg:+.0f}…{x.to_deg:+.0f}", Text("-" if x.min_mm is None else str(x.min_mm), style=style),
                       "-" if x.bearing_deg is None else f"{x.bearing_deg:+.0f}")
-        return t
+        return Group(title, t)
 
     def _io(self) -> Text:
         sip = self.sip
