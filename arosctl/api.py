@@ -357,8 +357,10 @@ class Robot:
     def on_sip(self, callback: Callable[[Sip], None]) -> Callable[[], None]:
         """Call `callback(sip)` for every SIP from now on; returns a function that unsubscribes.
 
-        The callback runs in the session's I/O thread: keep it short, and do not block in it (an
-        exception it raises is reported as a warning and does not stop the session)."""
+        Callbacks get the SIPs in the order they came, one at a time, from the thread that hands the
+        session's events on: the session's I/O thread, or a thread whose `send` found events waiting.
+        Keep them short, and do not block in them (an exception one raises is reported as a warning
+        and does not stop the session)."""
         from arosctl.protocol.session import PacketReceived
 
         def listener(ev: rt.RobotEvent) -> None:
