@@ -20,10 +20,10 @@ from arosctl.protocol.session import SessionOptions
 from arosctl.runtime.robot import Robot
 from arosctl.sim.world import load_map, parse_map
 from arosctl.ui.braille import Canvas
-from arosctl.ui.dashboard import Dashboard
+from arosctl.ui.dashboard import VIEWS, Dashboard
 from arosctl.ui.mapview import Frame, MapView, for_session, parse_span, scale_bar
 from arosctl.ui.render_ansi import render_ansi
-from arosctl.ui.teleop import Limits, TeleopController, run_teleop
+from arosctl.ui.teleop import DIGIT_VIEWS, VIEW_KEYS, Limits, TeleopController, run_teleop
 from conftest import MAPS
 from peers import ScriptedRobot
 
@@ -193,6 +193,22 @@ def test_teleop_opens_on_the_map_m_shows_it_and_plus_minus_zoom(corridor_robot):
     assert views == [(1, "map"), (-1, "all"), (-1, "map")]  # sonar present: teleop opened on the map
     assert board.map.span_m == pytest.approx(8.0 * 1.5)
     assert board.view == "map"  # chosen with m in teleop: kept after it
+
+
+@pytest.mark.parametrize(("keys", "ros"), [("0", False), ("l", False), ("0", True)], ids=["0", "l", "ros-0"])
+def test_teleop_shows_the_laser_on_0_and_on_l_in_the_arrow_layout(corridor_robot, keys, ros):
+    """Every dashboard view has a teleop key: the laser's is 0, and l as in the vendor's demo (in
+    the ROS layout l turns, so there only 0)."""
+    robot = corridor_robot
+    board = Dashboard(robot)
+    controller = TeleopController(robot.send, Limits(500, 60), latched=True, ros=ros)
+    with create_pipe_input() as inp:
+        inp.send_text(keys + "\x1b")
+        run_teleop(robot, board, controller, input=inp, output=DummyOutput())
+    board.close()
+    assert board.view == "laser"
+    assert all(v in VIEWS for v in (*DIGIT_VIEWS.values(), *VIEW_KEYS.values()))
+    assert set(VIEWS) <= set(DIGIT_VIEWS.values())  # each view has a key in either layout
 
 
 # ---- the real shell in a pty ------------------------------------------------------------------

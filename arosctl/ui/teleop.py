@@ -4,8 +4,9 @@ Two layouts. Arrows (default): ↑/↓ add or take a step of speed (below zero i
 step of turn rate. ROS keyboard teleop (`--ros` or `L` to switch): u i o / j k l / m , . set
 forward/turn directly, k stops, q/z scale the speeds. In both: Space always stops, e enables
 the motors, E disables them, Esc leaves teleop (stopped), ? shows the keys; the dashboard views
-are on 1–9, and in the arrow layout also on the vendor demo's letters (s sonar, p position,
-b bumpers, i I/O, o config, f flags, r packet log, a all, m map); + and - zoom the map. The map
+are on 1–9 and 0 (the laser), and in the arrow layout also on the vendor demo's letters (s sonar,
+p position, b bumpers, i I/O, o config, f flags, r packet log, a all, m map, l laser); + and -
+zoom the map. The map
 is the view teleop starts in when there is a map or sonar to show (unless a view was chosen).
 
 Space is the panic key: ESTOP (stop at maximum deceleration, PROTOCOL.md §6) and the set-points
@@ -32,16 +33,16 @@ DEADMAN_S = 0.6
 DEFAULT_MAX_VEL = 400.0  # mm/s, as the vendor library's keyboard teleop
 DEFAULT_MAX_RVEL = 24.0  # deg/s
 VIEW_KEYS = {"s": "sonar", "p": "position", "b": "bumpers", "i": "io", "o": "config", "f": "flags", "r": "log",
-             "a": "all", "m": "map"}
+             "a": "all", "m": "map", "l": "laser"}
 DIGIT_VIEWS = {str(n + 1): v for n, v in enumerate(("all", "position", "sonar", "bumpers", "io", "flags", "config",
-                                                     "log", "map"))}
+                                                     "log", "map"))} | {"0": "laser"}
 ZOOM_KEYS = {"+": 1, "=": 1, "-": -1}
 ROS_KEYS = {"u": (1, 1), "i": (1, 0), "o": (1, -1), "j": (0, 1), "k": (0, 0), "l": (0, -1), "m": (-1, -1),
             ",": (-1, 0), ".": (-1, 1)}
 HELP = ("arrows: ↑/↓ speed ±, ←/→ turn ±   Space: E-STOP   e/E: motors on/off   L: ROS layout   "
-        "views: 1-9 (s p b i o f r a m)  +/-: zoom   Esc: leave")
+        "views: 1-9, 0 (s p b i o f r a m l)  +/-: zoom   Esc: leave")
 HELP_ROS = ("ROS: u i o / j k l / m , .  k: stop   q/z: speeds ±10%   Space: E-STOP   e/E: motors   L: arrows   "
-            "views: 1-9 (9 map)  +/-: zoom   Esc: leave")
+            "views: 1-9, 0 (9 map, 0 laser)  +/-: zoom   Esc: leave")
 
 
 @dataclass
@@ -228,7 +229,7 @@ def run_teleop(robot: Any, board: Any, controller: TeleopController, *, input: A
     for key_name, key in (("up", Keys.Up), ("down", Keys.Down), ("left", Keys.Left), ("right", Keys.Right),
                           ("space", " "), ("escape", Keys.Escape)):
         kb.add(key)(lambda _e, n=key_name: handle(n))
-    for ch in dict.fromkeys("eE?L123456789spbiofraujklm,.qz+=-"):
+    for ch in dict.fromkeys("eE?L1234567890spbiofraujklm,.qz+=-"):
         kb.add(ch)(lambda _e, c=ch: handle(c))
 
     @kb.add("c-c")
