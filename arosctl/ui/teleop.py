@@ -6,8 +6,8 @@ forward/turn directly, k stops, q/z scale the speeds. In both: Space always stop
 the motors, E disables them, Esc leaves teleop (stopped), ? shows the keys; the dashboard views
 are on 1–9 and 0 (the laser), and in the arrow layout also on the vendor demo's letters (s sonar,
 p position, b bumpers, i I/O, o config, f flags, r packet log, a all, m map, l laser); + and -
-zoom the map. The map
-is the view teleop starts in when there is a map or sonar to show (unless a view was chosen).
+zoom the map. The map is the view teleop starts in when there is a map or sonar to show (unless
+a view was chosen).
 
 Space is the panic key: ESTOP (stop at maximum deceleration, PROTOCOL.md §6) and the set-points
 zeroed; leaving teleop (Esc, Ctrl-C, a lost link) stops the same way. Terminals send no
@@ -204,9 +204,10 @@ def run_teleop(robot: Any, board: Any, controller: TeleopController, *, input: A
         if not app_ref[0].is_done:  # a second Esc (or Esc and a lost link) while leaving is no error
             app_ref[0].exit()
 
-    def link_gone(exc: LinkLost) -> None:
-        """The link died under a command (a key, or the deadman): leave, saying why. Raised into
-        the event loop instead, it would stop the screen behind prompt-toolkit's "Press ENTER"."""
+    def link_gone(exc: LinkLost | None = None) -> None:
+        """The link died, under a command (a key, or the deadman's stop) or between them: leave,
+        saying why. Raised into the event loop instead, it would stop the screen behind
+        prompt-toolkit's "Press ENTER"."""
         controller.leave = True
         controller.message = f"link lost: {robot.lost}" if robot.lost else str(exc)
         leave()
@@ -257,8 +258,7 @@ def run_teleop(robot: Any, board: Any, controller: TeleopController, *, input: A
                 link_gone(exc)
                 return
             if robot.lost:
-                controller.message = f"link lost: {robot.lost}"
-                leave()
+                link_gone()
                 return
 
     def start() -> None:
