@@ -118,6 +118,23 @@ def test_a_simulated_laser_scan_is_drawn_on_the_walls(corridor_robot):
         view.close()
 
 
+@pytest.mark.parametrize("start", ["1000,500,90", "outside", "random"])
+def test_the_shells_map_view_takes_any_sim_url_the_simulator_takes(start):
+    """`arosctl shell --port 'sim://p3dx?start=outside'` ended at once with `bad start pose
+    'outside'`: the view read the URL with a parser of its own, which knew only X,Y,TH."""
+    from arosctl.runtime.connect import ConnectSettings, start_robot
+
+    with start_robot(ConnectSettings(port=f"sim://p3dx?start={start}&seed=4"), lambda _m: None) as robot:
+        robot.wait_for_sip(timeout=2)
+        view = for_session(robot)
+        try:
+            assert view.walls is not None and view.walls.lines  # the simulator's built-in room
+            if start == "1000,500,90":
+                assert view.frame.pose(0.0, 0.0, 0.0)[:2] == (1000.0, 500.0)
+        finally:
+            view.close()
+
+
 def test_a_scan_is_drawn_from_the_models_laser_mount():
     """A P3-AT's laser sits 125 mm ahead of its centre: the shell's map view (`for_session`) puts
     the return straight ahead on the end wall, not 125 mm short of it."""

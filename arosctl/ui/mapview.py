@@ -273,19 +273,21 @@ def for_session(robot: Any, walls: MapFile | None = None, start: Pose | None = N
     """The map view for a session: the `walls` given, or those the in-process simulator uses.
 
     A `sim://` robot's map is the URL's `map=` (else the simulator's built-in room) and it starts at
-    the URL's `start=` (else the map's RobotHome or Dock), so the view shows the simulated world.
+    the URL's `start=` X,Y,TH (else the map's RobotHome or Dock), so the view shows the simulated
+    world. (`start=outside` or `random` is placed by the simulator; the view then starts at home.)
     """
-    from arosctl.maps import builtin_room, load_map, parse_pose
+    from arosctl.maps import builtin_room, load_map
     from arosctl.protocol.laser_mounts import laser_mount
 
     if walls is None:
         url = str(getattr(robot.link, "description", ""))
         if url.startswith("sim://"):
-            import urllib.parse
+            from arosctl.sim.protocol_sim import parse_sim_url  # the URL the simulator itself was made from
 
-            query = dict(urllib.parse.parse_qsl(urllib.parse.urlsplit(url).query))
-            walls = load_map(query["map"]) if query.get("map") else builtin_room()
-            start = start or parse_pose(query.get("start"))
+            spec, _speed = parse_sim_url(url)
+            walls = load_map(spec.map_file) if spec.map_file else builtin_room()
+            if start is None and isinstance(spec.start, tuple):
+                start = spec.start
     view = MapView(robot, walls=walls, start=start)
     mount = laser_mount(robot.model.subclass)
     if mount is not None:  # a scan's distances are from the scanner, not from the robot's centre
