@@ -210,12 +210,10 @@ class SimServer:
         if not data:
             return  # nothing after all, or (a pty) no client has the device open right now
         ep.robot.receive_data(data, self.clock.now())
+        self._flush(ep)
         if ep.serial_line:
             ep.robot.closed_by_client = False  # a serial line stays up after CLOSE
-            self._flush(ep)
-            return
-        self._flush(ep)
-        if ep.robot.closed_by_client:
+        elif ep.robot.closed_by_client:
             ep.robot.closed_by_client = False
             if ep.robot.options.close_link_on_close:
                 self._drop_client(ep, "CLOSE")
