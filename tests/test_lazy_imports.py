@@ -9,7 +9,6 @@ import json
 import os
 import subprocess
 import sys
-import tempfile
 
 import pytest
 
@@ -38,12 +37,20 @@ NEVER_LIVE = ("arosctl.io", "arosctl.sim", "arosctl.sniffing", "arosctl.protocol
               "dataclasses")  # defining one costs a one-shot command half a millisecond; the live path has none
 
 
-_HOME = tempfile.mkdtemp(prefix="arosctl-lazy-")  # no config file there: no profile to read
+@pytest.fixture(scope="module")
+def loaded(tmp_path_factory):
+    """Run arosctl in a child and report its exit code and the modules it imported."""
+    home = str(tmp_path_factory.mktemp("home"))  # no config file there: no profile to read
+
+    def run(*args: str) -> tuple[int, set[str]]:
+        return _loaded(home, *args)
+
+    return run
 
 
-def loaded(*args: str) -> tuple[int, set[str]]:
+def _loaded(home: str, *args: str) -> tuple[int, set[str]]:
     env = {k: v for k, v in os.environ.items() if not k.startswith("AROSCTL_")}
-    env.update(HOME=_HOME, XDG_CONFIG_HOME=_HOME)
+    env.update(HOME=home, XDG_CONFIG_HOME=home)
     r = subprocess.run([sys.executable, "-c", _PROBE, *args], capture_output=True, text=True, timeout=60, env=env)
     last = [line for line in r.stderr.splitlines() if line.startswith("MODULES ")]
     assert last, r.stderr
@@ -65,20 +72,20 @@ def _unwanted(modules: set[str]) -> list[str]:
 
 @pytest.mark.parametrize("args", [["status", "--json"], ["sync", "--json"], ["send", "VEL", "0"]],
                          ids=["status", "sync", "send"])
-def test_one_shot_commands_over_tcp_load_only_what_they_use(tcp_sim, args):
+def test_one_shot_commands_over_tcp_load_only_what_they_use(loaded, tcp_sim, args):
     rc, modules = loaded(args[0], "--port", tcp_sim, *args[1:])
     assert rc == 0
     assert "arosctl.runtime.robot" in modules  # it did talk to the robot
     assert _unwanted(modules) == []
 
 
-def test_capture_is_loaded_only_with_capture(tcp_sim, tmp_path):
+def test_capture_is_loaded_only_with_capture(loaded, tcp_sim, tmp_path):
     rc, modules = loaded("status", "--port", tcp_sim, "--capture", str(tmp_path / "c.aroslog"))
     assert rc == 0 and "arosctl.io.aroslog" in modules
     assert (tmp_path / "c.aroslog").read_text().count(" rx ") > 0
 
 
-def test_decoding_a_non_sip_packet_loads_no_more_than_a_sip():
+def test_decoding_a_non_sip_packet_loads_no_more_than_a_sip(loaded):
     rc_sip, sip = loaded("decode", SIP)
     rc_echo, echo = loaded("decode", "FA FB 03 00 00 00")
     assert rc_sip == rc_echo == 0
@@ -88,7 +95,7 @@ def test_decoding_a_non_sip_packet_loads_no_more_than_a_sip():
         assert not {"arosctl.protocol.server_packets", "arosctl.protocol.config_packet", "typer"} & modules
 
 
-def test_a_packets_decoder_module_loads_when_that_packet_arrives():
+def test_a_packets_decoder_module_loads_when_that_packet_arrives(loaded):
     rc, modules = loaded("decode", "FA FB 0B 90 40 E2 01 00 0F 04 F6 FF 77 B9")  # ENCODER
     assert rc == 0 and "arosctl.protocol.server_packets" in modules
     assert "arosctl.protocol.config_packet" not in modules

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+import sys
 import threading
 import time
 
@@ -195,8 +196,23 @@ def _read_in_a_thread(read) -> tuple[threading.Thread, list]:
     return thread, got
 
 
+def _waiting(thread: threading.Thread) -> bool:
+    """The thread is inside its wait: `select` on a descriptor, or a condition's wait."""
+    import linecache
+
+    frame = sys._current_frames().get(thread.ident or -1)
+    if frame is None:
+        return False
+    if frame.f_code.co_name == "wait" and frame.f_code.co_filename == threading.__file__:
+        return True
+    return "select.select(" in linecache.getline(frame.f_code.co_filename, frame.f_lineno)
+
+
 def _cancelled_at_once(thread: threading.Thread, got: list, cancel) -> bool:
-    time.sleep(0.05)  # the reader is (most likely) waiting by now; a cancel before it waits counts too
+    deadline = time.monotonic() + 5.0
+    while not _waiting(thread):  # the cancel must end a wait that has begun, not one still to come
+        assert thread.is_alive() and time.monotonic() < deadline, "the reader never waited"
+        time.sleep(0.001)
     t0 = time.monotonic()
     cancel()
     thread.join(timeout=5.0)
