@@ -69,13 +69,16 @@ def test_status_json_is_the_decoded_sip_plus_pose_and_link(sim):
     (obj,) = objects(r.stdout)
     assert obj["type"] == "sip" and "raw" in obj and "sonar_mm" in obj
     assert set(obj["pose"]) >= {"x_mm", "y_mm", "th_deg"} and obj["link"]["port"]
+    assert obj["link"]["sip_rate_hz"] is None  # one SIP has no rate; 0 would say the robot sends none
 
 
 def test_status_watch_json_lines(sim):
     port, _ = sim
-    r = run("status", "--port", port, "--watch", "--count", "3", "--json")
+    r = run("status", "--port", port, "--watch", "--count", "4", "--json")
     assert r.returncode == 0, r.stderr
-    assert [o["type"] for o in objects(r.stdout)] == ["sip"] * 3
+    objs = objects(r.stdout)
+    assert [o["type"] for o in objs] == ["sip"] * 4
+    assert objs[-1]["link"]["sip_rate_hz"] > 0  # measured once three SIPs have come
 
 
 def test_config_json(sim):

@@ -19,7 +19,9 @@ def status_json(robot: Any, sip: Any) -> dict[str, Any]:
         out["pose"] = {"x_mm": round(pose.x_mm, 1), "y_mm": round(pose.y_mm, 1), "th_deg": round(pose.th_deg, 2),
                        "distance_mm": round(pose.distance_mm, 1)}
     st = robot.stats()
-    out["link"] = {"port": robot.link.description, "sip_rate_hz": round(st.sip_rate_hz, 1),
+    # A rate needs three SIPs; one SIP (a one-shot status) has none, which is not a rate of 0.
+    rate = round(st.sip_rate_hz, 1) if st.sips > 2 else None
+    out["link"] = {"port": robot.link.description, "sip_rate_hz": rate,
                    "checksum_failures": st.checksum_failures, "junk_bytes": st.junk_bytes}
     scan = robot.latest_scan
     if scan is not None:
