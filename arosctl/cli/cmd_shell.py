@@ -44,6 +44,10 @@ def shell(
     run as they come, like `arosctl run -`, and the first failing line ends the shell with its
     exit code (--keep-going: go on; the exit code is the first failure's). -v echoes each line
     to stderr.
+
+    Every line runs on the robot the shell is connected to: a line's own --port, --baud, --model,
+    --capture or --profile is refused (exit 2). 'connect PORT' changes robot; 'help WORD' explains
+    each of the shell's words.
     """
     import sys
 

@@ -105,11 +105,13 @@ def in_shared_session() -> bool:
 @contextmanager
 def robot_session(conn: Connection, **overrides: Any) -> Iterator[Robot]:
     """`with robot_session(conn) as robot:` — every way out stops the robot and closes the session."""
+    shared = _SHARED.get()
+    if shared is not None or _CHECKING.get():
+        _refuse_session_options(shared)
     if _CHECKING.get():
         from arosctl.cli.main import ScriptChecked
 
         raise ScriptChecked
-    shared = _SHARED.get()
     if shared is not None:
         check_link(shared)  # a batch's or the shell's link that is gone shows nothing as current
         yield shared
@@ -132,6 +134,31 @@ def robot_session(conn: Connection, **overrides: Any) -> Iterator[Robot]:
                 conn.say(f"arosctl: connected to {ident.name!r} ({ident.robot_class} {ident.subclass}), "
                          f"model {robot.model.subclass}")
             yield robot
+
+
+SESSION_OPTIONS = ("port", "baud", "model", "capture", "profile")
+
+
+def _refuse_session_options(shared: Robot | None) -> None:
+    """A line of a batch or the shell runs on the session already open. An option that would
+    choose another robot, or change how the session is opened or recorded, cannot apply to it:
+    refused, instead of the line quietly running on the robot that is open."""
+    from typer._click.core import ParameterSource
+    from typer._click.globals import get_current_context
+
+    ctx = get_current_context(silent=True)
+    if ctx is None:
+        return
+    given = [name for name in SESSION_OPTIONS if ctx.get_parameter_source(name) is ParameterSource.COMMANDLINE]
+    if not given:
+        return
+    from arosctl.errors import BadArgument
+
+    flag = "--" + given[0]
+    where = f" on {shared.link.description}" if shared is not None else ""
+    raise BadArgument(f"{flag} does not apply here: every line runs on the session already open{where}",
+                      f"give {flag} to the shell or to 'arosctl run' itself; in the shell, 'connect PORT' "
+                      "changes robot")
 
 
 @contextmanager
@@ -157,7 +184,8 @@ def check_link(robot: Robot) -> None:
     if robot.lost is not None:
         from arosctl.errors import LinkLost
 
-        raise LinkLost(f"link lost: {robot.lost}", f"the robot's watchdog stops it within {watchdog_s(robot):g} s")
+        # No hint: the shared session's close, next, says what became of the robot (`say_lost`).
+        raise LinkLost(f"link lost: {robot.lost}")
 
 
 def first_sip(robot: Robot, timeout: float = 2.0) -> Any:

@@ -26,6 +26,24 @@ from arosctl.cli.output import info
 SHELL_WORDS = ("connect", "disconnect", "teleop", "view", "get", "help", "exit", "quit", "wait")
 CTRL_C_WINDOW_S = 2.0
 
+# What `help WORD` says of each of the shell's own words (the CLI commands have their --help).
+SHELL_WORD_HELP = {
+    "connect": "connect [PORT]: talk to the robot on PORT (a serial device, HOST:PORT, sim://MODEL…); with no "
+               "PORT, the one the shell started with. The robot connected now is stopped first, and kept if the "
+               "new one cannot be reached.",
+    "disconnect": "disconnect: stop the robot and close its session; robot commands then fail until 'connect'.",
+    "teleop": "teleop [--ros] [--latched]: drive with the keys (arrows, or the ROS layout u i o j k l m , .), "
+              "the dashboard above; Space is an emergency stop, letting go of the keys stops (the deadman), "
+              "Esc leaves stopped, ? lists the keys. --latched: no deadman.",
+    "view": "view NAME [SPAN]: the dashboard's view: all, position, sonar, laser, bumpers, io, flags, config, "
+            "log, or map (with a span, e.g. 'view map 5m'); kept across 'connect'.",
+    "get": "get [FIELD…]: fields of the latest SIP (all of them without a name); Tab completes the names.",
+    "wait": "wait SECONDS: wait, with the session kept alive; fails (exit 5) if the link is lost meanwhile.",
+    "help": "help [COMMAND]: the shell's words and the commands, or one of them in full.",
+    "exit": "exit [CODE]: stop the robot, close the session and leave the shell (with CODE, default 0).",
+    "quit": "quit: the same as exit.",
+}
+
 
 def history_path() -> Path:
     explicit = os.environ.get("AROSCTL_HISTORY")
@@ -47,10 +65,13 @@ class Shell:
                                                    latched=latched, ros=ros)
         self.interactive = False
         self.after_teleop = False  # teleop has just ended and nothing has been typed at the prompt since
+        self.drop_teleop_keys = False  # teleop ended by itself: arrows are its, until something else is typed
         self._echo_attrs: list[Any] | None = None  # the terminal's modes while its echo is held off
         self.keep_going = False  # piped input: go on after a failing line (the first failure's code at the end)
         self.last_code = 0  # the last command's exit status
         self.walls, self.start = walls, start  # for the map view
+        self.view: str | None = None  # the dashboard view last shown or chosen: a new session keeps it
+        self.map_span: float | None = None
 
     # ---- session --------------------------------------------------------------------------------
 
@@ -59,9 +80,18 @@ class Shell:
         from arosctl.runtime.connect import start_robot
 
         check_port(port)  # a port that cannot be right leaves the robot connected now as it is
-        if self.robot is not None:
+        target = port if port is not None else self.port
+        if self.robot is not None and self.robot.lost is None and not self._maybe_connected_to(target):
+            # Another robot: the one connected now is stopped, and kept until the new one answers,
+            # so that a port that fails to open (refused, no robot, busy) leaves the user where they were.
+            self.robot.stop()
+            new = start_robot(self.conn.settings(port=target), self.conn.say)
             self.disconnect()
-        self.robot = start_robot(self.conn.settings(port=port if port is not None else self.port), self.conn.say)
+        else:  # (perhaps) the same robot: it takes one client, so this session ends first
+            if self.robot is not None:
+                self.disconnect()
+            new = start_robot(self.conn.settings(port=target), self.conn.say)
+        self.robot = new
         if self.port is None or self.port.strip().lower() == "auto":  # one was found: from now on, that one
             self.port = port if port is not None else self.robot.link.description.split(" @ ")[0]
         ident = self.robot.identity
@@ -72,10 +102,33 @@ class Shell:
 
             self.board = Dashboard(self.robot)
             self.board.map = for_session(self.robot, self.walls, self.start)
+            if self.view is not None:
+                self.board.view, self.board.view_chosen = self.view, True
+            if self.map_span is not None and self.board.map is not None:
+                self.board.map.set_span(self.map_span)
+
+    def _maybe_connected_to(self, port: str | None) -> bool:
+        """Whether `port` may name the robot connected now (auto-detection may find it again; a
+        TCP port number or a serial device it has; each `sim://` is a robot of its own)."""
+        from arosctl.links.resolve import parse_port
+
+        new = parse_port(port)
+        now = parse_port(self.robot.link.description.split(" @ ")[0])
+        if new.auto:
+            return True
+        if new.kind != now.kind or new.kind == "sim":
+            return False
+        if new.kind == "tcp":
+            return new.tcp_port == now.tcp_port
+        if new.kind == "serial":
+            return os.path.realpath(new.target) == os.path.realpath(now.target)
+        return new.target == now.target
 
     def disconnect(self) -> None:
         """The safe close: stop, disable motors we enabled, CLOSE."""
         if self.board is not None:
+            if self.board.view_chosen or self.board.view != "all":
+                self.view = self.board.view
             self.board.close()
             if self.board.map is not None:
                 self.board.map.close()
@@ -166,12 +219,27 @@ class Shell:
 
     def help(self, rest: list[str]) -> int:
         if rest:
-            return _run_unshared([rest[0], "--help"])
-        print("shell words: connect [PORT], disconnect, teleop [--ros] [--latched], view "
-              "all|position|sonar|laser|bumpers|io|flags|config|log|map [5m], get FIELD, wait SECONDS, help [COMMAND], "
-              "exit")
-        print("commands:    " + " ".join(cli_command_names()))
-        print("keys:        Tab completes, Ctrl-R searches history, Ctrl-C stops the robot (twice: exit), Ctrl-D exits")
+            from arosctl.cli.batch import unknown_command
+
+            word = rest[0].lower()
+            if word in SHELL_WORD_HELP:
+                print(SHELL_WORD_HELP[word])
+                return ExitStatus.OK
+            bad = unknown_command(word, SHELL_WORDS)
+            return bad if bad is not None else _run_unshared([word, "--help"])
+        import shutil
+        import textwrap
+
+        width = max(40, shutil.get_terminal_size().columns - 1)
+        for head, text in (
+                ("shell words:", "connect [PORT], disconnect, teleop [--ros] [--latched], view "
+                                 "all|position|sonar|laser|bumpers|io|flags|config|log|map [5m], get FIELD, "
+                                 "wait SECONDS, help [WORD|COMMAND], exit"),
+                ("commands:", " ".join(cli_command_names())),
+                ("keys:", "Tab completes, Ctrl-R searches history, Ctrl-C stops the robot (twice: exit), "
+                          "Ctrl-D exits")):
+            print(textwrap.fill(text, width, initial_indent=f"{head:<13}", subsequent_indent=" " * 13,
+                                break_on_hyphens=False))
         return ExitStatus.OK
 
     def set_view(self, rest: list[str]) -> int:
@@ -188,22 +256,22 @@ class Shell:
             except ValueError:
                 error(f"bad map span {rest[1]!r} (e.g. 5m, 500cm, 20)")
                 return ExitStatus.USAGE
+            self.map_span = span
             if self.board is not None and self.board.map is not None:
                 self.board.map.set_span(span)
+        self.view = rest[0]  # kept for the next session too, when there is none now
         if self.board is not None:
             self.board.view = rest[0]
             self.board.view_chosen = True
         return ExitStatus.OK
 
     def get(self, rest: list[str]) -> int:
-        sip = None
         if self.robot is None:
-            info("arosctl: error: not connected (use 'connect [PORT]')")
+            error("not connected (use 'connect [PORT]')")
             return ExitStatus.USAGE
-        if self.robot is not None:
-            from arosctl.cli.session import first_sip
+        from arosctl.cli.session import first_sip
 
-            sip = first_sip(self.robot)
+        sip = first_sip(self.robot)
         if sip is None:
             error("no SIP yet")
             return ExitStatus.ERROR
@@ -235,6 +303,11 @@ class Shell:
         self.hold_echo()
         run_teleop(self.robot, self.board, controller)
         self.after_teleop = True
+        if self.robot.lost is not None:
+            # Teleop ended under the user's fingers: the keys still coming were meant for it (a held
+            # arrow would browse the history at the prompt, one Enter from running a recalled line).
+            self.drop_teleop_keys = True
+            _discard_typed_input()
         if self.robot.lost is not None:  # said once: check_link then closes the session without repeating it
             error(f"link lost: {self.robot.lost}")
             return ExitStatus.LINK_LOST
@@ -305,6 +378,13 @@ class Shell:
             """An Esc at the prompt before anything is typed after teleop is teleop's (a second press on
             the way out, read by the prompt): dropped, not the start of an Alt-key with the next key."""
 
+        @keys.add("up", eager=True, filter=Condition(lambda: self.drop_teleop_keys))
+        @keys.add("down", eager=True, filter=Condition(lambda: self.drop_teleop_keys))
+        @keys.add("left", eager=True, filter=Condition(lambda: self.drop_teleop_keys))
+        @keys.add("right", eager=True, filter=Condition(lambda: self.drop_teleop_keys))
+        def _teleops_arrow(_event: Any) -> None:
+            """An arrow still held when teleop ended by itself (a lost link) was a drive key."""
+
         hist = history_path()
         hist.parent.mkdir(parents=True, exist_ok=True)
         session: PromptSession[str] = PromptSession(history=FileHistory(str(hist)), completer=ShellCompleter(self),
@@ -313,7 +393,7 @@ class Shell:
                                                     style=Style.from_dict({"bottom-toolbar": "noreverse"}))
 
         def typed(_buffer: Any) -> None:
-            self.after_teleop = False
+            self.after_teleop = self.drop_teleop_keys = False
 
         session.default_buffer.on_text_changed += typed
 
@@ -343,7 +423,7 @@ class Shell:
             self.check_link()
             try:
                 line = session.prompt(self.prompt_text, bottom_toolbar=toolbar)
-                self.after_teleop = False
+                self.after_teleop = self.drop_teleop_keys = False
             except KeyboardInterrupt:
                 if self.robot is not None and self.robot.lost is None:
                     self.robot.stop()
@@ -385,6 +465,21 @@ class Shell:
                     done = lost_outcome(self.robot)
             info(f"arosctl: interrupted (SIGINT); {done}")
             return ExitStatus.INTERRUPTED
+
+
+def _discard_typed_input() -> None:
+    """Drop the keys typed and not yet handled: those the terminal holds, and those prompt-toolkit
+    read ahead for the next prompt."""
+    import termios
+
+    from prompt_toolkit.application.current import get_app_session
+    from prompt_toolkit.input.typeahead import clear_typeahead
+
+    clear_typeahead(get_app_session().input)
+    try:
+        termios.tcflush(sys.stdin.fileno(), termios.TCIFLUSH)
+    except (OSError, ValueError, termios.error):
+        pass  # not a terminal: nothing is held
 
 
 def _run_unshared(words: list[str]) -> int:
@@ -438,7 +533,7 @@ class ShellCompleter(Completer):
         if head == "get":
             return _sip_fields()
         if head == "help":
-            return cli_command_names()
+            return [*SHELL_WORD_HELP, *cli_command_names()]
         return []
 
     def get_completions(self, document: Any, complete_event: Any) -> Iterator[Completion]:
