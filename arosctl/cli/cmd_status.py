@@ -36,6 +36,12 @@ def start_laser(robot: Any) -> None:
     if not robot.is_simulator:
         raise BadArgument("--laser needs a simulator (the robot did not report serial SIM)",
                           "a real robot's laser is on its own port; this reads the simulator's laser packets")
+    from arosctl.protocol.laser_mounts import laser_mount
+
+    if laser_mount(robot.model.subclass) is None:  # the simulator would only log the commands
+        raise BadArgument(f"--laser: the {robot.model.subclass} has no laser (none in its parameter file)",
+                          "the simulator gives a model a laser where the vendor's parameter file has one "
+                          "(e.g. sim://p3dx)")
     for command, value in (("SIM_LRF_SET_FOV_START", -90), ("SIM_LRF_SET_FOV_END", 90), ("SIM_LRF_SET_RES", 100),
                            ("SIM_LRF_ENABLE", 2)):
         robot.send(command, value)
