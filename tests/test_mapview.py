@@ -308,7 +308,8 @@ def test_pty_view_map_draws_the_simulators_walls_and_the_sonar_on_them(tmp_path)
     os.environ["AROSCTL_TEST_HISTORY"] = str(tmp_path / "history")
     corridor = tmp_path / "corridor.map"
     corridor.write_text(CORRIDOR)
-    term = MapTerminal("shell", "--port", f"sim://?map={corridor}", "--latched", cols=100, rows=32)
+    # Under the prompt the map has about half the rows: 64 leave it the wall 1 m below the robot.
+    term = MapTerminal("shell", "--port", f"sim://?map={corridor}", "--latched", cols=100, rows=64)
 
     def failures(screen: MapScreen) -> list[str]:
         wall = screen.row_of(-1000)
@@ -353,7 +354,8 @@ def test_pty_view_map_along_a_wall_of_office_map(tmp_path):
         return out
 
     with ScriptedRobot(world=world, start=world.home) as peer:  # over TCP, the map given with --map
-        term = MapTerminal("shell", "--port", peer.port, "--latched", "--map", str(office), cols=100, rows=32)
+        # (64 rows: under the prompt the map has about half of them)
+        term = MapTerminal("shell", "--port", peer.port, "--latched", "--map", str(office), cols=100, rows=64)
         try:
             drive_in_shell(term, "5m", 700, 1650)
             eventually(term, failures)

@@ -318,10 +318,14 @@ class Shell:
         session.default_buffer.on_text_changed += typed
 
         def toolbar() -> Any:
+            """The dashboard under the prompt, in about half the screen: a board as tall as the screen
+            (the map fills what it is given) would push the last command's output off it."""
             if self.board is None:
                 return ""
+            from arosctl.ui.dashboard import prompt_rows
+
             size = session.app.output.get_size()
-            return ANSI(render_ansi(self.board.render(size.columns, size.rows), size.columns))
+            return ANSI(render_ansi(self.board.render(size.columns, prompt_rows(size.rows)), size.columns))
 
         try:
             return self._read_lines(session, toolbar, initial)

@@ -179,8 +179,16 @@ class TeleopController:
             base += f"  — {self.message}"
         return base
 
-    def help_line(self) -> str:
-        return HELP_ROS if self.ros else HELP
+    def help_line(self, width: int = 80) -> str:
+        """The keys, in lines of at most `width` columns (the narrowest terminal the screen is made
+        for, by default), broken between groups of keys, never inside one."""
+        lines: list[str] = []
+        for group in (HELP_ROS if self.ros else HELP).split("   "):
+            if lines and len(lines[-1]) + 3 + len(group) <= width:
+                lines[-1] += "   " + group
+            else:
+                lines.append(group)
+        return "\n".join(lines)
 
 
 def run_teleop(robot: Any, board: Any, controller: TeleopController, *, input: Any = None, output: Any = None) -> None:
