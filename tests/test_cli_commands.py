@@ -10,8 +10,9 @@ import time
 
 import pytest
 
+from arosctl.sim.clock import SimClock
 from arosctl.sim.factory import SimSpec, make_robot
-from arosctl.sim.server import SimClock, SimServer
+from arosctl.sim.server import SimServer
 from conftest import CAPTURES, arosctl_exe
 from peers import ScriptedRobot
 

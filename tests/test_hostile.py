@@ -18,8 +18,9 @@ from arosctl.protocol.models import MODELS, get_model
 from arosctl.protocol.packet import Packet, PacketParser, parse_hex
 from arosctl.protocol.session import SessionOptions
 from arosctl.runtime.robot import Robot
+from arosctl.sim.clock import SimClock
 from arosctl.sim.factory import SimSpec, make_robot
-from arosctl.sim.server import SimClock, SimServer
+from arosctl.sim.server import SimServer
 from conftest import load_vectors
 from peers import ScriptedRobot
 

@@ -12,8 +12,9 @@ import sys
 
 import pytest
 
+from arosctl.sim.clock import SimClock
 from arosctl.sim.factory import SimSpec, make_robot
-from arosctl.sim.server import SimClock, SimServer
+from arosctl.sim.server import SimServer
 
 SIP = ("FA FB 2F 32 E8 03 D0 07 00 04 C8 00 FA 00 82 00 00 00 04 1F 00 00 03 00 DC 05 04 C4 09 07 88 13 00 00 00 FF "
        "FF 81 00 00 96 00 00 00 00 00 81 00 C9 8A")

@@ -10,8 +10,9 @@ import pytest
 
 from arosctl.errors import CannotOpen
 from arosctl.links import resolve
+from arosctl.sim.clock import SimClock
 from arosctl.sim.factory import SimSpec, make_robot
-from arosctl.sim.server import SimClock, SimServer
+from arosctl.sim.server import SimServer
 from conftest import arosctl_exe
 from peers import ScriptedRobot
 

@@ -15,8 +15,9 @@ from arosctl.protocol.models import MODELS, get_model
 from arosctl.protocol.session import SessionOptions
 from arosctl.runtime.connect import ConnectSettings, open_port
 from arosctl.runtime.robot import Robot
+from arosctl.sim.clock import SimClock
 from arosctl.sim.factory import SimSpec, make_robot
-from arosctl.sim.server import SimClock, SimServer
+from arosctl.sim.server import SimServer
 from arosctl.sim.world import builtin_world, load_map, parse_map
 from conftest import MAPS, arosctl_exe
 

@@ -6,8 +6,9 @@ import json
 import os
 import subprocess
 
+from arosctl.sim.clock import SimClock
 from arosctl.sim.factory import SimSpec, make_robot
-from arosctl.sim.server import SimClock, SimServer
+from arosctl.sim.server import SimServer
 from conftest import arosctl_exe
 from peers import ScriptedRobot
 

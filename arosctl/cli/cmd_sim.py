@@ -30,7 +30,8 @@ def sim(
                                               "else the origin.")] = None,
     seed: Annotated[int | None, typer.Option("--seed", help="Seed for sensor noise and --start random "
                                              "(repeatable runs).")] = None,
-    speed: Annotated[float, typer.Option("--speed", min=0.01, help="Simulation speed (2 = twice real time).")] = 1.0,
+    speed: Annotated[float, typer.Option("--speed", help="Simulation speed (2 = twice real time; 0.01 to 100, at "
+                                         "most as fast as this machine computes it).")] = 1.0,
     name: Annotated[str | None, typer.Option("--name", help="Robot name reported in SYNC2 and CONFIG ({n}: the "
                                              "robot's number; several robots: NAME-1, NAME-2, …).")] = None,
     compat: Annotated[str | None, typer.Option("--compat", help="amrisim: behave like the vendor's simulator where it "
@@ -48,9 +49,11 @@ def sim(
     from arosctl.links.resolve import parse_listen
     from arosctl.protocol.models import get_model
     from arosctl.runtime.signals import terminate_on_signals
+    from arosctl.sim.clock import WATCHDOG_SAFE_SPEED, SimClock, check_speed
     from arosctl.sim.factory import SimSpec, load_world, make_robot, parse_compat, parse_odometry_error, parse_start
-    from arosctl.sim.server import SimClock, SimServer
+    from arosctl.sim.server import SimServer
 
+    check_speed(speed)
     get_model(model)
     spec = SimSpec(model=model, map_file=map_file, start=parse_start(start), seed=seed, name=name, robots=robots,
                    compat=parse_compat(compat), odometry_error=parse_odometry_error(odometry_error))
@@ -67,6 +70,9 @@ def sim(
         if not quiet:
             info(message)
 
+    if speed > WATCHDOG_SAFE_SPEED:
+        log(f"sim: warning: at --speed {speed:g} the robot's watchdog (2 s of simulated time) is shorter than a "
+            "client's keep-alive: motions stop between commands")
     clock = SimClock(speed)
     server = SimServer(clock, log)
     for k in range(robots):

@@ -141,6 +141,11 @@ class SimFirmware:
         that woke earlier would only find nothing to do, and spin until then)."""
         return max(self._next_sip, self._t + STEP_S) if self.is_open else None
 
+    @property
+    def time(self) -> float:
+        """Simulated time, as far as the world has been computed."""
+        return self._t
+
     def advance(self, now: float) -> None:
         """Run physics, sonar and the SIP timer up to `now`."""
         if not self.is_open and not self.drive.moving and now - self._t > 1.0:

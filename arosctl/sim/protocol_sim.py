@@ -34,8 +34,10 @@ class Serial(SerialBase):  # type: ignore[misc]
             raise SerialException("port already open")
         # A mistake in the URL raises arosctl's own error (a bad model or value: usage; an unreadable
         # map: a bad file), so sim://… fails as the same mistake does given to `arosctl sim`.
-        self._firmware, self._speed = _build(str(self._port))
-        self._t0 = time.monotonic()
+        from arosctl.sim.clock import SimClock
+
+        self._firmware, speed = _build(str(self._port))
+        self._clock = SimClock(speed)
         self._buf = bytearray()
         self._cond = threading.Condition()
         self._cancelled = False
@@ -49,11 +51,11 @@ class Serial(SerialBase):  # type: ignore[misc]
         return self._firmware
 
     def _now(self) -> float:
-        return (time.monotonic() - self._t0) * self._speed
+        return self._clock.now()
 
     def _pump(self) -> None:
         fw = self._firmware
-        fw.advance(self._now())
+        fw.advance(self._clock.keep_up(fw.time))  # at most a bounded catch-up while the lock is held
         self._buf += fw.data_to_send()
         fw.log.clear()
 
@@ -87,7 +89,7 @@ class Serial(SerialBase):  # type: ignore[misc]
                 wait = 0.05
                 deadline = self._firmware.next_deadline()
                 if deadline is not None:
-                    wait = min(wait, max(0.0, (deadline - self._now()) / self._speed) + 0.001)
+                    wait = min(wait, self._clock.wall_delay(deadline - self._now()) + 0.001)
                 if end is not None:
                     left = end - time.monotonic()
                     if left <= 0:
@@ -109,7 +111,7 @@ class Serial(SerialBase):  # type: ignore[misc]
         if not self.is_open:
             raise PortNotOpenError()
         with self._cond:
-            self._firmware.receive_data(bytes(data), self._now())
+            self._firmware.receive_data(bytes(data), self._clock.keep_up(self._firmware.time))
             self._pump()
             self._cond.notify_all()
         return len(data)
@@ -158,8 +160,9 @@ def parse_sim_url(url: str) -> tuple[Any, float]:
         seed = int(query["seed"]) if "seed" in query else None
     except ValueError as exc:
         raise BadArgument(f"bad sim:// option: {exc}") from None
-    if not speed > 0 or speed == float("inf"):
-        raise BadArgument("sim:// speed must be a positive number")
+    from arosctl.sim.clock import check_speed
+
+    check_speed(speed, "sim:// speed")
     if query.get("map"):
         check_readable(query["map"])
     spec = SimSpec(model=model, map_file=query.get("map"), start=parse_start(query.get("start")), seed=seed,

@@ -14,30 +14,16 @@ import os
 import selectors
 import socket
 import threading
-import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from arosctl.links.base import HungUp, LinkClosed
 from arosctl.links.listen import Listener, PtyLink
 from arosctl.links.tcp import TcpLink
+from arosctl.sim.clock import SimClock
 from arosctl.sim.firmware import SimFirmware
 
 Log = Callable[[str], None]
-
-
-class SimClock:
-    """Simulation time: wall time since start × speed."""
-
-    def __init__(self, speed: float = 1.0) -> None:
-        self.speed = speed
-        self._t0 = time.monotonic()
-
-    def now(self) -> float:
-        return (time.monotonic() - self._t0) * self.speed
-
-    def wall_delay(self, sim_seconds: float) -> float:
-        return max(0.0, sim_seconds / self.speed)
 
 
 @dataclass
@@ -144,7 +130,7 @@ class SimServer:
                         self._accept(ep)
                     elif kind == "client":
                         self._read_client(ep)
-                now = self.clock.now()
+                now = self.clock.keep_up(min((ep.robot.time for ep in self.endpoints), default=self.clock.now()))
                 for ep in self.endpoints:
                     ep.robot.advance(now)
                     self._flush(ep)
@@ -209,7 +195,7 @@ class SimServer:
             return
         if not data:
             return  # nothing after all, or (a pty) no client has the device open right now
-        ep.robot.receive_data(data, self.clock.now())
+        ep.robot.receive_data(data, self.clock.keep_up(ep.robot.time))
         self._flush(ep)
         if ep.serial_line:
             ep.robot.closed_by_client = False  # a serial line stays up after CLOSE
