@@ -63,12 +63,13 @@ def replay(
 
 def _to_robot(conn: Connection, port: str, events: list[Any], speed: float, printer: Any) -> None:
     """The recorded commands, to a real link; whatever happens, the robot is left stopped and closed."""
+    from arosctl.cli.session import STOPPED_AND_CLOSED, note_outcome
     from arosctl.io.records import CaptureEvent
     from arosctl.protocol.command_view import describe_command
     from arosctl.protocol.packet import PacketParser
     from arosctl.protocol.session import enables_motors, safe_close_packets
     from arosctl.runtime.connect import open_port
-    from arosctl.runtime.signals import terminate_on_signals
+    from arosctl.runtime.signals import signals_blocked, terminate_on_signals
 
     link, _spec = open_port(conn.settings(port=port), conn.say)
     conn.say(f"arosctl: replaying {len(events)} packets to {link.description}")
@@ -102,13 +103,27 @@ def _to_robot(conn: Connection, port: str, events: list[Any], speed: float, prin
         if not closed:  # after a replayed CLOSE a simulator hangs up: that is the end, not an error
             raise LinkLost(f"link lost during the replay: {exc}") from None
     finally:
+        # What was done, for a signal's line: a session the robot answered (and no CLOSE since) is
+        # closed here; one the recording closed itself was closed by it.
+        was_open = closed or not printer.decoder.handshake
         if not closed:
-            for _name, wire in safe_close_packets(enabled):
-                try:
-                    link.write(wire)
-                except Exception:
-                    break
+            with signals_blocked():  # the stop goes out whole, whatever arrives meanwhile
+                sent = _send_all(link, safe_close_packets(enabled))
+            if was_open:
+                note_outcome(STOPPED_AND_CLOSED if sent else "link lost: could not send stop; "
+                             "the robot's watchdog stops it")
+        elif was_open:
+            note_outcome(STOPPED_AND_CLOSED)
         link.close()
+
+
+def _send_all(link: Any, packets: list[tuple[str, bytes]]) -> bool:
+    for _name, wire in packets:
+        try:
+            link.write(wire)
+        except Exception:
+            return False
+    return True
 
 
 def _to_client(conn: Connection, serve: str, events: list[Any], speed: float, printer: Any) -> None:

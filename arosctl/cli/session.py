@@ -33,6 +33,7 @@ def checking() -> bool:
 
 
 _CLOSED: list[str] = []  # what each closed session's safe close did, for the interrupt message
+STOPPED_AND_CLOSED = "the robot was stopped and the session closed"
 
 
 def watchdog_s(robot: Robot) -> float:
@@ -49,11 +50,16 @@ def lost_outcome(robot: Robot) -> str:
 
 def close_outcome(robot: Robot) -> str:
     """What closing `robot` did, said truthfully (nothing reaches a robot over a lost link)."""
-    return lost_outcome(robot) if robot.lost is not None else "the robot was stopped and the session closed"
+    return lost_outcome(robot) if robot.lost is not None else STOPPED_AND_CLOSED
 
 
 def note_closed(robot: Robot) -> None:
-    _CLOSED.append(close_outcome(robot))
+    note_outcome(close_outcome(robot))
+
+
+def note_outcome(done: str) -> None:
+    """What a command that leaves a robot by itself (no `Robot`: a replay, a proxy) did about it."""
+    _CLOSED.append(done)
 
 
 def interrupted_line(exc: BaseException) -> str:
