@@ -11,7 +11,7 @@ import typer
 from arosctl.cli.main import app
 from arosctl.cli.options import Connection, JsonOpt, connection_options
 from arosctl.cli.output import emit_json, emit_line, info, stdout_is_terminal
-from arosctl.errors import BadArgument
+from arosctl.errors import BadArgument, CannotOpen
 
 
 @app.command(epilog="Examples: arosctl sniff --input session.aroslog --json   |   "
@@ -59,6 +59,7 @@ def sniff(
                              count=count, raw=raw, json_out=json_out, junk=junk, capture=capture)
     # An input that cannot be read is the only thing said: no summary of the nothing read from it.
     records = None if input_file is None else _open_input(input_file, fmt, direction)
+    summary = True
     try:
         if records is not None:
             _show(printer, records, duration)
@@ -69,10 +70,13 @@ def sniff(
     except KeyboardInterrupt:
         if input_file is not None:
             raise  # reading a file has an end of its own: Ctrl-C there is an interruption (130)
+    except CannotOpen:
+        summary = False  # nor of a port that would not open, or a robot that refused us: nothing was seen
+        raise
     finally:
         if capture:
             capture.close()
-        if not conn.quiet:
+        if summary and not conn.quiet:
             try:
                 sys.stdout.flush()  # the data before the summary, where both go to one terminal
             except BrokenPipeError:
@@ -138,9 +142,11 @@ def _open_input(path: str, fmt: str | None, direction: str | None) -> Any:
 
 
 def _proxy(conn: Connection, printer: Any, listen: str, duration: float | None) -> None:
+    """Relay one client to the robot. However the relay ends, a session the client left open is
+    closed safely here (`_leave`), since the client can no longer do it."""
     from arosctl.links.listen import Listener
     from arosctl.runtime.connect import open_port
-    from arosctl.runtime.signals import terminate_on_signals
+    from arosctl.runtime.signals import sigint, terminate_on_signals
     from arosctl.runtime.traffic import proxy
 
     if conn.port is None:
@@ -159,7 +165,59 @@ def _proxy(conn: Connection, printer: Any, listen: str, duration: float | None) 
                 raise
             conn.say(f"arosctl: sniff: relaying {listener.address} <-> {upstream.description}")
             with proxy(client, upstream) as live:
-                _show(printer, live.records(duration))
+                try:
+                    _show(printer, live.records(duration))
+                except BaseException as exc:
+                    if _leave(printer, live, exc) and isinstance(exc, KeyboardInterrupt):
+                        # Ctrl-C ends an idle relay quietly; one that cut a session short is an interruption
+                        raise sigint() from None
+                    raise
+                _leave(printer, live, None)
+    _check_ended(live, "relay")
+
+
+def _leave(printer: Any, live: Any, exc: BaseException | None) -> bool:
+    """Stop relaying and leave the robot safe (`LiveTraffic.stop`); say what was done, note it for
+    a signal's line, and show (and capture) what was still on its way, the stop included.
+    Whether the robot's session was open."""
+    from arosctl.cli.output import info
+    from arosctl.cli.session import STOPPED_AND_CLOSED, note_outcome
+    from arosctl.runtime.signals import Terminated, signals_blocked
+
+    with signals_blocked():  # the stop goes out whole, whatever arrives meanwhile
+        stopped = live.stop()
+    if stopped is not None:
+        done = STOPPED_AND_CLOSED if stopped else LOST_OUTCOME
+        note_outcome(done)
+        signal = isinstance(exc, KeyboardInterrupt | Terminated)  # the signal's own line says it
+        if not signal and stopped:  # (and a link lost says it in its error)
+            why = ("the client left without CLOSE" if live.ended_by == "client"
+                   else "stopped by an error" if exc is not None
+                   else "--count reached" if printer.done else "--duration is over")
+            info(f"arosctl: sniff: {why}; {done}")
+    try:
+        _show(printer, live.pending())
+    except Exception:
+        if exc is None:
+            raise
+    return stopped is not None
+
+
+LOST_OUTCOME = "link lost: could not send stop; the robot's watchdog stops it"
+
+
+def _check_ended(live: Any, what: str) -> None:
+    """A robot that refused us is busy (exit 3, as any command says it); a tap's link that went,
+    or the robot's side of a relay that went during the client's session, is a lost link (exit 5)."""
+    from arosctl.errors import LinkLost
+    from arosctl.links.base import LinkBusy
+
+    exc = live.failure
+    if isinstance(exc, LinkBusy):
+        raise exc.as_error()
+    if exc is None or (what == "relay" and (live.ended_by != "robot" or not live.session.open)):
+        return
+    raise LinkLost(f"link lost during the {what}: {exc}", LOST_OUTCOME if what == "relay" else None)
 
 
 def _passive(conn: Connection, printer: Any, rx_port: str | None, tx_port: str | None, direction: str | None,
@@ -188,3 +246,5 @@ def _passive(conn: Connection, printer: Any, rx_port: str | None, tx_port: str |
         conn.say(f"arosctl: sniff: listening ({side}) on {link.description}")
     with tap(links) as live, terminate_on_signals():
         _show(printer, live.records(duration))
+    if not printer.done:
+        _check_ended(live, "tap")

@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
+
+if TYPE_CHECKING:
+    from arosctl.errors import PortError
 
 SERIAL_HINT = "is the robot on? right baud (--baud, or --baud auto)? another client attached?"
 SERVER_HINT = "is the simulator or bridge running and serving a robot on that port? another client attached?"
@@ -45,6 +48,12 @@ class HungUp(LinkClosed):
 
 class LinkBusy(LinkClosed):
     """The robot's server hung up at once: another client holds the robot."""
+
+    def as_error(self) -> PortError:
+        """What a command reports: the port could not be opened (exit 3), and what to do."""
+        from arosctl.errors import PortError
+
+        return PortError(str(self), "wait until it disconnects, or use another robot")
 
 
 # A simulator (ours) says this as the very first bytes of a connection it refuses because

@@ -22,7 +22,7 @@ from collections.abc import Callable, Mapping
 from types import MappingProxyType
 from typing import TYPE_CHECKING, NamedTuple
 
-from arosctl.errors import CannotOpen, LinkLost, NoSync, RobotRefused
+from arosctl.errors import LinkLost, NoSync, RobotRefused
 from arosctl.links.base import Link, LinkBusy, LinkClosed
 from arosctl.protocol import session as s
 from arosctl.protocol.commands import ArgValue, encode
@@ -117,7 +117,7 @@ class Robot:
                 self._changed.wait(min(left, 0.1))
             phase = self.session.phase
             if self._refused is not None:
-                raise CannotOpen(str(self._refused), "wait until it disconnects, or use another robot")
+                raise self._refused.as_error()
             if self._lost is not None and self.session.identity is None:  # the link went before the robot answered
                 raise NoSync(f"no robot answered: {self._lost}", self.link.no_sync_hint)
         if phase is s.Phase.FAILED or phase in (s.Phase.SYNCING, s.Phase.IDLE):

@@ -1,7 +1,12 @@
 """Watching traffic live: a proxy between a client and the robot, or a passive tap on one or two
 ports. Reader threads put what they see on one queue, in the order it crossed the wire;
 `records()` reads it as `Record`s (for `io.records.capture_events`) until a side ends or the
-time is up. `close()` stops the threads and closes every link.
+time is up; `ended_by` then says which side ended and `failure` how (None: in good order, or not
+at all). `close()` stops the threads and closes every link.
+
+A proxy follows the client's session with the robot (`ClientSession`): `stop()` ends the relay
+and, if that session is open, leaves the robot as the runtime's safe close does (stop, motors
+off if the client turned them on, CLOSE), since no client is left to do it.
 """
 
 from __future__ import annotations
@@ -9,18 +14,64 @@ from __future__ import annotations
 import queue
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 
 from arosctl.io.records import Record
-from arosctl.links.base import Link, LinkClosed
+from arosctl.links.base import HungUp, Link, LinkClosed
+from arosctl.protocol.command_view import CommandNamer
+from arosctl.protocol.packet import Packet, PacketParser
+from arosctl.protocol.session import enables_motors, safe_close_packets
+
+
+class ClientSession:
+    """What a proxied client has done to the robot, read from the bytes both ways: whether its
+    session is open (an OPEN sent, no CLOSE since) and whether it turned the motors on."""
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._names = CommandNamer()
+        self._tx, self._rx = PacketParser(), PacketParser()
+        self.open = False
+        self.enabled = False
+
+    def client_sent(self, data: bytes) -> None:
+        with self._lock:
+            for item in self._tx.feed(data):
+                if not isinstance(item, Packet):
+                    continue
+                name = self._names.command(item).name
+                if name == "OPEN":
+                    self.open = True
+                elif name == "CLOSE":
+                    self.open = self.enabled = False
+                elif enables_motors(item.wire):
+                    self.enabled = True
+
+    def robot_sent(self, data: bytes) -> None:
+        """Fed before the client sees `data`: its answer is named by the handshake state `data` made."""
+        with self._lock:
+            for item in self._rx.feed(data):
+                if isinstance(item, Packet):
+                    self._names.robot_packet(item.type)
 
 
 class LiveTraffic:
     def __init__(self) -> None:
         self._chunks: queue.Queue[Record | None] = queue.Queue()
+        self._lock = threading.Lock()
         self._stop = threading.Event()
         self._threads: list[threading.Thread] = []
         self._links: list[Link] = []
+        self._robot: Link | None = None  # a proxy's robot side
+        self.session: ClientSession | None = None  # a proxy's client session
+        self.ended_by: str | None = None  # the side whose reader ended first ("client", "robot", "rx", "tx")
+        self.failure: LinkClosed | OSError | None = None  # how it ended, unless in good order
+        self.stopped_robot: bool | None = None  # `stop()`: None nothing to stop, True stop sent, False not sent
+
+    def _ended(self, side: str, exc: LinkClosed | OSError | None) -> None:
+        with self._lock:
+            if self.ended_by is None:
+                self.ended_by, self.failure = side, exc
 
     def records(self, duration: float | None = None) -> Iterator[Record]:
         end = None if duration is None else time.monotonic() + duration
@@ -41,10 +92,38 @@ class LiveTraffic:
         self._threads.append(th)
         th.start()
 
-    def close(self) -> None:
+    def pending(self) -> Iterator[Record]:
+        """What was queued and not yet read by `records()` (after `stop()`: the stop sent, too)."""
+        while True:
+            try:
+                item = self._chunks.get_nowait()
+            except queue.Empty:
+                return
+            if item is not None:
+                yield item
+
+    def stop(self) -> bool | None:
+        """Stop relaying; then, if the client's session with the robot is open, send the safe
+        close to the robot (queued as `tx` records, like the client's). Returns `stopped_robot`."""
         self._stop.set()
         for th in self._threads:
             th.join(timeout=2)
+        session, robot = self.session, self._robot
+        if self.stopped_robot is None and session is not None and robot is not None and session.open:
+            self.stopped_robot = not (self.ended_by == "robot" and self.failure is not None)  # nothing reaches it then
+            for _name, wire in safe_close_packets(session.enabled) if self.stopped_robot else []:
+                try:
+                    robot.write(wire)
+                except (OSError, LinkClosed):
+                    self.stopped_robot = False
+                    break
+                self._chunks.put(Record(time.time(), "tx", wire))
+            if self.stopped_robot:
+                session.open = session.enabled = False
+        return self.stopped_robot
+
+    def close(self) -> None:
+        self.stop()
         for link in self._links:
             link.close()
 
@@ -59,36 +138,35 @@ def proxy(client: Link, robot: Link) -> LiveTraffic:
     """Relay `client` <-> `robot` byte for byte, untouched, recording both directions."""
     live = LiveTraffic()
     live._links = [robot, client]
+    live._robot = robot
+    session = live.session = ClientSession()
     chunks, stop = live._chunks, live._stop
 
-    def client_to_robot() -> None:
+    def relay(side: str, source: Link, other: str, sink: Link, direction: str,
+              heard: Callable[[bytes], None]) -> None:
+        failed = side
+        failure: LinkClosed | OSError | None = None
         try:
             while not stop.is_set():
-                data = client.read(65536, 0.1)
+                data = source.read(65536, 0.1)
                 if data:
-                    chunks.put(Record(time.time(), "tx", data))  # queued first: a reply must not overtake it
-                    robot.write(data)
-        except (OSError, LinkClosed):
-            pass
+                    chunks.put(Record(time.time(), direction, data))  # queued first: a reply must not overtake it
+                    heard(data)
+                    failed = other  # a write that fails is the other side failing
+                    sink.write(data)
+                    failed = side
+        except HungUp as exc:  # a client that hangs up has ended in good order; a robot, not unless closed
+            failure = None if side == "client" else exc
+        except (OSError, LinkClosed) as exc:
+            failure = exc
         finally:
+            if not stop.is_set() or failure is not None:
+                live._ended(failed, failure)
             stop.set()
             chunks.put(None)
 
-    def robot_to_client() -> None:
-        try:
-            while not stop.is_set():
-                data = robot.read(65536, 0.1)
-                if data:
-                    chunks.put(Record(time.time(), "rx", data))
-                    client.write(data)
-        except (OSError, LinkClosed):
-            pass
-        finally:
-            stop.set()
-            chunks.put(None)
-
-    live._start("client_to_robot", client_to_robot)
-    live._start("robot_to_client", robot_to_client)
+    live._start("client_to_robot", relay, "client", client, "robot", robot, "tx", session.client_sent)
+    live._start("robot_to_client", relay, "robot", robot, "client", client, "rx", session.robot_sent)
     return live
 
 
@@ -104,7 +182,10 @@ def tap(links: list[tuple[str, Link]]) -> LiveTraffic:
                 data = link.read(65536, 0.1)
                 if data:
                     chunks.put(Record(time.time(), side, data))
-        except LinkClosed:
+        except (OSError, LinkClosed) as exc:  # a tap's link never ends in good order: the line went
+            live._ended(side, exc)
+        finally:
+            stop.set()
             chunks.put(None)
 
     for side, link in links:
