@@ -105,6 +105,14 @@ def _arguments(cmd: Any) -> list[str]:
     return lines
 
 
+def _in_help_order(commands: dict[str, Any]) -> list[tuple[str, Any]]:
+    """The commands as `arosctl --help` lists them."""
+    from arosctl.cli.main import COMMAND_SUMMARIES
+
+    order = list(COMMAND_SUMMARIES)
+    return sorted(commands.items(), key=lambda kv: order.index(kv[0]) if kv[0] in order else len(order))
+
+
 def man_page(name: str, cmd: Any | None = None) -> str:
     group, commands = _commands()
     title = "AROSCTL" if cmd is None else f"AROSCTL-{name.upper()}"
@@ -118,9 +126,11 @@ def man_page(name: str, cmd: Any | None = None) -> str:
                      "closes the session."), ".SH COMMANDS"]
         for sub, c in commands.items():
             body += [".TP", f"\\fBarosctl\\-{_esc(sub)}\\fR(1)", _esc((c.help or "").splitlines()[0])]
-        body += [".SH CONNECTION OPTIONS", _esc("Shared by sync, status, config, drive, send, sonar-poll, say, "
-                                                 "sniff, replay, run and shell:")]
-        from arosctl.cli.options import _CONNECTION_PARAMS
+        from arosctl.cli.options import _CONNECTION_PARAMS, takes_connection
+
+        sharing = [sub for sub, c in _in_help_order(commands) if takes_connection(c.callback)]
+        body += [".SH CONNECTION OPTIONS",
+                 _esc(f"Shared by {', '.join(sharing[:-1])} and {sharing[-1]}:")]
 
         body += _options(commands["sync"], only=set(_CONNECTION_PARAMS))
         body += [".SH EXIT STATUS"]
@@ -154,10 +164,10 @@ def man_page(name: str, cmd: Any | None = None) -> str:
         args = _arguments(cmd)
         if args:
             body += [".SH ARGUMENTS", *args]
-        from arosctl.cli.options import _CONNECTION_PARAMS
+        from arosctl.cli.options import _CONNECTION_PARAMS, takes_connection
 
-        own = _options(cmd, skip=set(_CONNECTION_PARAMS))
-        shared = [p for p in cmd.params if p.name in _CONNECTION_PARAMS]
+        shared = takes_connection(cmd.callback)  # sim's --model or plot's -q are their own options
+        own = _options(cmd, skip=set(_CONNECTION_PARAMS) if shared else None)
         body += [".SH OPTIONS", *own]
         if shared:
             body += [".PP", _esc("And the connection options (--port, --baud, --model, --timeout, --capture, "

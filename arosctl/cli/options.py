@@ -164,9 +164,20 @@ def connection_options(fn: Callable[..., Any]) -> Callable[..., Any]:
             raise sigint() from None
 
     wrapper.__signature__ = sig.replace(parameters=params)  # type: ignore[attr-defined]
+    wrapper.takes_connection = True  # type: ignore[attr-defined]  # (the man pages ask `takes_connection`)
     wrapper.__annotations__ = {p.name: p.annotation for p in params}
     del wrapper.__wrapped__  # typer must see the new signature, not the original
     return wrapper
+
+
+def takes_connection(callback: Any) -> bool:
+    """Whether a command's callback has the connection options (is made by `connection_options`):
+    a command's own --model or -q is no connection option, whatever its parameter's name."""
+    while callback is not None:
+        if getattr(callback, "takes_connection", False):
+            return True
+        callback = getattr(callback, "__wrapped__", None)
+    return False
 
 
 def _limit(value: Any, key: str, path: Any) -> float:
