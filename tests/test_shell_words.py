@@ -10,6 +10,7 @@ import socket
 import subprocess
 
 from test_shell import UP, Terminal
+from test_teleop_race import wait_gone
 from test_trust import SimProcess, _shell, wires
 
 from arosctl.protocol.commands import encode
@@ -199,4 +200,24 @@ def test_a_link_lost_at_the_prompt_is_said_once_with_what_became_of_the_robot(tm
     finally:
         code = term.close()
         sim.close()
+    assert code == 0
+
+
+def test_teleop_says_when_the_motors_are_off(tmp_path):
+    """↑ with the motors off showed `vel +50 mm/s` as if the robot were driving."""
+    os.environ["AROSCTL_TEST_HISTORY"] = str(tmp_path / "history")
+    term = Terminal("shell", "--port", "sim://", cols=120, rows=40)
+    try:
+        assert term.wait_for("aros[p3dx-sh@sim]>", timeout=30), term.text()
+        term.type("teleop\r")
+        assert term.wait_for("TELEOP [", timeout=15), term.text()
+        term.type(UP)
+        assert term.wait_for("MOTORS OFF (e: on)", timeout=15), term.text()
+        term.type("e")
+        assert wait_gone(term, "MOTORS OFF", timeout=15), term.text()  # the robot says they are on
+        term.type("\x1b")
+        assert term.wait_for("left teleop", timeout=15), term.text()
+        term.type("exit\r")
+    finally:
+        code = term.close()
     assert code == 0

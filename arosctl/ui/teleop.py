@@ -170,11 +170,14 @@ class TeleopController:
         if now - self.last_drive_key >= self.deadman_s:
             self.stop("deadman: no key, stopped")
 
-    def status_line(self) -> str:
+    def status_line(self, motors_off: bool = False) -> str:
+        """`motors_off`: the robot says its motors are disabled, so a speed asked for is not driven."""
         mode = "latched" if self.latched else f"deadman {self.deadman_s:.1f} s"
         layout = "ROS keys" if self.ros else "arrows"
         base = (f"TELEOP [{layout}, {mode}]  vel {self.vel:+.0f} mm/s  rot {self.rvel:+.0f}°/s  "
                 f"(max {self.limits.max_vel:.0f}, {self.limits.max_rvel:.0f})")
+        if motors_off:
+            base += "  MOTORS OFF (e: on)"
         if self.message:
             base += f"  — {self.message}"
         return base
@@ -248,7 +251,10 @@ def run_teleop(robot: Any, board: Any, controller: TeleopController, *, input: A
     def dashboard_text() -> Any:
         size = app_ref[0].output.get_size() if app_ref else None
         width, height = (size.columns, size.rows) if size else (80, 24)
-        board.teleop_line = controller.status_line() + ("\n" + controller.help_line() if controller.show_help else "")
+        sip = robot.latest_sip
+        motors_off = sip is not None and not sip.motors_enabled
+        board.teleop_line = (controller.status_line(motors_off)
+                             + ("\n" + controller.help_line() if controller.show_help else ""))
         return ANSI(render_ansi(board.render(width, height), width))
 
     body = Window(FormattedTextControl(dashboard_text), wrap_lines=False)
