@@ -286,7 +286,8 @@ def test_pty_shell_screen_teleop_and_sighup_stops_the_robot(tmp_path):
             term.type(UP)
             assert peer.wait_until(lambda p: vel_packets(p)[-2:] == [encode("VEL", 50), encode("RVEL", 0)], timeout=10)
             os.kill(term.pid, signal.SIGHUP)  # the terminal goes away (ssh dropped)
-            assert peer.wait_until(lambda p: p.received and p.received[-1].type == 2, timeout=10)
+            assert peer.wait_until(lambda p: p.received and p.received[-1].type == 2, timeout=10), \
+                ([s.wire.hex(" ") for s in peer.received[-8:]], term.text())
         finally:
             code = term.close()
         wires = [s.wire for s in peer.received]
