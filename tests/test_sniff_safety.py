@@ -180,3 +180,25 @@ def test_an_interrupted_replay_says_it_stopped_the_robot(driving_capture, sig):
             ended(replay)
     assert replay.returncode == 130, err
     assert f"arosctl: interrupted ({sig}); the robot was stopped and the session closed" in err.splitlines(), err
+
+
+def test_a_proxy_to_a_busy_robot_tells_its_client_so():
+    with SimProcess() as sim:
+        holder = popen("status", "--watch", "--port", sim.port, stdout=subprocess.DEVNULL)
+        proxy = None
+        try:
+            assert sim.wait_log("OPEN: servers started"), sim.log
+            direct = run("status", "--port", sim.port)
+            proxy = popen("sniff", "--listen", "127.0.0.1:0", "--port", sim.port)
+            where = proxy.stdout.readline().strip()
+            through = run("status", "--port", where)
+            _out, err = proxy.communicate(timeout=15)
+        finally:
+            ended(proxy)
+            ended(holder)
+    busy = [line for line in direct.stderr.splitlines() if "robot busy: another client holds" in line]
+    assert direct.returncode == 3 and busy, direct.stderr
+    assert through.returncode == 3, through.stderr  # the client hears the refusal, not a silent hang-up
+    assert busy[0] in through.stderr.splitlines()
+    assert proxy.returncode == 3, err
+    assert busy[0] in err.splitlines()

@@ -49,6 +49,10 @@ class HungUp(LinkClosed):
 class LinkBusy(LinkClosed):
     """The robot's server hung up at once: another client holds the robot."""
 
+    def __init__(self, message: str, line: bytes = b"") -> None:
+        super().__init__(message)
+        self.line = line  # the refusal as it came: a proxy passes it on to its own client
+
     def as_error(self) -> PortError:
         """What a command reports: the port could not be opened (exit 3), and what to do."""
         from arosctl.errors import PortError
@@ -66,7 +70,7 @@ def check_busy(first: bytes) -> None:
     """Raise `LinkBusy` if `first`, the first bytes of a connection, are a refusal."""
     if first.startswith(BUSY_PREFIX):
         holder = first[len(BUSY_PREFIX):].split(b"\r", 1)[0].strip().decode("ascii", "replace")
-        raise LinkBusy(f"robot busy: another client holds {holder}")
+        raise LinkBusy(f"robot busy: another client holds {holder}", first.split(b"\n", 1)[0] + b"\n")
 
 
 class ReadCanceller:

@@ -17,7 +17,7 @@ import time
 from collections.abc import Callable, Iterator
 
 from arosctl.io.records import Record
-from arosctl.links.base import HungUp, Link, LinkClosed
+from arosctl.links.base import HungUp, Link, LinkBusy, LinkClosed
 from arosctl.protocol.command_view import CommandNamer
 from arosctl.protocol.packet import Packet, PacketParser
 from arosctl.protocol.session import enables_motors, safe_close_packets
@@ -69,8 +69,8 @@ class LiveTraffic:
         self.stopped_robot: bool | None = None  # `stop()`: None nothing to stop, True stop sent, False not sent
 
     def _ended(self, side: str, exc: LinkClosed | OSError | None) -> None:
-        with self._lock:
-            if self.ended_by is None:
+        with self._lock:  # the first side to end says how, unless a refusal comes after (it says more)
+            if self.ended_by is None or (isinstance(exc, LinkBusy) and not isinstance(self.failure, LinkBusy)):
                 self.ended_by, self.failure = side, exc
 
     def records(self, duration: float | None = None) -> Iterator[Record]:
@@ -159,6 +159,11 @@ def proxy(client: Link, robot: Link) -> LiveTraffic:
             failure = None if side == "client" else exc
         except (OSError, LinkClosed) as exc:
             failure = exc
+            if isinstance(exc, LinkBusy) and exc.line:  # refused: the client is told so, as it would be directly
+                try:
+                    sink.write(exc.line)
+                except (OSError, LinkClosed):
+                    pass
         finally:
             if not stop.is_set() or failure is not None:
                 live._ended(failed, failure)
