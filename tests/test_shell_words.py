@@ -112,9 +112,18 @@ def test_connect_again_to_the_same_robot_closes_first():
 
 
 def test_help_knows_the_shells_own_words():
-    r = _shell("-k", "--offline", stdin="help teleop\nhelp connect\nhelp exit\nhelp nosuch\nhelp status\n")
+    r = subprocess.run([*arosctl_exe(), "shell", "-k", "--offline"], capture_output=True, text=True, timeout=60,
+                       input="help teleop\nhelp connect\nhelp exit\nhelp nosuch\nhelp status\n",
+                       env={**os.environ, "COLUMNS": "60"})
     assert r.returncode == 2, r.stderr
-    lines = r.stdout.splitlines()
+    own = r.stdout[:r.stdout.index("Usage: arosctl status")].splitlines()
+    assert all(len(line) < 60 for line in own), own  # wrapped to the terminal, between words
+    lines: list[str] = []
+    for line in own:
+        if line.startswith("    ") and lines:
+            lines[-1] += " " + line.strip()
+        else:
+            lines.append(line)
     assert lines[0].startswith("teleop [--ros] [--latched]: ") and "Esc" in lines[0]
     assert lines[1].startswith("connect [PORT]: ") and "kept" in lines[1]
     assert lines[2].startswith("exit [CODE]: ")

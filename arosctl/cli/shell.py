@@ -218,19 +218,19 @@ class Shell:
             return _run_unshared(words)
 
     def help(self, rest: list[str]) -> int:
+        import shutil
+        import textwrap
+
+        width = max(40, shutil.get_terminal_size().columns - 1)
         if rest:
             from arosctl.cli.batch import unknown_command
 
             word = rest[0].lower()
             if word in SHELL_WORD_HELP:
-                print(SHELL_WORD_HELP[word])
+                print(textwrap.fill(SHELL_WORD_HELP[word], width, subsequent_indent="    ", break_on_hyphens=False))
                 return ExitStatus.OK
             bad = unknown_command(word, SHELL_WORDS)
             return bad if bad is not None else _run_unshared([word, "--help"])
-        import shutil
-        import textwrap
-
-        width = max(40, shutil.get_terminal_size().columns - 1)
         for head, text in (
                 ("shell words:", "connect [PORT], disconnect, teleop [--ros] [--latched], view "
                                  "all|position|sonar|laser|bumpers|io|flags|config|log|map [5m], get FIELD, "
