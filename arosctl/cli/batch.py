@@ -15,6 +15,7 @@ from collections.abc import Callable, Iterable
 
 from arosctl.cli.exitcodes import ExitStatus
 from arosctl.cli.output import info
+from arosctl.errors import BadArgument
 
 # Commands whose only way to the outside is `robot_session` (or, for decode, stdout, which the check
 # discards): the check runs them up to it, so the values they check before connecting are checked
@@ -72,10 +73,24 @@ def refuse_in_batch(head: str) -> int | None:
     return None
 
 
+def exit_code(words: list[str]) -> int:
+    """The code of `exit [CODE]`: 0 without one, else a number 0…255 (an exit status has no more:
+    `exit 256` would read as success); anything else is a `BadArgument`."""
+    import re
+
+    if len(words) > 2:
+        raise BadArgument(f"{words[0]}: one exit code at most, not {len(words) - 1} words", "usage: exit [CODE]")
+    if len(words) < 2:
+        return 0
+    if not re.fullmatch(r"[0-9]+", words[1]) or int(words[1]) > 255:
+        raise BadArgument(f"{words[0]} {words[1]}: the exit code must be a number 0…255", "usage: exit [CODE]")
+    return int(words[1])
+
+
 def check_exit(words: list[str]) -> None:
-    """`exit [CODE]` / `quit` end the batch (or the shell)."""
+    """`exit [CODE]` / `quit` end the batch (or the shell); a bad CODE is a `BadArgument`."""
     if words and words[0].lower() in ("exit", "quit"):
-        raise ExitRequested(int(words[1]) if len(words) > 1 and words[1].isdigit() else 0)
+        raise ExitRequested(exit_code(words))
 
 
 def run_line(line: str, robot: object) -> int:
@@ -88,7 +103,12 @@ def run_line(line: str, robot: object) -> int:
         return ExitStatus.USAGE
     if not words:
         return ExitStatus.OK
-    check_exit(words)
+    try:
+        check_exit(words)
+    except BadArgument as exc:
+        from arosctl.cli.boundary import report
+
+        return report(exc)
     head = words[0].lower()
     if head == "wait":
         return _wait(words, robot)
@@ -137,9 +157,12 @@ def check_line(line: str) -> int:
         return ExitStatus.OK
     head = words[0].lower()
     if head in ("exit", "quit"):
-        if len(words) > 2 or (len(words) == 2 and not words[1].isdigit()):
-            _error("usage: exit [CODE]")
-            return ExitStatus.USAGE
+        try:
+            exit_code(words)
+        except BadArgument as exc:
+            from arosctl.cli.boundary import report
+
+            return report(exc)
         return ExitStatus.OK
     if head == "wait":
         return ExitStatus.OK if _wait_seconds(words) is not None else ExitStatus.USAGE

@@ -11,6 +11,7 @@ Words accepted by `parse_tune`: `DURATION_MS:TONE` (raw tone byte, e.g. `200:60`
 
 from __future__ import annotations
 
+import math
 import re
 
 from arosctl.protocol.command_table import SAY_MAX_PAIRS
@@ -46,6 +47,9 @@ def note_to_midi(text: str) -> int:
 
 def duration_steps(ms: float) -> int:
     """Milliseconds → 20 ms steps (rounded), validated to the firmware's 1…255."""
+    if not math.isfinite(ms):
+        raise BadArgument(f"duration {ms:g} ms is not a number of milliseconds",
+                          f"give {STEP_MS}…{MAX_DURATION_MS} ms, e.g. C5:200")
     steps = round(ms / STEP_MS)
     if not 1 <= steps <= 255:
         raise BadArgument(f"duration {ms:g} ms is outside {STEP_MS}…{MAX_DURATION_MS} ms (20 ms steps)")
@@ -59,21 +63,29 @@ def _number(text: str, what: str) -> float:
         raise BadArgument(f"bad {what} {text!r} in a tone") from None
 
 
+def _duration(text: str, word: str) -> int:
+    ms = _number(text, "duration")
+    if not math.isfinite(ms):
+        raise BadArgument(f"bad tone {word!r}: the duration {text} is not a number of milliseconds",
+                          f"give {STEP_MS}…{MAX_DURATION_MS} ms, e.g. C5:200")
+    return duration_steps(ms)
+
+
 def parse_word(word: str) -> Pair:
     if ":" not in word:
         raise BadArgument(f"bad tone {word!r}", "use DURATION_MS:TONE (200:60) or NOTE:DURATION_MS (C5:200)")
     left, right = word.split(":", 1)
     if left.lower() in ("rest", "r", "-"):
-        return duration_steps(_number(right, "duration")), 0
+        return _duration(right, word), 0
     if left[:1].isalpha():
-        return duration_steps(_number(right, "duration")), note_to_midi(left)
+        return _duration(right, word), note_to_midi(left)
     if right[:1].isalpha() and right.lower() not in ("rest", "r"):  # 200:C5, the two forms crossed
         raise BadArgument(f"bad tone {word!r}: a note name goes first ({right}:{left}), a duration first only "
                           "before a raw tone byte (200:60)", "use NOTE:DURATION_MS (C5:200) or DURATION_MS:TONE (200:60)")
     tone = _number(right, "tone")
-    if tone != int(tone) or not 0 <= tone <= 255:
+    if not math.isfinite(tone) or tone != int(tone) or not 0 <= tone <= 255:
         raise BadArgument(f"tone {right} is not a byte 0…255")
-    return duration_steps(_number(left, "duration")), int(tone)
+    return _duration(left, word), int(tone)
 
 
 def parse_tune(words: list[str]) -> list[Pair]:
