@@ -72,7 +72,8 @@ class MotionIncomplete(ArosError):
 
 
 class BadFile(ArosError):
-    """A capture, map or configuration file is unreadable or malformed."""
+    """A capture, map or configuration file is unreadable or malformed, or the output (stdout, a
+    capture being written) cannot be written."""
 
 
 class Interrupted(ArosError):

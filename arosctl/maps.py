@@ -194,16 +194,16 @@ def _box(parts: list[str]) -> list[tuple[float, float]] | None:
 
 
 def parse_pose(text: str | None) -> Pose | None:
-    """`X,Y[,TH]` (mm, mm, degrees) as the command line gives it; None for nothing given."""
+    """`X,Y,TH` (mm, mm, degrees: three finite numbers, as `sim --start` takes them) as the command
+    line gives it; None for nothing given."""
     if text is None or not text.strip():
         return None
+    hint = "use X,Y,TH (mm, mm, degrees), e.g. 1000,500,90"
     parts = text.replace(";", ",").split(",")
     try:
         values = [float(p) for p in parts]
     except ValueError:
-        raise BadArgument(f"bad start pose {text!r}", "use X,Y,TH (mm, mm, degrees), e.g. 1000,500,90") from None
-    if len(values) == 2:
-        values.append(0.0)
-    if len(values) != 3:
-        raise BadArgument(f"bad start pose {text!r}", "use X,Y,TH (mm, mm, degrees)")
+        raise BadArgument(f"bad start pose {text!r}", hint) from None
+    if len(values) != 3 or not all(math.isfinite(v) for v in values):
+        raise BadArgument(f"bad start pose {text!r}: it needs three numbers, X,Y,TH", hint)
     return (values[0], values[1], values[2])

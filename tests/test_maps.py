@@ -43,11 +43,12 @@ def test_bad_map_lines_name_the_line():
 
 
 def test_start_poses_from_the_command_line():
-    assert parse_pose("1000,500") == (1000.0, 500.0, 0.0)
     assert parse_pose(" 1,2,90 ") == (1.0, 2.0, 90.0)
+    assert parse_pose("1000;500;-45") == (1000.0, 500.0, -45.0)
     assert parse_pose(None) is None and parse_pose("") is None
-    with pytest.raises(BadArgument):
-        parse_pose("1,2,3,4")
+    for bad in ("1,2,3,4", "1000,500", "nan,0,0", "0,inf,0", "0,0,-inf"):  # X,Y,TH as `sim --start` takes them
+        with pytest.raises(BadArgument, match="three numbers"):
+            parse_pose(bad)
     with pytest.raises(BadArgument):
         parse_pose("north")
 

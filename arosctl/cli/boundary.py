@@ -101,10 +101,26 @@ def stdout_closed() -> ExitStatus:
     nothing else (the interpreter's flush at exit included) trips over the closed pipe again.
     The robot was already stopped and its session closed by the `with` blocks unwound on the way
     here."""
+    _stdout_to_devnull()
+    return ExitStatus.PIPE_CLOSED
+
+
+def output_failed(exc: OSError, code: int) -> int:
+    """Stdout would not take the last of the output (`> /dev/full`): one line and exit 7, unless
+    the command had already failed (`code`), perhaps saying this very thing. Stdout then points at
+    /dev/null, so that the interpreter's own flush at exit does not fail again with a traceback."""
+    from arosctl.cli.output import unwritable
+
+    if not code:
+        code = report(unwritable(exc))
+    _stdout_to_devnull()
+    return code
+
+
+def _stdout_to_devnull() -> None:
     try:
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
         os.close(devnull)
     except (OSError, ValueError, AttributeError):
         pass
-    return ExitStatus.PIPE_CLOSED

@@ -14,7 +14,6 @@ from arosctl.protocol.models import DEFAULT_MODEL
 
 
 @app.command(
-    context_settings={"ignore_unknown_options": True},
     epilog="Example: arosctl decode --json 'FA FB 03 00 00 00'   |   arosctl decode - < packets.hex",
 )
 def decode(

@@ -37,6 +37,7 @@ def plot(
 ) -> None:
     """Plot a capture's trajectory (SIP odometry), heading and sonar returns, over an optional map."""
 
+    from arosctl.cli.options import check_finite
     from arosctl.errors import BadArgument, BadFile
     from arosctl.io.reader import open_records
     from arosctl.io.records import capture_events
@@ -44,6 +45,7 @@ def plot(
     from arosctl.plotting import draw, image_format, require_matplotlib
     from arosctl.trajectory import read_track
 
+    check_finite({"t_from": t_from, "t_to": t_to}, {"t_from": "--from", "t_to": "--to"})
     image_format(output)
     require_matplotlib()  # before reading a long capture
     if t_from is not None and t_to is not None and t_to <= t_from:

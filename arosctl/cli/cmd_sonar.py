@@ -47,6 +47,8 @@ def sonar_poll(
     from arosctl.protocol.commands import polling
     from arosctl.protocol.models import get_model
 
+    if csv and json_out:
+        raise BadArgument("--csv and --json are two output formats: give one of them")
     # Its form before any port is opened (and the numbers too when --model names the robot).
     parse_sequence(sequence, get_model(conn.model).sonar_num if conn.model else 1 << 16)
     with robot_session(conn) as robot:

@@ -69,6 +69,12 @@ def status(
     from arosctl.cli.session import first_sip, robot_session
     from arosctl.render import laser_line, sip_line
 
+    if count is not None and not watch:
+        from arosctl.errors import BadArgument
+
+        raise BadArgument(f"--count {count} goes with --watch (without it, status shows one SIP)",
+                          f"arosctl status --watch --count {count}")
+
     def show(sip: Any) -> None:
         if json_out:
             emit_json(status_json(robot, sip))

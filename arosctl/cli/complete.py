@@ -4,9 +4,14 @@ from __future__ import annotations
 
 
 def command_names(incomplete: str) -> list[str]:
+    """Command names starting with `incomplete`, in any case (`send` takes `vel` as `VEL`), spelled
+    on from what was typed: the shell keeps only candidates that start with the typed word."""
     from arosctl.protocol.command_table import all_names
 
-    return [n for n in all_names() if n.lower().startswith(incomplete.lower())]
+    names = [n for n in all_names() if n.lower().startswith(incomplete.lower())]
+    if incomplete.islower():
+        return [n.lower() for n in names]
+    return [incomplete + n[len(incomplete):] for n in names]
 
 
 def model_names(incomplete: str) -> list[str]:

@@ -17,6 +17,10 @@ import sys
 
 def run() -> None:
     gc.disable()
+    if sys.stdout is None:  # started with stdout closed (`>&-`): writing the output fails, and says so
+        from arosctl.cli.output import ClosedStdout
+
+        sys.stdout = ClosedStdout()
     from arosctl.cli.fast import try_fast
 
     argv = sys.argv[1:]
@@ -35,5 +39,9 @@ def run() -> None:
         from arosctl.cli.boundary import stdout_closed
 
         code = code or stdout_closed()
+    except OSError as exc:  # what was still buffered would not go (a full disk): said once, exit 7
+        from arosctl.cli.boundary import output_failed
+
+        code = output_failed(exc, code)
     gc.freeze()
     sys.exit(code)

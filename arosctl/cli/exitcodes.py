@@ -13,7 +13,7 @@ class ExitStatus(IntEnum):
     NO_SYNC = 4  # no robot answered the handshake
     LINK_LOST = 5  # the robot stopped answering mid-session
     ROBOT_REFUSED = 6  # motors disabled, e-stop pressed
-    BAD_FILE = 7  # a capture, map or config file could not be read
+    BAD_FILE = 7  # a capture, map or config file could not be read, or the output could not be written
     MOTION_INCOMPLETE = 8  # the motion did not complete (stall, bumper, timeout); the robot was stopped
     INTERRUPTED = 130  # Ctrl-C, SIGTERM, SIGHUP
     PIPE_CLOSED = 141  # stdout's reader left early (`| head -1`), as SIGPIPE ends coreutils: 128 + 13

@@ -49,6 +49,21 @@ def _guarded(action: Callable[[], None], debug: bool = False) -> int:
     return 0
 
 
+def _write(text: str) -> int:
+    """Text that is all of the output (the version, the help), as `_guarded` handles what it cannot write."""
+    try:
+        sys.stdout.write(text)
+    except BrokenPipeError:
+        from arosctl.cli.boundary import stdout_closed
+
+        return stdout_closed()
+    except OSError as exc:
+        from arosctl.cli.boundary import output_failed
+
+        return output_failed(exc, 0)
+    return 0
+
+
 def _send(args: Sequence[str]) -> int | None:
     dry = json_out = aria = False
     words: list[str] = []
@@ -149,14 +164,12 @@ def try_fast(argv: Sequence[str]) -> int | None:
     if head == "--version" and not rest:
         from arosctl import __version__
 
-        sys.stdout.write(f"arosctl {__version__}\n")
-        return 0
+        return _write(f"arosctl {__version__}\n")
     if head in ("--help", "-h") and not rest:
         text = cached_help()
         if text is None or terminal_columns() < MIN_HELP_WIDTH:
             return None
-        sys.stdout.write(text)
-        return 0
+        return _write(text)
     if head == "send":
         return _send(rest)
     if head == "decode":

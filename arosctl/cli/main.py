@@ -32,7 +32,9 @@ app = typer.Typer(
 
 def _version(value: bool) -> None:
     if value:
-        print(f"arosctl {__version__}")
+        from arosctl.cli.output import emit_line
+
+        emit_line(f"arosctl {__version__}")
         raise typer.Exit()
 
 

@@ -153,7 +153,7 @@ def connection_options(fn: Callable[..., Any]) -> Callable[..., Any]:
 
     @functools.wraps(fn)
     def wrapper(**kwargs: Any) -> Any:
-        _check_finite(kwargs, flags)
+        check_finite(kwargs, flags)
         conn = Connection(**{name: kwargs.pop(name) for name in _CONNECTION_PARAMS})
         conn.check()
         try:
@@ -193,7 +193,7 @@ def _flag_of(param: inspect.Parameter) -> str:
     return "--" + param.name.replace("_", "-")
 
 
-def _check_finite(kwargs: dict[str, Any], flags: dict[str, str]) -> None:
+def check_finite(kwargs: dict[str, Any], flags: dict[str, str]) -> None:
     """`nan` and `inf` parse as floats but are no distance, speed or time: a usage error, before
     any port is opened."""
     import math

@@ -141,17 +141,35 @@ class CaptureWriter:
         except OSError as exc:
             raise BadFile(f"cannot write capture {path}: {exc.strerror or exc}") from None
         self._file = io.TextIOWrapper(raw, encoding="ascii", newline="\n", write_through=True)
-        self._file.write(HEADER + "\n")
-        if header:
-            for line in header.splitlines():
-                self._file.write(f"# {line}\n")
-        self._file.flush()
+        self._failed = False
+        try:
+            self._file.write(HEADER + "\n")
+            if header:
+                for line in header.splitlines():
+                    self._file.write(f"# {line}\n")
+            self._file.flush()
+        except OSError as exc:  # the disk is full (/dev/full), a quota
+            self._abandon()
+            raise BadFile(f"cannot write capture {path}: {exc.strerror or exc}") from None
 
     def write(self, t: float, direction: str, data: bytes) -> None:
-        if self._file.closed:
+        """One line; the first write that fails says so (`BadFile`, naming the file), the rest are dropped."""
+        if self._file.closed or self._failed:
             return
-        self._file.write(format_line(t, direction, data) + "\n")
-        self._file.flush()
+        try:
+            self._file.write(format_line(t, direction, data) + "\n")
+            self._file.flush()
+        except OSError as exc:
+            self._failed = True
+            raise BadFile(f"cannot write capture {self.path}: {exc.strerror or exc}") from None
+
+    def _abandon(self) -> None:
+        """Close the file after a failed write, without writing (and failing) again."""
+        self._failed = True
+        try:
+            self._file.close()
+        except OSError:
+            pass
 
     def write_item(self, t: float, side: str, item: Packet | Junk) -> None:
         if isinstance(item, Packet):
@@ -162,4 +180,8 @@ class CaptureWriter:
 
     def close(self) -> None:
         if not self._file.closed:
-            self._file.close()
+            try:
+                self._file.close()
+            except OSError:
+                if not self._failed:
+                    raise
