@@ -197,7 +197,7 @@ NO_SPACE = "arosctl: error: cannot write the output: No space left on device\n"
 @pytest.mark.skipif(not os.path.exists("/dev/full"), reason="no /dev/full here")
 @pytest.mark.parametrize("fast", [True, False], ids=["fast lane", "full app"])
 @pytest.mark.parametrize("args", [["decode", FRAME], ["decode", "--json", FRAME], ["send", "--dry-run", "VEL", "1"],
-                                  ["--version"]], ids=" ".join)
+                                  ["--version"], ["--help"], ["decode", "--help"]], ids=" ".join)
 def test_a_full_disk_is_one_line_and_exit_7_in_both_lanes(args, fast):
     with open("/dev/full", "w") as full:
         r = arosctl(*args, fast=fast, stdout=full)
@@ -205,8 +205,9 @@ def test_a_full_disk_is_one_line_and_exit_7_in_both_lanes(args, fast):
 
 
 @pytest.mark.parametrize("fast", [True, False], ids=["fast lane", "full app"])
-def test_a_closed_stdout_is_one_line_and_exit_7(fast):
-    r = arosctl("decode", FRAME, fast=fast, stdout=subprocess.DEVNULL, preexec_fn=lambda: os.close(1))
+@pytest.mark.parametrize("args", [["decode", FRAME], ["--help"], ["status", "--help"]], ids=" ".join)
+def test_a_closed_stdout_is_one_line_and_exit_7(args, fast):
+    r = arosctl(*args, fast=fast, stdout=subprocess.DEVNULL, preexec_fn=lambda: os.close(1))
     assert (r.returncode, r.stderr) == (7, "arosctl: error: cannot write the output: stdout is closed\n")
 
 

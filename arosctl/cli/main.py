@@ -259,6 +259,10 @@ def main(argv: Sequence[str] | None = None, *, parse_only: bool = False) -> int:
 
         return stdout_closed()
     except Exception as exc:
+        if isinstance(exc, OSError) and _echo_failed(exc):  # click printing help (`--help > /dev/full`)
+            from arosctl.cli.output import unwritable
+
+            return report(unwritable(exc), debug=debug)
         return report(exc, debug=debug)
     except BaseException as exc:
         from arosctl.runtime.signals import Terminated
@@ -271,6 +275,16 @@ def main(argv: Sequence[str] | None = None, *, parse_only: bool = False) -> int:
             return _interrupted(exc)
         raise
     return int(result) if isinstance(result, int) else ExitStatus.OK
+
+
+def _echo_failed(exc: OSError) -> bool:
+    """Did `exc` come from click's `echo` writing its text (help, a version) to stdout?"""
+    tb, last = exc.__traceback__, None
+    while tb is not None:  # the innermost of click's frames: echo, when it was its write that failed
+        if "click" in tb.tb_frame.f_code.co_filename:
+            last = tb.tb_frame.f_code.co_name
+        tb = tb.tb_next
+    return last == "echo"
 
 
 def _interrupted(exc: BaseException) -> int:
