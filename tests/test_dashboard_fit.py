@@ -67,6 +67,9 @@ def test_pty_in_the_map_view_a_commands_output_stays_on_the_screen(tmp_path, col
         assert term.wait_for("map 8 m across"), term.text()
         term.type("help\r")
         assert term.wait_for("keys:"), term.text()
+        # Typed before the next prompt reads keys, the terminal itself would echo the x where the
+        # cursor is (as under any shell): the test types it to the prompt.
+        assert term.wait_for_raw_mode(), term.text()
         term.type("x")
         assert term.wait_until(output_then_prompt(("shell words:", "keys:"), "x")), term.text()
         header = next(line for line in term.screen.display if "SIP" in line and "Hz" in line)
