@@ -29,7 +29,7 @@ EXIT_CODES = [(0, "success"), (1, "other error"),
               (3, "cannot open the port (no such device, permission, busy, refused)"),
               (4, "no sync: no robot answered the handshake"), (5, "link lost during the session"),
               (6, "robot refused: motors disabled or e-stop pressed"),
-              (7, "bad file: a capture, map or config file could not be read"),
+              (7, "bad file: a capture, map or config file could not be read, or the output could not be written"),
               (8, "the motion did not complete: a stall, a bumper, or a timeout before the goal (drive; its JSON "
                   "says which in stopped_by, stalled, bumpers) — the robot was stopped"),
               (130, "interrupted (Ctrl-C, SIGTERM, SIGHUP) — the robot was stopped and the session closed"),
