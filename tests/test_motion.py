@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 
 import pytest
@@ -140,3 +141,23 @@ def test_a_bumper_stops_a_motion_only_towards_it():
     assert turning.blocked(front) is None and turning.bumpers == {"front3"}  # reported, not a stop
     stalled = sip._replace(left_stall=True, front_bumper_bits=0, rear_bumper_bits=0)
     assert turning.blocked(stalled) == "stall" and turning.stalled
+
+
+@pytest.mark.parametrize(("degrees", "heading"), [(270, -90.0), (360, 0.0), (-300, 60.0)])
+def test_a_turn_of_more_than_half_a_turn_turns_by_that_much(degrees, heading):
+    # DHEAD reaches its set-point the short way round: 270 alone would turn −90, and 360 not at all.
+    r = run("drive", "--port", "sim://", "--enable", "--turn", str(degrees), "--json", "-q")
+    assert r.returncode == 0, r.stderr
+    obj = result(r)
+    assert obj["stopped_by"] == "done"
+    assert abs(obj["turned_deg"] - degrees) < 1.0, obj
+    assert abs((obj["th_deg"] - heading + 180) % 360 - 180) < 1.0, obj
+
+
+def test_a_turn_that_times_out_says_how_far_it_turned():
+    r = run("drive", "--port", "sim://", "--enable", "--turn", "300", "--timeout", "1", "--json", "-q")
+    assert r.returncode == 8, r.stderr
+    obj = result(r)
+    assert obj["stopped_by"] == "timeout" and 0 < obj["turned_deg"] < 300, obj
+    said = re.search(r"it timed out after (\d+)° and [\d.]+ s \(goal: turn 300°\)", r.stderr)
+    assert said and abs(int(said.group(1)) - obj["turned_deg"]) <= 1, r.stderr

@@ -28,7 +28,8 @@ def drive(
     rvel: Annotated[float | None, typer.Option("--rvel", help="Rotational velocity, deg/s (+ left).")] = None,
     for_s: Annotated[float | None, typer.Option("--for", help="How long to drive at --vel/--rvel, seconds.")] = None,
     distance: Annotated[float | None, typer.Option("--distance", help="Drive this far, mm (MOVE).")] = None,
-    turn: Annotated[float | None, typer.Option("--turn", help="Turn by this much, degrees (DHEAD).")] = None,
+    turn: Annotated[float | None, typer.Option(
+        "--turn", help="Turn by this much, degrees (+ left, up to 360 either way: DHEAD, led by HEAD beyond 135).")] = None,
     heading: Annotated[float | None, typer.Option("--heading", help="Turn to this heading, degrees (HEAD).")] = None,
     enable: Annotated[bool, typer.Option("--enable", help="Enable the motors first (never done implicitly).")] = False,
     json_out: JsonOpt = False,

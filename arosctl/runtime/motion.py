@@ -36,6 +36,12 @@ STOP_WAIT_S = 5.0  # how long the robot may take to report standing still after 
 RESEND_S = 0.5  # ARIA resends motion commands at least every 500 ms
 ALREADY_THERE_SIPS = 20  # a position goal that never moves the robot is done after 2 s of SIPs
 POSITION_COMMANDS = {"distance": "MOVE", "turn": "DHEAD", "heading": "HEAD"}
+# A heading set-point is reached the short way round, so DHEAD cannot ask for more than half a
+# turn (270 is −90, 360 nothing). A larger turn is led by HEAD set-points at most this far ahead
+# of the rotation so far (odometry's `turned_deg`), the last one the start heading plus the turn.
+TURN_LEAD_DEG = 135
+TURN_LEAD_STEP_DEG = 30  # the lead is renewed once the robot has caught up this much of it
+TURN_DONE_DEG = 5.0  # a led turn at rest this close to its goal is done, even if it never moved again
 
 
 @dataclass(frozen=True)
@@ -63,7 +69,8 @@ class Goal:
 
     @classmethod
     def turn(cls, degrees: float) -> Goal:
-        """Turn by `degrees` relative to the current heading (+ left, DHEAD)."""
+        """Turn by `degrees` relative to the current heading (+ left, DHEAD; more than half a turn is
+        led by HEAD set-points, so that 360 turns once round)."""
         return cls._checked("turn", (("DHEAD", _whole(degrees, "turn")),))
 
     @classmethod
@@ -94,9 +101,10 @@ class Motion:
     """How a motion ended.
 
     `pose` is the odometry pose after the robot stopped; `distance_mm` the path driven during the
-    motion; `stopped_by` one of `done` (position goal reached), `time` (velocity goal held for its
-    duration), `stall`, `bumper` or `timeout`; `stalled` whether a wheel stall was seen at all;
-    `bumpers` the bumpers that were pressed (`front1`…, `rear1`…, numbered from bit 0)."""
+    motion and `turned_deg` the signed rotation (+ left); `stopped_by` one of `done` (position
+    goal reached), `time` (velocity goal held for its duration), `stall`, `bumper` or `timeout`;
+    `stalled` whether a wheel stall was seen at all; `bumpers` the bumpers that were pressed
+    (`front1`…, `rear1`…, numbered from bit 0)."""
 
     pose: Pose
     distance_mm: float
@@ -105,6 +113,7 @@ class Motion:
     stalled: bool
     bumpers: tuple[str, ...]
     goal: Goal | None = None
+    turned_deg: float = 0.0  # the signed rotation during the motion (+ left), from odometry
 
     @property
     def completed(self) -> bool:
@@ -117,7 +126,9 @@ class Motion:
             self.stopped_by, self.stopped_by)
         hit = f" (bumpers: {', '.join(self.bumpers)})" if self.bumpers else ""
         goal = f" (goal: {self.goal.describe()})" if self.goal else ""
-        return f"{how} after {self.distance_mm:.0f} mm and {self.duration_s:.1f} s{goal}{hit}"
+        turning = self.goal is not None and self.goal.kind in ("turn", "heading")
+        done = f"{abs(self.turned_deg):.0f}°" if turning else f"{self.distance_mm:.0f} mm"
+        return f"{how} after {done} and {self.duration_s:.1f} s{goal}{hit}"
 
     def check(self) -> Motion:
         """Return self if the goal was reached; raise `MotionIncomplete` otherwise."""
@@ -128,6 +139,7 @@ class Motion:
     def to_json(self) -> dict[str, Any]:
         return {"x_mm": round(self.pose.x_mm, 1), "y_mm": round(self.pose.y_mm, 1),
                 "th_deg": round(self.pose.th_deg, 2), "distance_mm": round(self.distance_mm, 1),
+                "turned_deg": round(self.turned_deg, 2),
                 "duration_s": round(self.duration_s, 3), "stopped_by": self.stopped_by,
                 "stalled": self.stalled, "bumpers": list(self.bumpers)}
 
@@ -176,9 +188,12 @@ def perform(robot: Robot, goal: Goal, *, timeout: float | None = None,
             stopped_by = watch.hold(goal, t0)
         else:
             (name, value), = goal.commands
-            watch.send(name, value)
             limit = timeout if timeout is not None else estimate_s(goal, robot.config)
-            stopped_by = watch.until_still(t0 + limit)
+            if goal.kind == "turn" and abs(value) > TURN_LEAD_DEG:
+                stopped_by = watch.led_turn(value, start, t0 + limit)
+            else:
+                watch.send(name, value)
+                stopped_by = watch.until_still(t0 + limit)
     except LinkLost:
         raise LinkLost(f"link lost while driving: {robot.lost or 'the session closed'}",
                        "the robot's watchdog stops it within 2 s") from None
@@ -197,7 +212,7 @@ def perform(robot: Robot, goal: Goal, *, timeout: float | None = None,
     pose = robot.pose
     assert pose is not None
     return Motion(pose, pose.distance_mm - start.distance_mm, time.monotonic() - t0, stopped_by,
-                  watch.stalled, tuple(sorted(watch.bumpers)), goal)
+                  watch.stalled, tuple(sorted(watch.bumpers)), goal, pose.turned_deg - start.turned_deg)
 
 
 def estimate_s(goal: Goal, config: Config | None) -> float:
@@ -272,6 +287,35 @@ class _Watch:
             if sip is not None and (reason := self.blocked(sip)):
                 return reason
         return "time"
+
+    def led_turn(self, degrees: int, start: Pose, deadline: float) -> StopReason:
+        """A turn of more than TURN_LEAD_DEG: HEAD set-points that stay at most that far ahead of
+        the rotation so far, until the last (start heading + `degrees`) is sent and reached."""
+        sign, total = (1 if degrees > 0 else -1), abs(degrees)
+        lead = 0.0  # how far round (unsigned, from the start) the set-point sent last is
+        moved_since_last = False
+        while time.monotonic() < deadline:
+            pose = self.robot.pose
+            assert pose is not None
+            turned = sign * (pose.turned_deg - start.turned_deg)
+            if lead < total and (lead == 0.0 or lead - turned < TURN_LEAD_DEG - TURN_LEAD_STEP_DEG):
+                lead = min(float(total), max(turned, 0.0) + TURN_LEAD_DEG)
+                target = start.th_deg + sign * lead
+                self.send("HEAD", round((target + 180.0) % 360.0 - 180.0))
+                moved_since_last = False
+            sip = self.next_sip(min(deadline, time.monotonic() + 0.5))
+            if sip is None:
+                continue
+            if reason := self.blocked(sip):
+                return reason
+            if abs(sip.vel_mm_s) > 0 or abs(sip.rotvel_deg_s) > 0.05:
+                moved_since_last = True
+            elif lead >= total:
+                pose = self.robot.pose
+                assert pose is not None
+                if moved_since_last or abs(total - sign * (pose.turned_deg - start.turned_deg)) <= TURN_DONE_DEG:
+                    return "done"
+        return "timeout"
 
     def until_still(self, deadline: float) -> StopReason:
         """Position goal: until the robot has moved and come to rest again, is blocked, or time is up."""
