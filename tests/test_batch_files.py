@@ -77,6 +77,60 @@ def test_the_checked_script_then_runs(tmp_path):
     assert "arosctl> " not in r.stderr  # lines are echoed only with -v
 
 
+MODEL_SCRIPT = "drive --enable --distance 200\nsonar-poll --sequence 0,99 --count 1\n"
+NO_TRANSDUCER = "arosctl: error: seq.txt:2: --sequence: no transducer 99 on this robot (0…15)"
+ENABLE, MOVE, POLLING, SONAR = 4, 8, 3, 28
+
+
+def test_a_line_that_needs_the_robots_model_fails_the_run_before_the_first_line_moves_the_robot(tmp_path):
+    # No --model: which transducers exist is known once the robot has said what it is.
+    (tmp_path / "seq.txt").write_text(MODEL_SCRIPT)
+    with ScriptedRobot() as peer:
+        r = run("run", "--port", peer.port, "seq.txt", cwd=tmp_path)
+        assert r.returncode == 2, r.stderr
+        names = peer.names()
+    assert errors(r) == [NO_TRANSDUCER] and r.stdout == ""
+    assert {0, 1, 2} <= set(names)  # the handshake: the second check needs the robot's model
+    assert not {ENABLE, MOVE, POLLING, SONAR} & set(names), names  # and nothing of the script was sent
+
+
+def test_with_a_model_a_line_that_needs_it_is_checked_before_any_port_opens(tmp_path):
+    (tmp_path / "seq.txt").write_text(MODEL_SCRIPT)
+    with ScriptedRobot() as peer:
+        checked = run("run", "--check", "--model", "p3dx-sh", "seq.txt", cwd=tmp_path)
+        ran = run("run", "--model", "p3dx-sh", "--port", peer.port, "seq.txt", cwd=tmp_path)
+        one_shot = run("sonar-poll", "--model", "p3dx-sh", "--port", peer.port, "--sequence", "0,99", cwd=tmp_path)
+        assert peer.received == []
+    assert checked.returncode == 2 and errors(checked) == [NO_TRANSDUCER]
+    assert ran.returncode == 2 and errors(ran) == [NO_TRANSDUCER]
+    assert one_shot.returncode == 2 and errors(one_shot) == [
+        "arosctl: error: --sequence: no transducer 99 on this robot (0…15)"]
+
+
+def test_plot_and_sniff_lines_are_checked_with_their_own_arguments(tmp_path):
+    (tmp_path / "s.txt").write_text("drive --enable --distance 200\nplot long.aroslog -o x.bogus\n"
+                                    "sniff --listen 127.0.0.1:abc --port sim://\nsniff --listen 127.0.0.1:0\n")
+    with ScriptedRobot() as peer:
+        checked = run("run", "--check", "s.txt", cwd=tmp_path)
+        ran = run("run", "--port", peer.port, "s.txt", cwd=tmp_path)
+        assert peer.received == []
+    for r in (checked, ran):
+        assert r.returncode == 2, r.stderr
+        assert errors(r) == ["arosctl: error: s.txt:2: cannot tell the image format of 'x.bogus'",
+                             "arosctl: error: s.txt:3: bad listen address '127.0.0.1:abc'",
+                             "arosctl: error: s.txt:4: --listen needs --port: where the robot is"], r.stderr
+
+
+def test_checking_plot_and_sniff_lines_opens_nothing(tmp_path):
+    # A listener that would wait for a client, a capture to write, files that are not there yet:
+    # the check stops before each is opened, so it neither waits nor writes nor fails.
+    (tmp_path / "s.txt").write_text("sniff --listen 127.0.0.1:0 --port 127.0.0.1:1 --capture cap.aroslog\n"
+                                    "sniff --input later.aroslog --json\nplot later.aroslog -o later.svg\n")
+    r = run("run", "--check", "s.txt", cwd=tmp_path)
+    assert r.returncode == 0 and r.stdout == "" and r.stderr == "", r.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["s.txt"]
+
+
 def test_an_error_while_running_names_its_line():
     r = run("run", "--port", "sim://", "-", stdin="status --json\n\ndrive --vel 100 --for 0.1\n")
     assert r.returncode == 6, r.stderr

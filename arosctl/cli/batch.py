@@ -4,7 +4,8 @@ Each line has exactly the command line's syntax (it goes through the same Typer 
 a comment, and two extra words exist here only: `wait SECONDS` (the session stays alive) and
 `exit [CODE]`. With -v each command line is echoed to stderr before it runs. Errors name their
 line (`script.txt:3: no such command 'x'`). `run` checks the whole script first (`check_lines`):
-a line with an unknown command, a bad option or a bad value fails the run before anything is sent.
+a line with an unknown command, a bad option or a bad value fails the run before anything is sent;
+once connected, it checks again with the robot's model (a transducer number), before the first line.
 """
 
 from __future__ import annotations
@@ -12,14 +13,18 @@ from __future__ import annotations
 import shlex
 import sys
 from collections.abc import Callable, Iterable
+from typing import TYPE_CHECKING
 
 from arosctl.cli.exitcodes import ExitStatus
 from arosctl.cli.output import info
 
-# Commands whose only way to the outside is `robot_session` (or, for decode, stdout, which the check
-# discards): the check runs them up to it, so the values they check before connecting are checked
-# too. The others (they read files, listen, print without a robot) are only parsed.
-CHECKED_BY_RUNNING = {"sync", "status", "config", "drive", "send", "sonar-poll", "say", "decode"}
+if TYPE_CHECKING:
+    from arosctl.protocol.models import RobotModel
+
+# Commands whose only ways to the outside are `robot_session` and `stop_if_checking` (or, for
+# decode, stdout, which the check discards): the check runs them up to there, so the values they
+# check before connecting or opening anything are checked too. The others are only parsed.
+CHECKED_BY_RUNNING = {"sync", "status", "config", "drive", "send", "sonar-poll", "say", "decode", "plot", "sniff"}
 BATCH_WORDS = ("wait", "exit", "quit")
 
 
@@ -122,8 +127,9 @@ def _wait(words: list[str], robot: object) -> int:
     return ExitStatus.OK
 
 
-def check_line(line: str) -> int:
-    """Check one line as running it would, sending nothing: 0, or the (reported) usage error."""
+def check_line(line: str, model: RobotModel | None = None) -> int:
+    """Check one line as running it would, sending nothing: 0, or the (reported) usage error.
+    `model`: the robot's, when known (see `checking_only`)."""
     import contextlib
     import io
 
@@ -148,15 +154,16 @@ def check_line(line: str) -> int:
         return refused
     # What the check prints (a --dry-run's packets, notes) is not the run's: only its errors are shown.
     out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err), checking_only():
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err), checking_only(model):
         code = main(words, parse_only=head not in CHECKED_BY_RUNNING)
     if code:
         sys.stderr.write(err.getvalue())
     return code
 
 
-def check_lines(lines: list[str], source: str) -> int:
-    """Check every line of a script (each error names its line); USAGE if any is wrong."""
+def check_lines(lines: list[str], source: str, model: RobotModel | None = None) -> int:
+    """Check every line of a script (each error names its line); USAGE if any is wrong. `model`:
+    the robot's, when known (--model, or once connected), for the checks that depend on it."""
     from arosctl.cli.boundary import place
 
     failed = 0
@@ -165,7 +172,7 @@ def check_lines(lines: list[str], source: str) -> int:
         if not line or line.startswith("#"):
             continue
         with place(f"{source}:{number}: "):
-            failed += bool(check_line(line))
+            failed += bool(check_line(line, model))
     return ExitStatus.USAGE if failed else ExitStatus.OK
 
 

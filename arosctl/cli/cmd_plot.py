@@ -37,6 +37,7 @@ def plot(
 ) -> None:
     """Plot a capture's trajectory (SIP odometry), heading and sonar returns, over an optional map."""
 
+    from arosctl.cli.session import stop_if_checking
     from arosctl.errors import BadArgument, BadFile
     from arosctl.io.reader import open_records
     from arosctl.io.records import capture_events
@@ -48,8 +49,9 @@ def plot(
     require_matplotlib()  # before reading a long capture
     if t_from is not None and t_to is not None and t_to <= t_from:
         raise BadArgument(f"--to {t_to:g} is not after --from {t_from:g}")
-    walls = load_map(map_file) if map_file else None
     pose = parse_pose(start)
+    stop_if_checking()  # `run` checks its lines up to here: nothing read yet
+    walls = load_map(map_file) if map_file else None
     if walls is not None and pose is None:
         pose = walls.start or (0.0, 0.0, 0.0)
     def problem(p: object) -> None:

@@ -39,7 +39,9 @@ def sniff(
     json_out: JsonOpt = False,
 ) -> None:
     """Decode every packet both ways; a summary goes to stderr at the end."""
+    from arosctl.cli.session import stop_if_checking
     from arosctl.io.aroslog import CaptureWriter
+    from arosctl.links.resolve import parse_listen
     from arosctl.sniffing import SniffDecoder, TrafficPrinter
 
     if direction not in (None, "tx", "rx"):
@@ -49,6 +51,13 @@ def sniff(
         raise BadArgument(f"choose one of {', '.join(modes)}")
     decoder = SniffDecoder(conn.model)
     wanted = packet_names([t for spec in (types or []) for t in spec.split(",") if t.strip()])
+    if listen not in (None, "pty"):
+        parse_listen(listen)  # its form, before anything is opened
+    if listen is not None and conn.port is None:
+        raise BadArgument("--listen needs --port: where the robot is")
+    if input_file is None and listen is None and not (rx_port or tx_port or conn.port):
+        raise BadArgument("nothing to sniff", "give --input FILE, --listen ADDR with --port, or --port / --rx / --tx")
+    stop_if_checking()  # `run` checks its lines up to here: nothing opened yet
     capture = CaptureWriter(conn.capture) if conn.capture else None
     out_json, out_line = emit_json, emit_line
     if input_file not in (None, "-") and not stdout_is_terminal():
@@ -149,8 +158,6 @@ def _proxy(conn: Connection, printer: Any, listen: str, duration: float | None) 
     from arosctl.runtime.signals import sigint, terminate_on_signals
     from arosctl.runtime.traffic import proxy
 
-    if conn.port is None:
-        raise BadArgument("--listen needs --port: where the robot is")
     with Listener(listen) as listener:
         if listener.port_chosen_here:
             emit_line(listener.url)
@@ -230,10 +237,9 @@ def _passive(conn: Connection, printer: Any, rx_port: str | None, tx_port: str |
     taps: list[tuple[str, str]] = []
     if rx_port or tx_port:
         taps = [(side, port) for side, port in (("rx", rx_port), ("tx", tx_port)) if port]
-    elif conn.port:
-        taps = [(direction or "rx", conn.port)]
     else:
-        raise BadArgument("nothing to sniff", "give --input FILE, --listen ADDR with --port, or --port / --rx / --tx")
+        assert conn.port  # (sniff said "nothing to sniff" otherwise)
+        taps = [(direction or "rx", conn.port)]
     links: list[tuple[str, Any]] = []
     try:
         for side, port in taps:

@@ -43,12 +43,15 @@ def sonar_poll(
     json_out: JsonOpt = False,
 ) -> None:
     """Sonar readings: a live table on a terminal, lines, CSV or JSON Lines otherwise."""
-    from arosctl.cli.session import first_sip, robot_session
+    from arosctl.cli.session import first_sip, known_model, robot_session
     from arosctl.protocol.commands import polling
-    from arosctl.protocol.models import get_model
 
-    # Its form before any port is opened (and the numbers too when --model names the robot).
-    parse_sequence(sequence, get_model(conn.model).sonar_num if conn.model else 1 << 16)
+    # Its form before any port is opened, and the numbers too when the robot's model is known
+    # (--model, or the robot a script runs on: `run` checks its lines again once connected).
+    known = known_model(conn)
+    parse_sequence(sequence, known.sonar_num if known else 1 << 16)
+    if known is not None and known.sonar_num == 0:
+        raise BadArgument(f"the {known.subclass} has no sonar")
     with robot_session(conn) as robot:
         model = robot.model
         seq = parse_sequence(sequence, model.sonar_num)

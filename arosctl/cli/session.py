@@ -5,31 +5,63 @@ from __future__ import annotations
 from collections.abc import Iterator
 from contextlib import contextmanager
 from contextvars import ContextVar
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from arosctl.cli.options import Connection
 from arosctl.runtime.robot import Robot, RobotEvent
 
+if TYPE_CHECKING:
+    from arosctl.protocol.models import RobotModel
+
 _SHARED: ContextVar[Robot | None] = ContextVar("arosctl_shared_robot", default=None)
 _OFFLINE: ContextVar[bool] = ContextVar("arosctl_offline", default=False)
 _CHECKING: ContextVar[bool] = ContextVar("arosctl_checking_only", default=False)
+_CHECK_MODEL: ContextVar[RobotModel | None] = ContextVar("arosctl_checking_model", default=None)
 
 
 @contextmanager
-def checking_only() -> Iterator[None]:
-    """Inside this block a command runs up to the point where it would open its session, and no
-    further (`run` checks a whole script this way before the first line runs): every option and
-    value the command checks before connecting is checked, and nothing is sent."""
-    token = _CHECKING.set(True)
+def checking_only(model: RobotModel | None = None) -> Iterator[None]:
+    """Inside this block a command runs up to the point where it would open its session, or open
+    anything else (`stop_if_checking`), and no further (`run` checks a whole script this way before
+    the first line runs): every option and value the command checks before connecting is checked,
+    and nothing is sent. `model` is the robot's, when known (`known_model`): `run` checks again
+    with the connected robot's, so that what depends on it (a transducer number) is checked too."""
+    token, model_token = _CHECKING.set(True), _CHECK_MODEL.set(model)
     try:
         yield
     finally:
+        _CHECK_MODEL.reset(model_token)
         _CHECKING.reset(token)
 
 
 def checking() -> bool:
     """Whether this command runs only to be checked (see `checking_only`)."""
     return _CHECKING.get()
+
+
+def stop_if_checking() -> None:
+    """Where a command that opens no robot session would open a file, a port or a socket: a check
+    (`checking_only`) ends here, every argument before it accepted."""
+    if _CHECKING.get():
+        from arosctl.cli.main import ScriptChecked
+
+        raise ScriptChecked
+
+
+def known_model(conn: Connection) -> RobotModel | None:
+    """The model of the robot this command will talk to, if known before connecting: a batch's
+    connected robot (whose model a line's --model does not change), the one a check was given,
+    else the one --model names."""
+    shared = _SHARED.get()
+    if shared is not None:
+        return shared.model
+    if _CHECKING.get() and _CHECK_MODEL.get() is not None:
+        return _CHECK_MODEL.get()
+    if conn.model:
+        from arosctl.protocol.models import get_model
+
+        return get_model(conn.model)
+    return None
 
 
 _CLOSED: list[str] = []  # what each closed session's safe close did, for the interrupt message
