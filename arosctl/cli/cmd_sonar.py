@@ -46,6 +46,8 @@ def sonar_poll(
     from arosctl.cli.session import first_sip, known_model, robot_session
     from arosctl.protocol.commands import polling
 
+    if csv and json_out:
+        raise BadArgument("--csv and --json are two output formats: give one of them")
     # Its form before any port is opened, and the numbers too when the robot's model is known
     # (--model, or the robot a script runs on: `run` checks its lines again once connected).
     known = known_model(conn)
