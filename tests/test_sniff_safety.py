@@ -77,7 +77,10 @@ def test_a_tap_whose_link_closes_keeps_what_it_saw(tmp_path):
         finally:
             peer.close()  # the robot's end of the line goes
         try:
-            out, err = tap.communicate(timeout=15)
+            # Not communicate(): it reads the pipe's descriptor, and would miss what readline()
+            # above has buffered already.
+            tap.wait(timeout=15)
+            out, err = tap.stdout.read(), tap.stderr.read()
         finally:
             ended(tap)
     assert tap.returncode == 5, err
