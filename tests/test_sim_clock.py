@@ -9,20 +9,41 @@ import time
 
 import pytest
 
-from arosctl.sim.clock import MAX_LAG_S, SimClock
+from arosctl.sim.clock import BUDGET_S, SimClock
 from arosctl.sim.firmware import SimFirmware
 from conftest import arosctl_exe
 
 SYNC0 = bytes.fromhex("FAFB03000000")
 
 
-def test_a_world_far_behind_makes_the_clock_slip():
-    clock = SimClock(speed=10.0)
-    done = clock.now() - 30.0  # e.g. a paused process, or a host too slow for this speed
-    assert clock.keep_up(done) == pytest.approx(done + MAX_LAG_S)
-    assert clock.slipped_s >= 30.0 - MAX_LAG_S - 1e-6
-    assert clock.now() - done < MAX_LAG_S + 0.1  # from now on the clock says so
-    assert clock.keep_up(clock.now()) == pytest.approx(clock.now(), abs=0.05)  # and runs on as before
+def _robot():
+    from arosctl.sim.factory import SimSpec, make_robot
+
+    return make_robot(SimSpec("p3dx-sh", seed=1), now=0.0)
+
+
+def test_a_world_that_was_waited_for_catches_up_without_slipping():
+    """A server's select waits up to half a second: the world then computes that half second at
+    once (it had slipped behind, running at half speed, when a catch-up was capped in simulated time)."""
+    clock, robot = SimClock(1.0), _robot()
+    robot.advance(clock.now())
+    time.sleep(0.6)  # the wait itself is what is tested: a simulated 0.6 s must pass with it
+    reached = clock.advance([robot])
+    assert clock.slipped_s == 0.0
+    assert reached == pytest.approx(clock.now(), abs=0.05) and robot.time >= 0.55
+
+
+def test_a_world_too_slow_for_the_clock_makes_it_slip(slow_world):
+    slow_world(0.001)  # 10 ms of the world costs 1 ms: at speed 1000, a hundred times too slow
+    clock, robot = SimClock(1000.0), _robot()
+    time.sleep(0.05)  # 50 simulated seconds to catch up: 5 s of computing
+    started = time.monotonic()
+    clock.advance([robot])
+    returned = time.monotonic()
+    assert returned - started < BUDGET_S + 0.5  # a bounded catch-up
+    assert clock.slipped_s > 10.0
+    # From then on the clock says where the world is: ahead of it only by the time since.
+    assert clock.now() - robot.time <= (time.monotonic() - returned) * 1000.0 + 1.0
 
 
 @pytest.fixture

@@ -4,18 +4,21 @@ The simulator computes its world in fixed steps up to the clock's time. If the h
 more slowly than the clock runs (a high `speed`, a slow or loaded machine, a paused process),
 catching up takes longer than the time it makes up, and the next catch-up longer still: the
 simulator then never again answers its clients, and a command waiting for it cannot be ended.
-So a world that is more than `MAX_LAG_S` behind makes the clock slip back to it: simulated time
-then passes more slowly than asked, as fast as this machine can compute it, and nothing jumps.
+So a catch-up that has taken `BUDGET_S` of wall time makes the clock slip back to where the world
+is: simulated time then passes more slowly than asked, as fast as this machine can compute it.
 """
 
 from __future__ import annotations
 
 import math
 import time
+from collections.abc import Sequence
+from typing import Any
 
 from arosctl.errors import BadArgument
 
-MAX_LAG_S = 0.25  # simulated seconds the world may be behind the clock before the clock slips
+CHUNK_S = 0.1  # simulated seconds computed between two looks at the wall clock
+BUDGET_S = 0.05  # wall seconds one catch-up may take before the clock slips
 MIN_SPEED, MAX_SPEED = 0.01, 100.0
 # A client's keep-alive comes every 0.4 s of real time; the robot's watchdog waits 2 s of
 # simulated time. Above this speed the watchdog is the shorter, and stops motions between commands.
@@ -45,13 +48,24 @@ class SimClock:
     def wall_delay(self, sim_seconds: float) -> float:
         return max(0.0, sim_seconds / self.speed)
 
-    def keep_up(self, done: float) -> float:
-        """The time to compute the world up to, given that it is computed up to `done`: now, or
-        at most `MAX_LAG_S` ahead of `done`, the clock slipping by the rest."""
-        now = self.now()
-        behind = now - done - MAX_LAG_S
-        if behind <= 0:
-            return now
-        self._t0 += behind / self.speed
-        self.slipped_s += behind
-        return done + MAX_LAG_S
+    def advance(self, robots: Sequence[Any]) -> float:
+        """Compute `robots` (each with `.time` and `.advance(t)`) up to now, and return the time
+        reached. A catch-up is made in pieces of `CHUNK_S`; once it has taken `BUDGET_S` of wall
+        time the clock slips to where the world is, so that no call computes without end. A world
+        that was merely waited for (a select's timeout) catches up in one go, slipping nothing."""
+        started = time.monotonic()
+        while True:
+            now = self.now()
+            done = float(min(r.time for r in robots))
+            if now - done <= CHUNK_S:
+                for r in robots:
+                    r.advance(now)
+                return now
+            target = done + CHUNK_S
+            for r in robots:
+                r.advance(target)
+            if time.monotonic() - started > BUDGET_S:
+                behind = self.now() - target  # the clock ran on while the world was computed
+                self._t0 += behind / self.speed
+                self.slipped_s += behind
+                return target

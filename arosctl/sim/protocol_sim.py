@@ -55,7 +55,7 @@ class Serial(SerialBase):  # type: ignore[misc]
 
     def _pump(self) -> None:
         fw = self._firmware
-        fw.advance(self._clock.keep_up(fw.time))  # at most a bounded catch-up while the lock is held
+        self._clock.advance([fw])  # a bounded catch-up, while the lock is held
         self._buf += fw.data_to_send()
         fw.log.clear()
 
@@ -111,7 +111,8 @@ class Serial(SerialBase):  # type: ignore[misc]
         if not self.is_open:
             raise PortNotOpenError()
         with self._cond:
-            self._firmware.receive_data(bytes(data), self._clock.keep_up(self._firmware.time))
+            self._clock.advance([self._firmware])
+            self._firmware.receive_data(bytes(data), self._firmware.time)
             self._pump()
             self._cond.notify_all()
         return len(data)

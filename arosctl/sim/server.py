@@ -130,9 +130,9 @@ class SimServer:
                         self._accept(ep)
                     elif kind == "client":
                         self._read_client(ep)
-                now = self.clock.keep_up(min((ep.robot.time for ep in self.endpoints), default=self.clock.now()))
+                if self.endpoints:
+                    self.clock.advance([ep.robot for ep in self.endpoints])
                 for ep in self.endpoints:
-                    ep.robot.advance(now)
                     self._flush(ep)
                     self._drain_log(ep)
         finally:
@@ -195,7 +195,8 @@ class SimServer:
             return
         if not data:
             return  # nothing after all, or (a pty) no client has the device open right now
-        ep.robot.receive_data(data, self.clock.keep_up(ep.robot.time))
+        self.clock.advance([ep.robot])
+        ep.robot.receive_data(data, ep.robot.time)
         self._flush(ep)
         if ep.serial_line:
             ep.robot.closed_by_client = False  # a serial line stays up after CLOSE
