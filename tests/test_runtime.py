@@ -91,6 +91,41 @@ def test_link_loss_is_detected_and_close_still_stops_the_robot(peer):
     assert after_close(peer, encode("VEL", 100)) == [encode("VEL", 0), encode("RVEL", 0), encode("CLOSE", 1)]
 
 
+def _inside(thread: threading.Thread, function: str) -> bool:
+    frame = sys._current_frames().get(thread.ident or -1)
+    return frame is not None and frame.f_code.co_name == function
+
+
+def test_a_command_racing_the_readers_loss_is_refused_as_link_lost():
+    """The reader marked the link lost between a send's check and its write: the session refused
+    the command with a RuntimeError, which reached teleop's key handler and froze its screen behind
+    prompt-toolkit's "Press ENTER"."""
+    with ScriptedRobot() as peer:
+        robot = robot_on(peer)
+        raised: list[BaseException] = []
+
+        def send() -> None:
+            try:
+                robot.send("VEL", 100)
+            except BaseException as exc:  # whatever it is, the test says it
+                raised.append(exc)
+
+        sender = threading.Thread(target=send, name="arosctl-test-sender")
+        try:
+            with robot._lock:  # the reader's loss comes while the send waits for the lock
+                sender.start()
+                deadline = time.monotonic() + 5.0
+                while not _inside(sender, "send_packet"):
+                    assert sender.is_alive() and time.monotonic() < deadline, raised
+                    time.sleep(0.001)
+                robot._mark_lost("connection reset")
+            sender.join(timeout=5.0)
+            assert not sender.is_alive()
+            assert len(raised) == 1 and isinstance(raised[0], LinkLost), raised
+        finally:
+            robot.close()
+
+
 def test_tcp_peer_closing_the_connection_is_link_loss():
     with ScriptedRobot() as peer:
         robot = robot_on(peer)

@@ -7,6 +7,7 @@ import pty
 import select
 import signal
 import subprocess
+import tempfile
 import threading
 import time
 
@@ -81,6 +82,45 @@ def test_arrows_send_vel_and_rvel_and_space_stops(robot_and_peer):
     # Esc leaves teleop stopped: the last motion commands are zeros.
     assert peer.wait_until(lambda p: vel_packets(p)[-2:] == [encode("VEL", 0), encode("RVEL", 0)], timeout=10)
     assert encode("ENABLE", 1) in [s.wire for s in peer.received]
+
+
+def test_a_bug_under_a_key_ends_teleop_with_the_robot_stopped_not_behind_press_enter(robot_and_peer):
+    """An exception under a key was left to prompt-toolkit, which printed it and waited for Enter:
+    the screen stood still, with the robot at its last speed."""
+    robot, peer = robot_and_peer
+    board = Dashboard(robot)
+    failed_once: list[str] = []
+
+    def send(name: str, *args):
+        if name == "VEL" and args and args[0] != 0 and not failed_once:
+            failed_once.append(name)
+            raise RuntimeError("a bug under the key")
+        return robot.send(name, *args)
+
+    controller = TeleopController(send, Limits(500, 60), deadman_s=5.0)
+    ended = threading.Event()
+    needed_enter: list[bool] = []
+    with create_pipe_input() as inp:
+        def typist():
+            inp.send_text("e")
+            inp.send_text(UP)
+            if not ended.wait(10):  # it waits for Enter: give it one, and leave, so that the test ends
+                needed_enter.append(True)
+                inp.send_text("\r")
+                inp.send_text(ESC)
+
+        t = threading.Thread(target=typist, name="arosctl-test-typist")
+        t.start()
+        try:
+            with pytest.raises(RuntimeError, match="a bug under the key"):
+                run_teleop(robot, board, controller, input=inp, output=DummyOutput())
+        finally:
+            ended.set()
+            t.join(timeout=5)
+            board.close()
+    assert not needed_enter
+    assert peer.wait_until(lambda p: [s.type for s in p.received][-3:] == [55, 11, 21], timeout=5), \
+        [s.wire.hex(" ") for s in peer.received[-5:]]  # ESTOP, VEL 0, RVEL 0
 
 
 def test_deadman_stops_the_robot_when_keys_cease(robot_and_peer):
@@ -167,6 +207,17 @@ def test_dashboard_fits_80_by_24(robot_and_peer):
 # ---- the real program ---------------------------------------------------------------------------
 
 
+STACKDUMP = os.path.join(os.path.dirname(os.path.abspath(__file__)), "stackdump")
+
+
+def _read_text(path: str) -> str:
+    try:
+        with open(path, errors="replace") as f:
+            return f.read()
+    except OSError:
+        return ""
+
+
 class _AnsweringScreen(pyte.Screen):
     """A screen that answers cursor-position requests, as a real terminal does."""
 
@@ -183,10 +234,14 @@ class Terminal:
     def __init__(self, *args: str, cols: int = 100, rows: int = 30) -> None:
         self.screen = _AnsweringScreen(cols, rows)
         self.stream = pyte.ByteStream(self.screen)
+        fd, self._stacks = tempfile.mkstemp(prefix="arosctl-stacks-", suffix=".txt")
+        os.close(fd)
         self.pid, self.fd = pty.fork()
         self.screen.reply = lambda data: os.write(self.fd, data.encode())
         if self.pid == 0:
             os.environ["COLUMNS"], os.environ["LINES"] = str(cols), str(rows)
+            os.environ["AROSCTL_TEST_STACKS"] = self._stacks
+            os.environ["PYTHONPATH"] = os.pathsep.join(filter(None, [STACKDUMP, os.environ.get("PYTHONPATH")]))
             os.environ["AROSCTL_HISTORY"] = os.environ.get("AROSCTL_TEST_HISTORY", "/tmp/arosctl-test-history")
             os.execv(arosctl_exe()[0], [*arosctl_exe(), *args])
         import fcntl
@@ -218,6 +273,18 @@ class Terminal:
     def text(self) -> str:
         with self._lock:
             return "\n".join(self.screen.display)
+
+    def report(self) -> str:
+        """The screen, and where each of the program's threads stands: what a failed wait says."""
+        screen = self.text()
+        try:
+            os.kill(self.pid, signal.SIGUSR1)
+        except ProcessLookupError:
+            return screen
+        end = time.monotonic() + 5
+        while time.monotonic() < end and "Thread 0x" not in _read_text(self._stacks):
+            time.sleep(0.05)
+        return f"{screen}\n---- the program's threads ----\n{_read_text(self._stacks)}"
 
     def wait_for(self, needle: str, timeout: float = 10.0) -> bool:
         end = time.monotonic() + timeout
@@ -259,6 +326,10 @@ class Terminal:
         self._reader.join(timeout=2)
         try:
             os.close(self.fd)
+        except OSError:
+            pass
+        try:
+            os.unlink(self._stacks)
         except OSError:
             pass
         return os.waitstatus_to_exitcode(status)

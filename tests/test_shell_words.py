@@ -8,6 +8,7 @@ import os
 import signal
 import socket
 import subprocess
+import time
 
 from test_shell import UP, Terminal
 from test_teleop_race import wait_gone
@@ -175,7 +176,9 @@ def test_arrows_still_held_when_teleop_loses_the_link_do_not_reach_the_prompt(tm
         assert term.wait_for("TELEOP [", timeout=15), term.text()
         term.type(UP)
         os.kill(sim.proc.pid, signal.SIGKILL)
+        end = time.monotonic() + 30
         while not term.wait_for("aros[disconnected]>", timeout=0.05):  # held: the key repeats
+            assert time.monotonic() < end, term.report()
             term.type(UP)
         for _ in range(5):  # and goes on a moment after
             term.type(UP)

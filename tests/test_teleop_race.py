@@ -61,19 +61,19 @@ def test_teleop_then_esc_many_times_under_load_leaves_a_live_prompt(tmp_path):
             way, keys = ways[i % len(ways)]
             mark = f"# round {i} typed"  # a '#' after a stray Esc would be Alt-#: a comment line, entered at once
             term.type("\x0c")  # Ctrl-L: the prompt clears the screen, so every check below sees this round only
-            assert wait_gone(term, "left teleop"), (i, way, "Ctrl-L did not redraw", term.text())
+            assert wait_gone(term, "left teleop"), (i, way, "Ctrl-L did not redraw", term.report())
             if keys is None:
                 term.type("teleop\r" + ESC)
             else:
                 term.type("teleop\r")
-                assert term.wait_for("TELEOP [", timeout=15), (i, way, term.text())
+                assert term.wait_for("TELEOP [", timeout=15), (i, way, term.report())
                 term.type(keys.replace("mark", mark))
-            assert term.wait_for("left teleop", timeout=15), (i, way, term.text())
+            assert term.wait_for("left teleop", timeout=15), (i, way, term.report())
             if "mark" not in (keys or ""):
                 term.type(mark)
-            assert term.wait_for(f"]> {mark}", timeout=15), (i, way, "typed text is not echoed", term.text())
+            assert term.wait_for(f"]> {mark}", timeout=15), (i, way, "typed text is not echoed", term.report())
             before = _header(term)
-            assert wait_changed(term, before), (i, way, "the dashboard stopped updating", term.text())
+            assert wait_changed(term, before), (i, way, "the dashboard stopped updating", term.report())
             term.type("\r")
         term.type("exit\r")
     finally:

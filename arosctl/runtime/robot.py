@@ -174,9 +174,11 @@ class Robot:
         return wire
 
     def send_packet(self, wire: bytes) -> None:
-        self._check_alive()
         lost: str | None = None
         with self._lock:
+            # Checked under the lock: the reader can mark the link lost between a check made before
+            # it and the send, and the session then refuses the command as a programming error.
+            self._check_alive()
             try:
                 events = self.session.send_command(wire, self._clock())
                 self._write_events(events)

@@ -223,6 +223,12 @@ def run_teleop(robot: Any, board: Any, controller: TeleopController, *, input: A
         controller.message = f"link lost: {robot.lost}" if robot.lost else str(exc)
         leave()
 
+    def failed(exc: Exception) -> None:
+        """A bug under a key or the deadman ends the screen with it (the robot stopped on the way
+        out). Left to prompt-toolkit, it would wait behind "Press ENTER" with the screen still."""
+        if not app_ref[0].is_done:
+            app_ref[0].exit(exception=exc)
+
     def handle(name: str) -> None:
         if controller.leave:
             return  # leaving already: the robot has been stopped
@@ -230,6 +236,9 @@ def run_teleop(robot: Any, board: Any, controller: TeleopController, *, input: A
             controller.key(name, time.monotonic())
         except LinkLost as exc:
             link_gone(exc)
+            return
+        except Exception as exc:
+            failed(exc)
             return
         if name in ZOOM_KEYS and board.map is not None:
             board.map.zoom(ZOOM_KEYS[name])
@@ -270,6 +279,9 @@ def run_teleop(robot: Any, board: Any, controller: TeleopController, *, input: A
                 controller.tick(time.monotonic())
             except LinkLost as exc:
                 link_gone(exc)
+                return
+            except Exception as exc:
+                failed(exc)
                 return
             if robot.lost:
                 link_gone()
