@@ -293,33 +293,34 @@ class _Watch:
         the rotation so far, until the last (start heading + `degrees`) is sent and reached."""
         sign, total = (1 if degrees > 0 else -1), abs(degrees)
         lead = 0.0  # how far round (unsigned, from the start) the set-point sent last is
-        moved_since_last = False
-        while time.monotonic() < deadline:
+
+        def turned() -> float:
             pose = self.robot.pose
             assert pose is not None
-            turned = sign * (pose.turned_deg - start.turned_deg)
-            if lead < total and (lead == 0.0 or lead - turned < TURN_LEAD_DEG - TURN_LEAD_STEP_DEG):
-                lead = min(float(total), max(turned, 0.0) + TURN_LEAD_DEG)
-                target = start.th_deg + sign * lead
-                self.send("HEAD", round((target + 180.0) % 360.0 - 180.0))
-                moved_since_last = False
-            sip = self.next_sip(min(deadline, time.monotonic() + 0.5))
-            if sip is None:
-                continue
-            if reason := self.blocked(sip):
-                return reason
-            if abs(sip.vel_mm_s) > 0 or abs(sip.rotvel_deg_s) > 0.05:
-                moved_since_last = True
-            elif lead >= total:
-                pose = self.robot.pose
-                assert pose is not None
-                if moved_since_last or abs(total - sign * (pose.turned_deg - start.turned_deg)) <= TURN_DONE_DEG:
-                    return "done"
-        return "timeout"
+            return sign * (pose.turned_deg - start.turned_deg)
 
-    def until_still(self, deadline: float) -> StopReason:
-        """Position goal: until the robot has moved and come to rest again, is blocked, or time is up."""
-        started = False
+        def next_setpoint() -> bool:
+            nonlocal lead
+            so_far = turned()
+            if lead >= total or (lead > 0.0 and lead - so_far >= TURN_LEAD_DEG - TURN_LEAD_STEP_DEG):
+                return False
+            lead = min(float(total), max(so_far, 0.0) + TURN_LEAD_DEG)
+            self.send("HEAD", round((start.th_deg + sign * lead + 180.0) % 360.0 - 180.0))
+            return True
+
+        def settled(moved: bool) -> bool:
+            return lead >= total and (moved or abs(total - turned()) <= TURN_DONE_DEG)
+
+        next_setpoint()
+        return self.until_still(deadline, settled, next_setpoint)
+
+    def until_still(self, deadline: float, settled: Callable[[bool], bool] | None = None,
+                    next_setpoint: Callable[[], bool] | None = None) -> StopReason:
+        """Position goal: until the robot is blocked, time is up, or a SIP shows it at rest and
+        `settled(moved)`: by default, once it has moved or has shown it had nowhere to go.
+        `next_setpoint`, called after each SIP, says whether it sent a new goal: the motion that
+        counts is then the one after it."""
+        moved = False
         while time.monotonic() < deadline:
             sip = self.next_sip(min(deadline, time.monotonic() + 0.5))
             if sip is None:
@@ -327,9 +328,11 @@ class _Watch:
             if reason := self.blocked(sip):
                 return reason
             if abs(sip.vel_mm_s) > 0 or abs(sip.rotvel_deg_s) > 0.05:
-                started = True
-            elif started or self.seen - self.sent_at > ALREADY_THERE_SIPS:
+                moved = True
+            elif settled(moved) if settled else moved or self.seen - self.sent_at > ALREADY_THERE_SIPS:
                 return "done"
+            if next_setpoint is not None and next_setpoint():
+                moved = False
         return "timeout"
 
 

@@ -4,9 +4,10 @@ ports. Reader threads put what they see on one queue, in the order it crossed th
 time is up; `ended_by` then says which side ended and `failure` how (None: in good order, or not
 at all). `close()` stops the threads and closes every link.
 
-A proxy follows the client's session with the robot (`ClientSession`): `stop()` ends the relay
-and, if that session is open, leaves the robot as the runtime's safe close does (stop, motors
-off if the client turned them on, CLOSE), since no client is left to do it.
+A proxy watches the client's session with the robot, read from the bytes both ways
+(`ObservedSession`): `stop()` ends the relay and, if that session is open, leaves the robot as the
+runtime's safe close does (stop, motors off if the client turned them on, CLOSE), since no client
+is left to do it.
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ from arosctl.protocol.packet import Packet, PacketParser
 from arosctl.protocol.session import enables_motors, safe_close_packets
 
 
-class ClientSession:
+class ObservedSession:
     """What a proxied client has done to the robot, read from the bytes both ways: whether its
     session is open (an OPEN sent, no CLOSE since) and whether it turned the motors on."""
 
@@ -63,7 +64,7 @@ class LiveTraffic:
         self._threads: list[threading.Thread] = []
         self._links: list[Link] = []
         self._robot: Link | None = None  # a proxy's robot side
-        self.session: ClientSession | None = None  # a proxy's client session
+        self.session: ObservedSession | None = None  # a proxy's client session
         self.ended_by: str | None = None  # the side whose reader ended first ("client", "robot", "rx", "tx")
         self.failure: LinkClosed | OSError | None = None  # how it ended, unless in good order
         self.stopped_robot: bool | None = None  # `stop()`: None nothing to stop, True stop sent, False not sent
@@ -139,7 +140,7 @@ def proxy(client: Link, robot: Link) -> LiveTraffic:
     live = LiveTraffic()
     live._links = [robot, client]
     live._robot = robot
-    session = live.session = ClientSession()
+    session = live.session = ObservedSession()
     chunks, stop = live._chunks, live._stop
 
     def relay(side: str, source: Link, other: str, sink: Link, direction: str,
