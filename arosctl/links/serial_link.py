@@ -86,7 +86,7 @@ class SerialLink:
                 if not data:  # readable but empty: the device went away
                     raise LinkClosed(f"{self.description}: device disconnected")
                 return data
-            data = self._port.read(min(max_bytes, max(1, self._port.in_waiting)))
+            data = bytes(self._port.read(min(max_bytes, max(1, self._port.in_waiting))))
         except (serial.SerialException, OSError) as exc:
             raise LinkClosed(f"{self.description}: {exc}") from exc
         return data
