@@ -222,6 +222,14 @@ class Robot:
 
     def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
                  tb: TracebackType | None) -> None:
+        if isinstance(exc, KeyboardInterrupt | SystemExit) and self._rt.lost is None:
+            from arosctl.runtime.signals import signals_blocked
+
+            with signals_blocked():  # a signal: the panic stop, and a moment to see the robot at rest
+                try:
+                    self._rt.halt()
+                except LinkLost:
+                    pass
         self.close()
 
     def close(self) -> None:

@@ -32,7 +32,9 @@ EXIT_CODES = [(0, "success"), (1, "other error"),
               (7, "bad file: a capture, map or config file could not be read, or the output could not be written"),
               (8, "the motion did not complete: a stall, a bumper, or a timeout before the goal (drive; its JSON "
                   "says which in stopped_by, stalled, bumpers) — the robot was stopped"),
-              (130, "interrupted (Ctrl-C, SIGTERM, SIGHUP) — the robot was stopped and the session closed"),
+              (130, "interrupted (Ctrl-C, SIGTERM, SIGHUP) — the robot was given the emergency stop (ESTOP) "
+                    "and the session closed; the signal's line says whether the robot reported standing still "
+                    "within 2 s"),
               (141, "the reader of stdout left early (arosctl status --watch --json | head -2) — arosctl stops "
                     "quietly, as SIGPIPE ends coreutils; the robot was stopped and the session closed")]
 ENVIRONMENT = [("AROSCTL_PORT", "default for --port"), ("AROSCTL_BAUD", "default for --baud"),

@@ -77,4 +77,5 @@ class BadFile(ArosError):
 
 
 class Interrupted(ArosError):
-    """Ctrl-C, SIGTERM or SIGHUP arrived; the robot was stopped and the session closed."""
+    """Ctrl-C, SIGTERM or SIGHUP arrived; the robot was given the emergency stop and the session
+    closed."""

@@ -213,7 +213,10 @@ def test_a_script_stopped_mid_drive_leaves_the_robot_stopped(how, tmp_path):
         wires = [s.wire for s in peer.received if s.wire != protocol_encode("PULSE")]
         last_go = max(i for i, w in enumerate(wires) if w == VEL_300)
         tail = wires[last_go + 1:]
-        assert tail[-4:] == CLOSE_TAIL and set(tail[:-4]) <= set(STOPS), tail
+        assert tail[-4:] == CLOSE_TAIL and set(tail[:-4]) <= {*STOPS, protocol_encode("ESTOP")}, tail
+        if how.startswith("SIG"):  # a signal: the panic stop, and the close once the robot stands
+            assert protocol_encode("ESTOP") in tail, tail
+            assert peer.firmware.drive.v == 0
         # The simulator's own state: set-points zero and motors off (it stops advancing once the
         # client has gone, so its wheels are not watched further here).
         assert peer.firmware.drive.v_set == 0 and peer.firmware.drive.w_set == 0 and not peer.firmware.motors

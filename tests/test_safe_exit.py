@@ -42,11 +42,12 @@ def test_signal_stops_the_robot_and_closes(sig, transport):
                 proc.kill()
         assert peer.wait_until(lambda p: p.received[-1].type == CLOSE, timeout=10)
         tail = after_last(peer, VEL_100)
-        stops = {encode("VEL", 0), encode("RVEL", 0)}
+        stops = {encode("VEL", 0), encode("RVEL", 0), encode("ESTOP")}
         assert tail[-4:] == [encode("VEL", 0), encode("RVEL", 0), encode("ENABLE", 0), encode("CLOSE", 1)]
         assert set(tail[:-4]) <= stops, tail  # nothing but stops between the signal and the close
-        close_at = peer.received[-1].t
-        assert close_at - stop_at < 0.2  # stop and CLOSE on the wire within 200 ms of the signal
+        assert encode("ESTOP") in tail[:-4], tail  # the panic stop: a signal is no time for a slow one
+        estop_at = next(s.t for s in peer.received if s.t >= stop_at and s.wire == encode("ESTOP"))
+        assert estop_at - stop_at < 0.2  # on the wire within 200 ms of the signal
         assert proc.returncode == 130, err
         assert "Traceback" not in err
         # Every signal, Ctrl-C's too, says in one line what was done.

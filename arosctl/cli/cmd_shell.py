@@ -51,9 +51,10 @@ def shell(
     """
     import sys
 
+    from arosctl.cli.session import halt_on_interrupt
     from arosctl.cli.shell import Shell
     from arosctl.maps import load_map, parse_pose
-    from arosctl.runtime.signals import terminate_on_signals
+    from arosctl.runtime.signals import Terminated, terminate_on_signals
 
     start_pose = parse_pose(start)
     walls = load_map(map_file) if map_file is not None else None  # a bad map fails now, not at the first draw
@@ -76,6 +77,10 @@ def shell(
                 code = sh.run_piped(initial, source="--cmd")
                 if not code or keep_going:
                     code = code or sh.run_piped(sys.stdin)
+        except (KeyboardInterrupt, Terminated):
+            if sh.robot is not None:
+                halt_on_interrupt(sh.robot)
+            raise
         finally:
             sh.disconnect()
     if code:

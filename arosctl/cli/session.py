@@ -82,7 +82,35 @@ def lost_outcome(robot: Robot) -> str:
 
 def close_outcome(robot: Robot) -> str:
     """What closing `robot` did, said truthfully (nothing reaches a robot over a lost link)."""
-    return lost_outcome(robot) if robot.lost is not None else STOPPED_AND_CLOSED
+    if robot.lost is not None:
+        return lost_outcome(robot)
+    if robot.stop_confirmed is False:
+        return f"{halt_outcome(robot)} and the session closed"
+    return STOPPED_AND_CLOSED
+
+
+def halt_on_interrupt(robot: Robot) -> str:
+    """A signal stops the robot at once, with the panic stop, and waits (briefly, signals held) to
+    see it at rest; returns what was done, as the interrupt line says it. A plain stop took the
+    normal deceleration, and "stopped" was said while the robot still rolled on for a metre."""
+    from arosctl.errors import LinkLost
+    from arosctl.runtime.signals import signals_blocked
+
+    if robot.lost is None:
+        with signals_blocked():
+            try:
+                robot.halt()
+            except LinkLost:
+                pass
+    return lost_outcome(robot) if robot.lost is not None else halt_outcome(robot)
+
+
+def halt_outcome(robot: Robot) -> str:
+    from arosctl.runtime.robot import HALT_CONFIRM_S
+
+    if robot.stop_confirmed is False:
+        return f"emergency stop sent; the robot did not report standing still within {HALT_CONFIRM_S:g} s"
+    return "the robot was stopped"
 
 
 def note_closed(robot: Robot) -> None:
@@ -99,7 +127,7 @@ def interrupted_line(exc: BaseException) -> str:
     name = "SIGINT" if isinstance(exc, KeyboardInterrupt) else (str(exc) or type(exc).__name__)
     shared = _SHARED.get()
     if shared is not None:
-        done = lost_outcome(shared) if shared.lost is not None else "the robot was stopped"
+        done = halt_on_interrupt(shared)
     elif _CLOSED:
         done = _CLOSED[-1]
     else:
@@ -201,9 +229,15 @@ def _refuse_session_options(shared: Robot | None) -> None:
 
 @contextmanager
 def _noting_close(robot: Robot) -> Iterator[Robot]:
+    from arosctl.runtime.signals import Terminated
+
     try:
         with robot:
-            yield robot
+            try:
+                yield robot
+            except (KeyboardInterrupt, Terminated):
+                halt_on_interrupt(robot)
+                raise
     finally:
         note_closed(robot)
         if robot.lost is not None:

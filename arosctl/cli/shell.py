@@ -455,18 +455,12 @@ class Shell:
         except (KeyboardInterrupt, Terminated) as exc:
             import signal
 
-            from arosctl.cli.session import lost_outcome
+            from arosctl.cli.session import halt_on_interrupt
 
             if isinstance(exc, Terminated) and exc.signum != signal.SIGINT:
                 raise  # SIGTERM, SIGHUP: the shell ends
 
-            done = "nothing was connected"
-            if self.robot is not None:
-                if self.robot.lost is None:
-                    self.robot.stop()
-                    done = "the robot was stopped"
-                else:
-                    done = lost_outcome(self.robot)
+            done = "nothing was connected" if self.robot is None else halt_on_interrupt(self.robot)
             info(f"arosctl: interrupted (SIGINT); {done}")
             return ExitStatus.INTERRUPTED
 

@@ -150,6 +150,15 @@ def enables_motors(wire: bytes) -> bool:
     return len(wire) >= 9 and wire[3] == ENABLE and decode_argument(lookup("ENABLE"), wire[4:-2]) == 1
 
 
+# The panic stop: ESTOP (maximum deceleration, overriding SETA/SETRA; PROTOCOL.md §6), then zero
+# set-points, so that nothing resumes once the firmware lets the wheels go again.
+EMERGENCY_STOP: tuple[tuple[str, tuple[int, ...]], ...] = (("ESTOP", ()), ("VEL", (0,)), ("RVEL", (0,)))
+
+
+def emergency_stop_packets() -> list[tuple[str, bytes]]:
+    return [(name, encode(name, *args)) for name, args in EMERGENCY_STOP]
+
+
 def safe_close_packets(enabled_by_us: bool, *, aria_forms: bool = True) -> list[tuple[str, bytes]]:
     """What leaving a robot safely sends: stop, disable the motors if we enabled them, CLOSE."""
     packets = [("VEL", encode("VEL", 0)), ("RVEL", encode("RVEL", 0))]

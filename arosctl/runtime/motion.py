@@ -22,6 +22,7 @@ from typing import TYPE_CHECKING, Any, Literal
 from arosctl.errors import BadArgument, LinkLost, MotionIncomplete, RobotRefused
 from arosctl.protocol.odometry import Pose
 from arosctl.protocol.sip import Sip
+from arosctl.runtime.robot import at_rest
 
 if TYPE_CHECKING:
     from arosctl.protocol.config_packet import Config
@@ -206,7 +207,7 @@ def perform(robot: Robot, goal: Goal, *, timeout: float | None = None,
     if robot.lost is not None:
         raise LinkLost(f"link lost while driving: {robot.lost}", "the robot's watchdog stops it within 2 s")
     try:
-        robot.wait_for_sip(lambda s: s.vel_mm_s == 0 and abs(s.rotvel_deg_s) < 0.05, STOP_WAIT_S)
+        robot.wait_for_sip(at_rest, STOP_WAIT_S)
     except TimeoutError:
         say(f"the robot did not report a stop within {STOP_WAIT_S:g} s")
     pose = robot.pose
@@ -327,7 +328,7 @@ class _Watch:
                 continue
             if reason := self.blocked(sip):
                 return reason
-            if abs(sip.vel_mm_s) > 0 or abs(sip.rotvel_deg_s) > 0.05:
+            if not at_rest(sip):
                 moved = True
             elif settled(moved) if settled else moved or self.seen - self.sent_at > ALREADY_THERE_SIPS:
                 return "done"

@@ -40,6 +40,9 @@ if TYPE_CHECKING:
 Listener = Callable[["RobotEvent"], None]
 
 
+HALT_CONFIRM_S = 2.0  # how long a halt waits to see the robot at rest (ESTOP stops a Pioneer in < 1 s)
+
+
 class RobotEvent(NamedTuple):
     """A session event with the wall-clock time it happened."""
 
@@ -83,6 +86,7 @@ class Robot:
         self._closed = False
         self._closing = False
         self._link_dead = False  # the link itself closed or failed: nothing more can be written
+        self.stop_confirmed: bool | None = None  # `halt()`: did a SIP show the robot at rest after it
         self.stop_sent = False  # the close sequence (stop, CLOSE) was written
         self._refused: LinkBusy | None = None
         self._sip_times: deque[float] = deque(maxlen=50)
@@ -195,6 +199,20 @@ class Robot:
     def stop(self) -> None:
         self.send("VEL", 0)
         self.send("RVEL", 0)
+
+    def halt(self, timeout: float = HALT_CONFIRM_S) -> bool:
+        """The panic stop (`emergency_stop_packets`), then up to `timeout` for a SIP that shows the
+        robot at rest: True when one came. `stop_confirmed` keeps the answer, for what is said of it."""
+        seen = self.sip_count
+        for _name, wire in s.emergency_stop_packets():
+            self.send_packet(wire)
+        try:
+            self.wait_for_sip(at_rest, timeout, newer_than=seen)
+        except TimeoutError:
+            self.stop_confirmed = False
+        else:
+            self.stop_confirmed = True
+        return self.stop_confirmed
 
     def enable_motors(self, timeout: float = 1.0) -> None:
         """ENABLE 1, then wait for a SIP showing the motors on; `RobotRefused` if they stay off."""
@@ -425,6 +443,11 @@ class Robot:
                 self._lost_at = self._clock()
             self._record(self.session.connection_lost(reason, self._clock()))
             self._changed.notify_all()
+
+
+def at_rest(sip: Sip) -> bool:
+    """The SIP shows the robot standing still (no translation, rotation under 0.05°/s)."""
+    return sip.vel_mm_s == 0 and abs(sip.rotvel_deg_s) < 0.05
 
 
 def capture_listener(capture: CaptureWriter) -> Listener:

@@ -157,10 +157,11 @@ class TeleopController:
     def emergency_stop(self, why: str = "") -> None:
         """The panic stop: ESTOP (maximum deceleration), then zero set-points so that nothing
         resumes when the firmware lets the wheels go again."""
+        from arosctl.protocol.session import EMERGENCY_STOP
+
         self.vel = self.rvel = 0.0
-        self.send("ESTOP")
-        self.send("VEL", 0)
-        self.send("RVEL", 0)
+        for name, args in EMERGENCY_STOP:
+            self.send(name, *args)
         self.message = why
 
     def tick(self, now: float) -> None:
