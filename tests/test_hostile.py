@@ -158,7 +158,9 @@ def test_a_disconnect_is_link_lost_exit_5_and_the_watchdog_stops_the_robot(monke
         code = main(["drive", "--port", peer.port, "--enable", "--vel", "200", "--for", "30", "-q"])
         cutter.join()
         assert code == 5
-        assert "link lost" in capsys.readouterr().err
+        err = capsys.readouterr().err
+        assert "link lost" in err
+        assert err.count("watchdog") == 1, err  # what became of the robot, said once
         assert peer.wait_until(lambda p: not p.firmware.drive.moving, timeout=10)
         assert peer.firmware.watchdog_tripped  # stopped by its watchdog: nothing arrives on a cut cable
 

@@ -196,8 +196,8 @@ def perform(robot: Robot, goal: Goal, *, timeout: float | None = None,
                 watch.send(name, value)
                 stopped_by = watch.until_still(t0 + limit)
     except LinkLost:
-        raise LinkLost(f"link lost while driving: {robot.lost or 'the session closed'}",
-                       "the robot's watchdog stops it within 2 s") from None
+        # No hint of the watchdog here: the session's close says what became of the robot, once.
+        raise LinkLost(f"link lost while driving: {robot.lost or 'the session closed'}") from None
     finally:
         if robot.lost is None:
             try:
@@ -205,7 +205,7 @@ def perform(robot: Robot, goal: Goal, *, timeout: float | None = None,
             except LinkLost:
                 pass
     if robot.lost is not None:
-        raise LinkLost(f"link lost while driving: {robot.lost}", "the robot's watchdog stops it within 2 s")
+        raise LinkLost(f"link lost while driving: {robot.lost}")
     try:
         robot.wait_for_sip(at_rest, STOP_WAIT_S)
     except TimeoutError:
