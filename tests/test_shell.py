@@ -419,6 +419,8 @@ def test_completion_offers_commands_protocol_names_views_and_fields():
     assert complete("view so") == ["sonar"]
     assert "battery_v" in complete("get batt")
     assert "--enable" in complete("drive --en")
+    offered = complete("drive --")  # not the options every line refuses: it runs on the shell's session
+    assert "--distance" in offered and not {"--port", "--baud", "--model", "--capture", "--profile"} & set(offered)
 
 
 def test_pty_shell_ctrl_c_stops_then_twice_exits(tmp_path):

@@ -522,7 +522,10 @@ class ShellCompleter(Completer):
             return [*SHELL_WORDS, *cli_command_names()]
         head = words[0]
         if current.startswith("-"):
-            opts = _COMMAND_CACHE.get(head, []) if cli_command_names() else []
+            from arosctl.cli.session import SESSION_OPTIONS
+
+            refused = {f"--{name}" for name in SESSION_OPTIONS}  # a line runs on the shell's own session
+            opts = [o for o in (_COMMAND_CACHE.get(head, []) if cli_command_names() else []) if o not in refused]
             return [*opts, *(["--ros", "--latched"] if head == "teleop" else [])]
         if head == "send" and len(words) == 1:
             return all_names()
