@@ -161,6 +161,21 @@ def test_unknown_subclass_falls_back_to_the_default_model_with_a_warning():
     assert any(isinstance(e, s.SessionWarning) and "zz-bot" in e.message for e in events)
 
 
+def test_a_model_forced_over_the_robots_own_is_used_and_said():
+    """`--model p3dx-sh` on a robot that says p3at-sh: its conversions are used, as asked, and the
+    user is told that the robot says otherwise (a p3at's distance factor is not a p3dx's)."""
+    for forced, robot, warned in (("p3dx-sh", "p3at-sh", True), ("p3dx-sh", "p3dx-sh", False)):
+        session = s.ClientSession(s.SessionOptions(model=forced))
+        session.start(0.0)
+        session.receive_data(frame(b"\x00"), 0)
+        session.receive_data(frame(b"\x01"), 0)
+        events = session.receive_data(frame(b"\x02Bob\x00Pioneer\x00" + robot.encode() + b"\x00"), 0)
+        assert session.model.subclass == forced
+        said = [e.message for e in events if isinstance(e, s.SessionWarning)]
+        assert said == ([f"the robot says it is a {robot}; using the {forced} model as asked "
+                         "(its sizes and unit conversions)"] if warned else []), said
+
+
 def test_no_open_stops_after_identification():
     session = s.ClientSession(s.SessionOptions(open_session=False))
     session.start(0.0)

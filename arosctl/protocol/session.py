@@ -385,15 +385,20 @@ class ClientSession:
         return self._on_identified(decoded, now)
 
     def _on_identified(self, sync2: Sync2, now: float) -> list[SessionEvent]:
+        said, known = model_for_subclass(sync2.subclass, self.options.default_model)
         if self.options.model:
             model, matched = get_model(self.options.model), True
         else:
-            model, matched = model_for_subclass(sync2.subclass, self.options.default_model)
+            model, matched = said, known
         self.model = model
         self.odometry = Odometry(model)
         ident = Identified(sync2.name, sync2.robot_class, sync2.subclass, model, matched)
         self.identity = ident
         events: list[SessionEvent] = [ident]
+        if self.options.model and known and said.subclass != model.subclass:
+            events.append(SessionWarning(
+                f"the robot says it is a {sync2.subclass}; using the {model.subclass} model as asked "
+                "(its sizes and unit conversions)"))
         if not matched:
             events.append(SessionWarning(
                 f"unknown subclass {sync2.subclass!r}: using the {model.subclass} model (override with --model)"))
