@@ -132,6 +132,19 @@ def test_help_knows_the_shells_own_words():
     assert r.stderr.splitlines()[0] == "arosctl: error: <stdin>:4: no such command 'nosuch'", r.stderr
 
 
+def test_help_breaks_its_lists_between_items_never_inside_one():
+    """`view` ended one line and its views began the next; `help` and `[WORD|COMMAND]` likewise."""
+    r = subprocess.run([*arosctl_exe(), "shell", "--offline"], capture_output=True, text=True, timeout=60,
+                       input="help\n", env={**os.environ, "COLUMNS": "80"})
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.splitlines()
+    assert all(len(line) <= 80 for line in lines), lines
+    words = " ".join(line[13:] for line in lines[:lines.index(next(x for x in lines if x.startswith("commands:")))])
+    for item in words.split(", "):
+        assert any(item.strip() in line for line in lines), (item, lines)  # each item whole, on one line
+    assert any("view all|position|" in line for line in lines), lines
+
+
 def test_get_while_disconnected_names_its_line():
     r = _shell("-k", "--offline", stdin="get\nget x_mm\n")
     assert r.returncode == 2

@@ -238,8 +238,10 @@ class Shell:
                 ("commands:", " ".join(cli_command_names())),
                 ("keys:", "Tab completes, Ctrl-R searches history, Ctrl-C stops the robot (twice: exit), "
                           "Ctrl-D exits")):
-            print(textwrap.fill(text, width, initial_indent=f"{head:<13}", subsequent_indent=" " * 13,
-                                break_on_hyphens=False))
+            # Broken between the items, never inside one ("view" on one line, its views on the next).
+            whole = ", ".join(item.replace(" ", "\xa0") for item in text.split(", ")) if ", " in text else text
+            print(textwrap.fill(whole, width, initial_indent=f"{head:<13}", subsequent_indent=" " * 13,
+                                break_on_hyphens=False, break_long_words=False).replace("\xa0", " "))
         return ExitStatus.OK
 
     def set_view(self, rest: list[str]) -> int:
