@@ -127,7 +127,7 @@ def interrupted_line(exc: BaseException) -> str:
     name = "SIGINT" if isinstance(exc, KeyboardInterrupt) else (str(exc) or type(exc).__name__)
     shared = _SHARED.get()
     if shared is not None:
-        done = halt_on_interrupt(shared)
+        done = lost_outcome(shared) if shared.lost is not None else halt_outcome(shared)
     elif _CLOSED:
         done = _CLOSED[-1]
     else:
