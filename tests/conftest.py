@@ -5,11 +5,18 @@ from __future__ import annotations
 import json
 import os
 import shutil
+import signal
 import sys
 import threading
 from pathlib import Path
 
 import pytest
+
+# A suite started in the background by a script (`pytest &`) inherits SIGINT ignored, and so would
+# every program it starts: the Ctrl-C tests would see no Ctrl-C. Handled here, the programs the
+# tests start get SIGINT back at its default.
+if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 ROOT = Path(__file__).resolve().parent.parent
 SHARED = Path(os.environ.get("AROSCTL_SHARED") or ROOT.parent / "shared")  # beside the checkout
