@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import socket
 import subprocess
 import sys
 import time
@@ -228,7 +229,9 @@ def test_link_cut_mid_drive_exits_5_and_the_robot_is_stopped():
                                  "--for", "30"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         try:
             assert eventually(lambda: robot.drive.v >= 100, timeout=10)
-            server._drop_client(ep, "cable cut")  # the link goes away under the running command
+            cut = socket.fromfd(ep.client.fileno(), socket.AF_INET, socket.SOCK_STREAM)
+            cut.shutdown(socket.SHUT_RDWR)  # the link goes away under the running command; the server
+            cut.close()  # thread sees it as it would a cable cut (calling into the server from here raced it)
             _out, err = proc.communicate(timeout=10)
         finally:
             if proc.poll() is None:

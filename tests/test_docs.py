@@ -134,6 +134,7 @@ def showing_something(command: str) -> str:
             f"{{ echo {shlex.quote('shows nothing: ' + command)} >&2; exit 99; }}")
 
 
+@pytest.mark.xdist_group("localhost-8101")  # the usual port: one test at a time uses it
 @pytest.mark.parametrize("block", readme_blocks(), ids=lambda b: b.strip().splitlines()[0][2:50])
 def test_readme_example_runs(block, tmp_path):
     if "jq" in block and shutil.which("jq") is None:

@@ -29,6 +29,7 @@ def test_baud_auto_finds_the_robot():
         assert "robot answers at 9600 baud" in r.stderr
 
 
+@pytest.mark.xdist_group("localhost-8101")  # the usual port: one test at a time uses it
 def test_no_port_tries_localhost_8101_first():
     server = SimServer(SimClock())
     try:

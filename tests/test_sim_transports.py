@@ -230,6 +230,7 @@ def test_arosctl_sim_runs_in_the_foreground_on_localhost():
             proc.kill()
 
 
+@pytest.mark.xdist_group("localhost-8101")  # the usual port: one test at a time uses it
 def test_arosctl_sim_default_binds_127_0_0_1_port_8101():
     proc = subprocess.Popen([*arosctl_exe(), "sim"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:

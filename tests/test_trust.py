@@ -7,6 +7,7 @@ import os
 import signal
 import subprocess
 
+import pytest
 from test_shell import Terminal
 from test_teleop_race import wait_gone
 
@@ -257,10 +258,8 @@ def test_a_second_client_is_told_at_once_that_the_robot_is_busy(capsys):
 
 
 def _decoy() -> SimProcess:
-    """A second simulator where auto-detection would look first (tests run in a private network
-    namespace, so 127.0.0.1:8101 is ours)."""
-    import pytest
-
+    """A second simulator where auto-detection would look first: 127.0.0.1:8101, which no other
+    test uses meanwhile (their xdist group); skipped if something else on this machine holds it."""
     try:
         return SimProcess(listen="127.0.0.1:8101")
     except AssertionError:
@@ -277,6 +276,7 @@ def _said_not_connected(err: str) -> bool:
                for line in err.splitlines())
 
 
+@pytest.mark.xdist_group("localhost-8101")  # the usual port: one test at a time uses it
 def test_after_disconnect_robot_commands_fail_and_nothing_is_auto_detected():
     with _decoy() as decoy, SimProcess() as chosen:
         r = _shell("--port", "sim://p3at-sh", stdin="disconnect\ndrive --enable --distance 200\nstatus\n")
@@ -294,6 +294,7 @@ def test_after_disconnect_robot_commands_fail_and_nothing_is_auto_detected():
         assert decoy.clients() == []
 
 
+@pytest.mark.xdist_group("localhost-8101")  # the usual port: one test at a time uses it
 def test_with_no_port_at_all_the_shell_auto_detects_once_and_says_so_even_quietly():
     with _decoy() as decoy:
         r = _shell("--offline", "-q", stdin="connect\ndisconnect\nconnect\nsync --json\n")
