@@ -3,6 +3,7 @@ random (seeded); and the names robots of one simulator report."""
 
 from __future__ import annotations
 
+import signal
 import subprocess
 
 import pytest
@@ -127,3 +128,20 @@ def test_amroffice_starts_at_its_dock():
     world = load_map(MAPS / "AMROffice.map")
     fw = make_robot(SimSpec(), 0.0, world)
     assert fw.pose == pytest.approx((-2822, -2937, -91.9))
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM, signal.SIGHUP], ids=lambda s: s.name)
+def test_a_signal_is_the_simulators_normal_end_exit_0_as_its_help_says(sig):
+    proc = subprocess.Popen([*arosctl_exe(), "sim", "--listen", "127.0.0.1:0"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout.readline().startswith("tcp://127.0.0.1:")  # serving
+        proc.send_signal(sig)
+        _out, err = proc.communicate(timeout=15)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, err
+    assert "Traceback" not in err
+    help_text = subprocess.run([*arosctl_exe(), "sim", "--help"], capture_output=True, text=True, timeout=30).stdout
+    assert "normal end: it exits 0" in " ".join(help_text.split())
