@@ -5,12 +5,11 @@ while the robot rolled on for most of a metre, and the close turned its motors o
 from __future__ import annotations
 
 import json
-import os
 import re
 import subprocess
 import time
 
-from test_shell import Terminal
+from test_shell import Terminal, shell_at_prompt
 from test_trust import SimProcess
 
 from arosctl.cli.session import close_outcome
@@ -58,10 +57,8 @@ def test_ctrl_c_during_a_one_shot_drive_leaves_the_robot_standing_when_it_says_s
 
 
 def test_ctrl_c_during_a_shell_drive_stops_the_robot_before_saying_so(tmp_path):
-    os.environ["AROSCTL_TEST_HISTORY"] = str(tmp_path / "history")
-    term = Terminal("shell", "--port", "sim://", cols=120, rows=40)
+    term = shell_at_prompt(tmp_path)
     try:
-        assert term.wait_for("]>", timeout=30), term.text()
         term.type("drive --enable --distance 4000\r")
         assert wait_for_speed(term, 400), term.text()
         term.type("\x03")

@@ -335,6 +335,16 @@ class Terminal:
         return os.waitstatus_to_exitcode(status)
 
 
+def shell_at_prompt(tmp_path, port: str = "sim://", *args: str) -> Terminal:
+    """`arosctl shell --port PORT` on a 120x40 pty, with a history of its own, once its prompt is up."""
+    os.environ["AROSCTL_TEST_HISTORY"] = str(tmp_path / "history")
+    term = Terminal("shell", "--port", port, *args, cols=120, rows=40)
+    if not term.wait_for("]>", timeout=30):
+        term.close()
+        raise AssertionError(f"no prompt:\n{term.text()}")
+    return term
+
+
 def test_pty_shell_screen_teleop_and_sighup_stops_the_robot(tmp_path):
     os.environ["AROSCTL_TEST_HISTORY"] = str(tmp_path / "history")
     with ScriptedRobot() as peer:

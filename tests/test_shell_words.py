@@ -10,7 +10,7 @@ import socket
 import subprocess
 import time
 
-from test_shell import UP, Terminal
+from test_shell import UP, Terminal, shell_at_prompt
 from test_teleop_race import wait_gone
 from test_trust import SimProcess, _shell, wires
 
@@ -230,8 +230,7 @@ def test_a_link_lost_at_the_prompt_is_said_once_with_what_became_of_the_robot(tm
 
 def test_teleop_says_when_the_motors_are_off(tmp_path):
     """↑ with the motors off showed `vel +50 mm/s` as if the robot were driving."""
-    os.environ["AROSCTL_TEST_HISTORY"] = str(tmp_path / "history")
-    term = Terminal("shell", "--port", "sim://", cols=120, rows=40)
+    term = shell_at_prompt(tmp_path)
     try:
         assert term.wait_for("aros[p3dx-sh@sim]>", timeout=30), term.text()
         term.type("teleop\r")
