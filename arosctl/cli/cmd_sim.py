@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from typing import Annotated
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 
@@ -11,6 +12,11 @@ from arosctl.cli.main import app, standalone
 from arosctl.cli.output import emit_line, info
 from arosctl.errors import BadArgument, CannotOpen
 from arosctl.protocol.models import DEFAULT_MODEL
+
+if TYPE_CHECKING:
+    from arosctl.sim.factory import SimSpec
+    from arosctl.sim.server import SimServer
+    from arosctl.sim.world import World
 
 
 @standalone
@@ -52,7 +58,7 @@ def sim(
     from arosctl.protocol.models import get_model
     from arosctl.runtime.signals import terminate_on_signals
     from arosctl.sim.clock import WATCHDOG_SAFE_SPEED, SimClock, check_speed
-    from arosctl.sim.factory import SimSpec, load_world, make_robot, parse_compat, parse_odometry_error, parse_start
+    from arosctl.sim.factory import SimSpec, load_world, parse_compat, parse_odometry_error, parse_start
     from arosctl.sim.server import SimServer
 
     check_speed(speed)
@@ -77,26 +83,13 @@ def sim(
             "client's keep-alive: motions stop between commands")
     clock = SimClock(speed)
     server = SimServer(clock, log)
-    for k in range(robots):
-        robot = make_robot(spec, now=clock.now(), world=world, index=k)
-        if world.collides(*robot.pose[:2], robot.radius):
-            log(f"sim: warning: robot {k + 1} starts inside an obstacle at {robot.pose[0]:.0f},{robot.pose[1]:.0f}; "
-                "give --start")
-        if pty:
-            ep = server.add_pty(robot, link if k == 0 else (f"{link}{k + 1}" if link else None))
-            emit_line(ep.link_path or ep.pty_path or "")
-        else:
-            host, first_port = parse_listen(listen)
-            port = first_port + k if first_port else 0
-            try:
-                ep = server.add_tcp(robot, host, port)
-            except OSError as exc:
-                raise CannotOpen(f"cannot listen on {host}:{port}: {exc.strerror or exc}",
-                                 "is another simulator running? choose another --listen port") from None
-            emit_line(f"tcp://{ep.label}")
-        log(f"sim: serving {model} ({world.name}) on {ep.label}")
+    served = False
     try:
+        # From before the first address is printed: whoever reads it may signal at once.
         with terminate_on_signals():
+            for k in range(robots):
+                _add_robot(server, spec, world, k, pty=pty, link=link, listen=listen, log=log)
+            served = True
             server.serve_forever()
     except KeyboardInterrupt:
         pass
@@ -107,6 +100,32 @@ def sim(
             raise
     finally:
         server.stop()
-        log("sim: stopped")
+        if served:
+            log("sim: stopped")
     if server.exit_code:
         raise typer.Exit(server.exit_code)
+
+
+def _add_robot(server: SimServer, spec: SimSpec, world: World, k: int, *, pty: bool, link: str | None, listen: str,
+               log: Callable[[str], None]) -> None:
+    """Robot k (from 0): made, served, and its address printed on stdout."""
+    from arosctl.links.resolve import parse_listen
+    from arosctl.sim.factory import make_robot
+
+    robot = make_robot(spec, now=server.clock.now(), world=world, index=k)
+    if world.collides(*robot.pose[:2], robot.radius):
+        log(f"sim: warning: robot {k + 1} starts inside an obstacle at {robot.pose[0]:.0f},{robot.pose[1]:.0f}; "
+            "give --start")
+    if pty:
+        ep = server.add_pty(robot, link if k == 0 else (f"{link}{k + 1}" if link else None))
+        emit_line(ep.link_path or ep.pty_path or "")
+    else:
+        host, first_port = parse_listen(listen)
+        port = first_port + k if first_port else 0
+        try:
+            ep = server.add_tcp(robot, host, port)
+        except OSError as exc:
+            raise CannotOpen(f"cannot listen on {host}:{port}: {exc.strerror or exc}",
+                             "is another simulator running? choose another --listen port") from None
+        emit_line(f"tcp://{ep.label}")
+    log(f"sim: serving {spec.model} ({world.name}) on {ep.label}")
