@@ -60,7 +60,7 @@ def drive(
         finally:
             progress.end()
         sip = robot.latest_sip
-    result = {**motion.to_json(), "vel_mm_s": sip.vel_mm_s if sip else None}
+    result = {"type": "motion", **motion.to_json(), "vel_mm_s": sip.vel_mm_s if sip else None}
     if json_out:
         emit_json(result)
     else:

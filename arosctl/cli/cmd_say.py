@@ -40,7 +40,7 @@ def say(
 
     def show(wire: bytes, seconds: float) -> None:
         if json_out:
-            emit_json({"hex": hex_bytes(wire), "tones": len(wire[6:-2]) // 2, "seconds": round(seconds, 3)})
+            emit_json({"type": "tune", "hex": hex_bytes(wire), "tones": len(wire[6:-2]) // 2, "seconds": round(seconds, 3)})
         else:
             emit_line(hex_bytes(wire))
 

@@ -83,8 +83,8 @@ def _list(json_out: bool) -> None:
 
     for c in COMMANDS:
         if json_out:
-            emit_json({"number": c.number, "name": c.name, "aliases": list(c.aliases), "arg": c.arg.value,
-                       "range": list(c.range) if c.arg.value in ("int", "uint") else None, "units": c.units,
-                       "meaning": c.meaning, "firmware": c.firmware, "amrisim": c.amrisim.value})
+            emit_json({"type": "command_info", "number": c.number, "name": c.name, "aliases": list(c.aliases),
+                       "arg": c.arg.value, "range": list(c.range) if c.arg.value in ("int", "uint") else None,
+                       "units": c.units, "meaning": c.meaning, "firmware": c.firmware, "amrisim": c.amrisim.value})
         else:
             emit_line(f"{c.number:3d}  {c.name:<26} {c.arg.value:<9} {c.meaning}")

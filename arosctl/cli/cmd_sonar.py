@@ -119,7 +119,7 @@ def _stream(robot: Any, seq: list[int] | None, count: int | None, duration: floa
 
 def _emit(t: float, readings: dict[int, int], model: Any, csv: bool, json_out: bool, t0: float) -> None:
     if json_out:
-        emit_json({"t": t, "sonar_mm": {str(i): r for i, r in sorted(readings.items())}})
+        emit_json({"type": "sonar", "t": t, "sonar_mm": {str(i): r for i, r in sorted(readings.items())}})
     elif csv:
         for i, r in sorted(readings.items()):
             pose = model.sonar_pose(i)

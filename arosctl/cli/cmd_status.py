@@ -131,7 +131,7 @@ def ports(json_out: JsonOpt = False) -> None:
     for p in sorted(list_ports.comports(), key=lambda p: p.device):
         vidpid = f"{p.vid:04X}:{p.pid:04X}" if p.vid is not None else None
         if json_out:
-            emit_json({"device": p.device, "vid_pid": vidpid, "description": p.description,
+            emit_json({"type": "port", "device": p.device, "vid_pid": vidpid, "description": p.description,
                        "serial_number": p.serial_number, "manufacturer": p.manufacturer})
         else:
             emit_line(f"{p.device:<20} {vidpid or '-':<10} {p.description or ''}")

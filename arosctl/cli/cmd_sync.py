@@ -32,6 +32,7 @@ def sync(
             except TimeoutError:
                 conn.say("arosctl: warning: no SIP arrived after OPEN")
         result: dict[str, Any] = {
+            "type": "robot",
             "name": ident.name,
             "class": ident.robot_class,
             "subclass": ident.subclass,
