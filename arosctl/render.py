@@ -15,6 +15,7 @@ if TYPE_CHECKING:
     from arosctl.protocol.config_packet import Config
     from arosctl.protocol.decode import Decoded
     from arosctl.protocol.laser_scan import LaserScan, Sector
+    from arosctl.protocol.odometry import Pose
 
 
 def _flags(sip: Sip) -> str:
@@ -30,10 +31,13 @@ def _flags(sip: Sip) -> str:
     return ", ".join(parts)
 
 
-def sip_line(sip: Sip) -> str:
+def sip_line(sip: Sip, pose: Pose | None = None) -> str:
+    """One SIP as a line. With the session's `pose`, x and y are where the robot is; without it
+    (one packet, decoded alone), the SIP's own 15-bit counters."""
     sonar = " ".join(f"{i}:{r}" for i, r in sip.sonar)
+    x, y = (pose.x_mm, pose.y_mm) if pose is not None else (sip.x_mm, sip.y_mm)
     return (
-        f"SIP x={sip.x_mm:.0f} y={sip.y_mm:.0f} mm th={sip.th_deg:.1f}° "
+        f"SIP x={x:.0f} y={y:.0f} mm th={sip.th_deg:.1f}° "
         f"vel={sip.vel_mm_s:.0f} mm/s rot={sip.rotvel_deg_s:.1f}°/s "
         f"battery={sip.battery_real_v:.1f} V [{_flags(sip)}]" + (f" sonar {sonar}" if sonar else "")
     )

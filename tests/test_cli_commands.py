@@ -347,3 +347,23 @@ def test_drive_to_where_the_robot_already_is_ends_done_not_timeout():
     assert r.returncode == 0, r.stderr
     obj = objects(r.stdout)[0]
     assert obj["stopped_by"] == "done" and obj["distance_mm"] == 0
+
+
+def test_a_robot_behind_its_origin_is_at_a_negative_position_in_every_session():
+    """Its SIP counters are 15-bit: a robot 300 mm behind the origin sends 32 468, and the next
+    session's status, get and drive put it there, 32 m away."""
+    from test_trust import SimProcess
+
+    def arosctl(*args: str, stdin: str | None = None) -> str:
+        r = subprocess.run([*arosctl_exe(), *args], input=stdin, capture_output=True, text=True, timeout=60)
+        assert r.returncode == 0, r.stderr
+        return r.stdout
+
+    with SimProcess() as sim:
+        arosctl("drive", "--port", sim.port, "--enable", "--distance", "-300")
+        assert arosctl("status", "--port", sim.port).startswith("SIP x=-300 y=0 mm ")
+        assert "x_mm = -300.0" in arosctl("shell", "--port", sim.port, stdin="get x_mm\n")
+        motion = json.loads(arosctl("drive", "--port", sim.port, "--enable", "--turn", "90", "--json"))
+        assert abs(motion["x_mm"] + 300) < 5 and abs(motion["y_mm"]) < 5, motion
+        status = json.loads(arosctl("status", "--port", sim.port, "--json"))
+        assert status["x_mm"] > 32000 and abs(status["pose"]["x_mm"] + 300) < 5  # the SIP's own counter, and the pose

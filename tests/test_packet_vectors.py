@@ -82,9 +82,19 @@ def test_wrap_sequence_integrates_through_the_15_bit_wrap():
     assert xs == seq["x_raw"]
     deltas = [wrap_delta(b, a) for a, b in itertools.pairwise(xs)]
     assert deltas == seq["delta_units"]
-    start = seq["x_raw"][0] * model.dist_conv
+    start = (seq["x_raw"][0] - 0x8000) * model.dist_conv  # 0x7FF0: 16 units behind the origin
     assert math.isclose(odo.pose.x_mm - start, sum(seq["delta_mm"]), abs_tol=1e-6)
     assert math.isclose(odo.pose.distance_mm, sum(abs(d) for d in seq["delta_mm"]), abs_tol=1e-6)
+
+
+def test_the_first_sips_counters_start_the_pose_as_signed_15_bit_numbers():
+    """A robot 300 mm behind its origin (counter 0x7ED4) was put at +32 468 mm by the first SIP."""
+    model = get_model("p3dx-sh")
+    base = decode_sip_raw(0x32, one(SIPS["motor_sips"][0]["hex"]).payload)
+    for x_raw, y_raw, x_mm, y_mm in ((0x8000 - 300, 0x7FFF, -300, -1), (300, 0x3FFF, 300, 0x3FFF)):
+        odo = Odometry(model)
+        odo.update(base._replace(x_raw=x_raw, y_raw=y_raw))
+        assert (odo.pose.x_mm, odo.pose.y_mm) == (x_mm * model.dist_conv, y_mm * model.dist_conv)
 
 
 def test_heading_wrap_counts_turns_without_error():

@@ -66,7 +66,7 @@ def send(
             except TimeoutError:
                 raise BadArgument("no SIP arrived after the command") from None
             seen = robot.sip_count
-            emit_json(sip.to_json()) if json_out else emit_line(sip_line(sip))
+            emit_json(sip.to_json()) if json_out else emit_line(sip_line(sip, robot.pose))
 
 
 def _refuse_dangerous(packet: bytes, force: bool) -> None:

@@ -79,7 +79,7 @@ def status(
         if json_out:
             emit_json(status_json(robot, sip))
             return
-        emit_line(sip_line(sip))
+        emit_line(sip_line(sip, robot.pose))
         if laser and robot.latest_scan is not None:
             emit_line(laser_line(robot.latest_scan))
 

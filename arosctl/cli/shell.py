@@ -278,6 +278,9 @@ class Shell:
             error("no SIP yet")
             return ExitStatus.ERROR
         data = sip.to_json()
+        pose = self.robot.pose
+        if pose is not None:  # where the robot is, as the dashboard shows it, not the SIP's 15-bit counters
+            data["x_mm"], data["y_mm"] = round(pose.x_mm, 1), round(pose.y_mm, 1)
         fields = rest or sorted(k for k in data if k not in ("raw",))
         for f in fields:
             if f not in data and f not in data["raw"]:

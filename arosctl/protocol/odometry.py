@@ -3,7 +3,9 @@
 XPOS/YPOS are 15-bit counters that wrap (AMRISim even wraps at 16 bits internally; the mask
 handles both). Per SIP, ARIA takes `d = cur − prev`, corrects a jump of more than 0x1000 units by
 ±0x8000, scales by DistConvFactor and accumulates — so the pose is unbounded although the wire
-values are not. The first SIP only initialises `prev`.
+values are not. The first SIP only initialises `prev`; where it starts the pose, its counters are
+read as signed 15-bit numbers: a robot 300 mm behind its origin is at −300 mm, not at +32 468 mm
+(the counters start at 0 when the robot powers up, so a value near 0x7FFF is a small step back).
 
 Heading: ARIA differences THPOS without wrapping and uses AngleConvFactor 0.00153, which adds
 ≈0.9° of error at every ±2048 wrap. We report THPOS · 360/4096 (exact) as the absolute heading
@@ -20,6 +22,12 @@ from arosctl.protocol.sip import POSITION_MASK, SipRaw
 
 WRAP = 0x8000
 JUMP = 0x1000
+
+
+def signed_position(raw: int) -> int:
+    """A 15-bit position counter as a signed number of units (−0x4000 … 0x3FFF)."""
+    v = raw & POSITION_MASK
+    return v - WRAP if v >= WRAP // 2 else v
 
 
 def wrap_delta(cur: int, prev: int) -> int:
@@ -64,8 +72,8 @@ class Odometry:
         th = raw.th_raw * m.heading_deg_per_unit
         self._th = (th + 180.0) % 360.0 - 180.0
         if self._prev is None:
-            self._x = (raw.x_raw & POSITION_MASK) * m.dist_conv
-            self._y = (raw.y_raw & POSITION_MASK) * m.dist_conv
+            self._x = signed_position(raw.x_raw) * m.dist_conv
+            self._y = signed_position(raw.y_raw) * m.dist_conv
         else:
             px, py, pth = self._prev
             dx = wrap_delta(raw.x_raw, px) * m.dist_conv
