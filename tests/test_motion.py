@@ -159,5 +159,6 @@ def test_a_turn_that_times_out_says_how_far_it_turned():
     assert r.returncode == 8, r.stderr
     obj = result(r)
     assert obj["stopped_by"] == "timeout" and 0 < obj["turned_deg"] < 300, obj
-    said = re.search(r"it timed out after (\d+)° and [\d.]+ s \(goal: turn 300°\)", r.stderr)
+    # The limit, then what the stop took after it: "timed out after 2.0 s" read as a 2 s limit.
+    said = re.search(r"it timed out at 1 s and stopped after (\d+)° and [\d.]+ s \(goal: turn 300°\)", r.stderr)
     assert said and abs(int(said.group(1)) - obj["turned_deg"]) <= 1, r.stderr

@@ -115,6 +115,7 @@ class Motion:
     bumpers: tuple[str, ...]
     goal: Goal | None = None
     turned_deg: float = 0.0  # the signed rotation during the motion (+ left), from odometry
+    limit_s: float | None = None  # a position goal's time limit (--timeout, or the estimate)
 
     @property
     def completed(self) -> bool:
@@ -129,6 +130,8 @@ class Motion:
         goal = f" (goal: {self.goal.describe()})" if self.goal else ""
         turning = self.goal is not None and self.goal.kind in ("turn", "heading")
         done = f"{abs(self.turned_deg):.0f}°" if turning else f"{self.distance_mm:.0f} mm"
+        if self.stopped_by == "timeout" and self.limit_s is not None:  # the stop takes its own time after the limit
+            return f"it timed out at {self.limit_s:g} s and stopped after {done} and {self.duration_s:.1f} s{goal}"
         return f"{how} after {done} and {self.duration_s:.1f} s{goal}{hit}"
 
     def check(self) -> Motion:
@@ -184,6 +187,7 @@ def perform(robot: Robot, goal: Goal, *, timeout: float | None = None,
     assert start is not None  # a SIP has arrived, so odometry has a pose
     t0 = time.monotonic()
     watch = _Watch(robot, goal, on_sip)
+    limit: float | None = None
     try:
         if goal.kind == "velocity":
             stopped_by = watch.hold(goal, t0)
@@ -213,7 +217,7 @@ def perform(robot: Robot, goal: Goal, *, timeout: float | None = None,
     pose = robot.pose
     assert pose is not None
     return Motion(pose, pose.distance_mm - start.distance_mm, time.monotonic() - t0, stopped_by,
-                  watch.stalled, tuple(sorted(watch.bumpers)), goal, pose.turned_deg - start.turned_deg)
+                  watch.stalled, tuple(sorted(watch.bumpers)), goal, pose.turned_deg - start.turned_deg, limit)
 
 
 def estimate_s(goal: Goal, config: Config | None) -> float:
