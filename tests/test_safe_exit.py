@@ -5,8 +5,10 @@ from __future__ import annotations
 import os
 import signal
 import subprocess
+import time
 
 import pytest
+from test_shell import STACKDUMP, _read_text
 
 from arosctl.protocol.commands import encode
 from conftest import arosctl_exe
@@ -16,9 +18,23 @@ VEL_100 = encode("VEL", 100)
 CLOSE = 2
 
 
-def start_drive(peer: ScriptedRobot) -> subprocess.Popen[str]:
+def start_drive(peer: ScriptedRobot, stacks: str | None = None) -> subprocess.Popen[str]:
+    """`stacks`: a file where SIGUSR1 makes the program write its threads' stacks (see `stacks_of`)."""
     cmd = [*arosctl_exe(), "drive", "--port", peer.port, "--enable", "--vel", "100", "--for", "60", "-q"]
-    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    env = dict(os.environ)
+    if stacks is not None:
+        env["AROSCTL_TEST_STACKS"] = stacks
+        env["PYTHONPATH"] = os.pathsep.join(filter(None, [STACKDUMP, os.environ.get("PYTHONPATH")]))
+    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+
+
+def stacks_of(proc: subprocess.Popen[str], stacks: str) -> str:
+    """Where a program that did not end stands: each of its threads' stacks."""
+    proc.send_signal(signal.SIGUSR1)
+    deadline = time.monotonic() + 5
+    while time.monotonic() < deadline and "Thread 0x" not in _read_text(stacks):
+        time.sleep(0.05)
+    return _read_text(stacks)
 
 
 def after_last(peer: ScriptedRobot, wire: bytes) -> list[bytes]:
@@ -29,14 +45,19 @@ def after_last(peer: ScriptedRobot, wire: bytes) -> list[bytes]:
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM, signal.SIGHUP], ids=lambda s: s.name)
 @pytest.mark.parametrize("transport", ["tcp", "pty"])
-def test_signal_stops_the_robot_and_closes(sig, transport):
+def test_signal_stops_the_robot_and_closes(sig, transport, tmp_path):
     with ScriptedRobot(transport=transport) as peer:
-        proc = start_drive(peer)
+        stacks = os.path.join(tmp_path, "stacks.txt")
+        proc = start_drive(peer, stacks)
         try:
             assert peer.wait_until(lambda p: VEL_100 in [s.wire for s in p.received], timeout=10), proc.stderr
             stop_at = peer.now()
             os.kill(proc.pid, sig)
-            _out, err = proc.communicate(timeout=10)
+            try:
+                _out, err = proc.communicate(timeout=10)
+            except subprocess.TimeoutExpired:
+                pytest.fail(f"still running 10 s after {sig.name}:\n{stacks_of(proc, stacks)}\n"
+                            f"the robot last received: {[s.wire.hex(' ') for s in peer.received[-8:]]}")
         finally:
             if proc.poll() is None:
                 proc.kill()
