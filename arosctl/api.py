@@ -222,9 +222,9 @@ class Robot:
 
     def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
                  tb: TracebackType | None) -> None:
-        if isinstance(exc, KeyboardInterrupt | SystemExit) and self._rt.lost is None:
-            from arosctl.runtime.signals import signals_blocked
+        from arosctl.runtime.signals import Terminated, signals_blocked
 
+        if isinstance(exc, KeyboardInterrupt | Terminated) and self._rt.lost is None:
             with signals_blocked():  # a signal: the panic stop, and a moment to see the robot at rest
                 try:
                     self._rt.halt()
