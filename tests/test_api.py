@@ -254,3 +254,12 @@ def test_connect_takes_a_profile_from_the_config_file(tmp_path, monkeypatch):
         assert robot.identity.subclass == "amigo-sh"
     with pytest.raises(arosctl.UsageError):
         arosctl.connect(profile="nosuch")
+
+
+def test_a_scripts_own_sys_exit_is_a_normal_end_not_a_panic_stop():
+    with ScriptedRobot() as peer:
+        r = subprocess.run([sys.executable, "-c", "import sys, arosctl\nwith arosctl.connect(sys.argv[1]):\n"
+                            "    sys.exit(3)\n", peer.port], capture_output=True, text=True, timeout=60)
+        assert r.returncode == 3, r.stderr
+        assert peer.wait_until(lambda p: p.received and p.received[-1].wire == CLOSE_TAIL[-1], timeout=10)
+        assert protocol_encode("ESTOP") not in [s.wire for s in peer.received]
