@@ -222,15 +222,10 @@ class Robot:
 
     def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
                  tb: TracebackType | None) -> None:
-        from arosctl.runtime.signals import Terminated, signals_blocked
-
-        if isinstance(exc, KeyboardInterrupt | Terminated) and self._rt.lost is None:
-            with signals_blocked():  # a signal: the panic stop, and a moment to see the robot at rest
-                try:
-                    self._rt.halt()
-                except LinkLost:
-                    pass
-        self.close()
+        try:
+            self._rt.leave(exc)  # a signal: the panic stop first
+        finally:
+            self.close()
 
     def close(self) -> None:
         """Stop the robot and close the session (idempotent; never raises for a dead link)."""

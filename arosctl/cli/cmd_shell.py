@@ -51,7 +51,6 @@ def shell(
     """
     import sys
 
-    from arosctl.cli.session import halt_on_interrupt
     from arosctl.cli.shell import Shell
     from arosctl.maps import load_map, parse_pose
     from arosctl.runtime.signals import Terminated, terminate_on_signals
@@ -79,7 +78,7 @@ def shell(
                     code = code or sh.run_piped(sys.stdin)
         except (KeyboardInterrupt, Terminated):
             if sh.robot is not None:
-                halt_on_interrupt(sh.robot)
+                sh.robot.halt()  # the panic stop before the close, as Robot.leave gives a session
             raise
         finally:
             sh.disconnect()

@@ -90,18 +90,9 @@ def close_outcome(robot: Robot) -> str:
 
 
 def halt_on_interrupt(robot: Robot) -> str:
-    """A signal stops the robot at once, with the panic stop, and waits (briefly, signals held) to
-    see it at rest; returns what was done, as the interrupt line says it. A plain stop took the
-    normal deceleration, and "stopped" was said while the robot still rolled on for a metre."""
-    from arosctl.errors import LinkLost
-    from arosctl.runtime.signals import signals_blocked
-
-    if robot.lost is None:
-        with signals_blocked():
-            try:
-                robot.halt()
-            except LinkLost:
-                pass
+    """The shell's Ctrl-C during a command: the panic stop (`Robot.halt`), the session kept; returns
+    what was done, as the interrupt line says it."""
+    robot.halt()
     return lost_outcome(robot) if robot.lost is not None else halt_outcome(robot)
 
 
@@ -229,15 +220,9 @@ def _refuse_session_options(shared: Robot | None) -> None:
 
 @contextmanager
 def _noting_close(robot: Robot) -> Iterator[Robot]:
-    from arosctl.runtime.signals import Terminated
-
     try:
-        with robot:
-            try:
-                yield robot
-            except (KeyboardInterrupt, Terminated):
-                halt_on_interrupt(robot)
-                raise
+        with robot:  # a signal: the panic stop, then the close (Robot.leave)
+            yield robot
     finally:
         note_closed(robot)
         if robot.lost is not None:

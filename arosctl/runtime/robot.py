@@ -30,7 +30,7 @@ from arosctl.protocol.models import RobotModel
 from arosctl.protocol.odometry import Pose
 from arosctl.protocol.packet import Packet
 from arosctl.protocol.sip import Sip
-from arosctl.runtime.signals import signals_blocked
+from arosctl.runtime.signals import Terminated, signals_blocked
 
 if TYPE_CHECKING:
     from arosctl.io.aroslog import CaptureWriter  # only when --capture is given
@@ -99,7 +99,14 @@ class Robot:
     def __enter__(self) -> Robot:
         return self
 
-    def __exit__(self, *exc: object) -> None:
+    def __exit__(self, _type: object, exc: BaseException | None, _tb: object) -> None:
+        self.leave(exc)
+
+    def leave(self, exc: BaseException | None = None) -> None:
+        """The safe close; when `exc` is a signal (Ctrl-C, SIGTERM, SIGHUP), the panic stop first
+        (`halt`): a user who interrupts wants the robot to stand, not to coast to a stop."""
+        if isinstance(exc, KeyboardInterrupt | Terminated):
+            self.halt()
         self.close()
 
     def connect(self, timeout: float = 5.0) -> s.Identified:
@@ -202,16 +209,23 @@ class Robot:
 
     def halt(self, timeout: float = HALT_CONFIRM_S) -> bool:
         """The panic stop (`emergency_stop_packets`), then up to `timeout` for a SIP that shows the
-        robot at rest: True when one came. `stop_confirmed` keeps the answer, for what is said of it."""
-        seen = self.sip_count
-        for _name, wire in s.emergency_stop_packets():
-            self.send_packet(wire)
-        try:
-            self.wait_for_sip(at_rest, timeout, newer_than=seen)
-        except TimeoutError:
-            self.stop_confirmed = False
-        else:
-            self.stop_confirmed = True
+        robot at rest: True when one came. `stop_confirmed` keeps the answer, for what is said of it.
+        Signals are held meanwhile, as during the close; a lost or closed session is left alone
+        (False): nothing can reach the robot."""
+        if self._lost is not None or self._closed:
+            return False
+        with signals_blocked():
+            seen = self.sip_count
+            try:
+                for _name, wire in s.emergency_stop_packets():
+                    self.send_packet(wire)
+                self.wait_for_sip(at_rest, timeout, newer_than=seen)
+            except TimeoutError:
+                self.stop_confirmed = False
+            except LinkLost:
+                return False
+            else:
+                self.stop_confirmed = True
         return self.stop_confirmed
 
     def enable_motors(self, timeout: float = 1.0) -> None:
