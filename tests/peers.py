@@ -13,6 +13,7 @@ from arosctl.links.base import LinkClosed
 from arosctl.links.listen import Listener
 from arosctl.protocol.models import get_model
 from arosctl.protocol.packet import Packet, PacketParser
+from arosctl.protocol.server_session import Closed
 from arosctl.sim.firmware import SimFirmware
 from arosctl.sim.world import builtin_world
 
@@ -121,11 +122,13 @@ class ScriptedRobot:
             if not self._line_speed_matches():
                 data = b""
             with self._cond:
+                closed = False
                 if data:
                     for item in self._rx.feed(data):
                         if isinstance(item, Packet):
                             self.received.append(Seen(now, item.wire))
-                    self.firmware.receive_data(data, now)
+                    events = self.firmware.receive_data(data, now)
+                    closed = any(isinstance(e, Closed) and e.by_client for e in events)
                 self.firmware.advance(now)
                 out = self.firmware.data_to_send()
                 self.firmware.log.clear()
@@ -140,8 +143,7 @@ class ScriptedRobot:
                     link.write(out)
                 except LinkClosed:
                     return
-            if self.transport == "tcp" and self.firmware.closed_by_client:
-                self.firmware.closed_by_client = False
+            if self.transport == "tcp" and closed:
                 return
 
     def _line_speed_matches(self) -> bool:

@@ -1,6 +1,6 @@
 """The layers, read from the source: imports point down only (ui -> cli included; no two packages
 import each other, links and sim neither), nothing above `links/` asks a link what kind it is, and
-only `protocol/session.py` changes a session's phase."""
+only the two sessions of `protocol/` (client and server side) change a session's phase."""
 
 from __future__ import annotations
 
@@ -129,7 +129,8 @@ def _reads_link_kind(tree: ast.AST) -> list[int]:
 
 
 def _assigns_phase(tree: ast.AST) -> list[tuple[int, str]]:
-    """(line, innermost enclosing function) of every assignment to an attribute named `phase`."""
+    """(line, innermost enclosing function) of every assignment to an attribute named `phase`
+    (or `_phase`, a phase kept privately)."""
     found = []
 
     def visit(node: ast.AST, fn: str) -> None:
@@ -137,7 +138,8 @@ def _assigns_phase(tree: ast.AST) -> list[tuple[int, str]]:
             fn = node.name
         targets = node.targets if isinstance(node, ast.Assign) else \
             [node.target] if isinstance(node, (ast.AugAssign, ast.AnnAssign)) else []
-        found.extend((t.lineno, fn) for t in targets if isinstance(t, ast.Attribute) and t.attr == "phase")
+        found.extend((t.lineno, fn) for t in targets
+                     if isinstance(t, ast.Attribute) and t.attr.lstrip("_") == "phase")
         for child in ast.iter_child_nodes(node):
             visit(child, fn)
 
@@ -152,14 +154,45 @@ def test_nothing_above_links_reads_a_links_kind():
     assert _reads_link_kind(ast.parse("if self.link.kind == 'serial': pass")) == [1]
 
 
-def test_only_the_session_changes_its_phase():
-    session = ROOT / "protocol" / "session.py"
-    bad = [f"{p.relative_to(ROOT.parent)}:{line}" for p in MODULES if p != session
+SESSIONS = (ROOT / "protocol" / "session.py", ROOT / "protocol" / "server_session.py")
+OLD_SERVER_PHASES = {"sync", "ready", "open"}  # the simulator kept its session's phase as these strings
+
+
+def test_only_the_sessions_change_their_phase():
+    bad = [f"{p.relative_to(ROOT.parent)}:{line}" for p in MODULES if p not in SESSIONS
            for line, _fn in _assigns_phase(ast.parse(p.read_text()))]
-    assert not bad, "only ClientSession changes its phase; assigned at " + ", ".join(bad)
-    inside = {fn for _line, fn in _assigns_phase(ast.parse(session.read_text()))}
-    assert inside == {"__init__", "_set_phase"}, "every change goes through _set_phase (which emits PhaseChanged)"
+    assert not bad, "only ClientSession and ServerSession change their phase; assigned at " + ", ".join(bad)
+    for session in SESSIONS:
+        inside = {fn for _line, fn in _assigns_phase(ast.parse(session.read_text()))}
+        assert inside == {"__init__", "_set_phase"}, f"{session.name}: every change goes through _set_phase"
     assert _assigns_phase(ast.parse("def f(r):\n    r.session.phase = 1\n")) == [(2, "f")]
+    assert _assigns_phase(ast.parse("def g(self):\n    self._phase = 'open'\n")) == [(2, "g")]
+
+
+def _phase_strings(tree: ast.AST) -> list[int]:
+    """Lines where one of the old phase strings is compared with, or stored in an attribute."""
+    lines = []
+    for node in ast.walk(tree):
+        values = [*node.comparators, node.left] if isinstance(node, ast.Compare) else \
+            [node.value] if isinstance(node, ast.Assign) and any(isinstance(t, ast.Attribute) for t in node.targets) \
+            else []
+        lines += [v.lineno for v in values if isinstance(v, ast.Constant) and v.value in OLD_SERVER_PHASES]
+    return lines
+
+
+def test_the_server_sides_phases_live_only_in_the_server_session():
+    server_session = SESSIONS[1]
+    named = [f"{p.relative_to(ROOT.parent)}:{n.lineno}" for p in MODULES if p != server_session
+             for n in ast.walk(ast.parse(p.read_text()))
+             if isinstance(n, (ast.Name, ast.Attribute, ast.alias))
+             and (n.id if isinstance(n, ast.Name) else n.attr if isinstance(n, ast.Attribute) else n.name)
+             == "ServerPhase"]
+    assert not named, "the server side's phase is ServerSession's own (ask is_open / handshake_done): " + \
+        ", ".join(named)
+    kept = [f"{p.relative_to(ROOT.parent)}:{line}" for p in MODULES if p not in SESSIONS
+            for line in _phase_strings(ast.parse(p.read_text()))]
+    assert not kept, "a session phase kept as a string outside protocol/: " + ", ".join(kept)
+    assert _phase_strings(ast.parse("if self._phase == 'sync':\n    self._phase = 'open'\n")) == [1, 2]
 
 
 TESTS = Path(__file__).parent

@@ -1,14 +1,19 @@
 """The client session against the simulated firmware, joined in memory on one fake clock (as h11's
 ConnectionPair): handshake, keep-alive, both watchdogs, the safe close and a lost link, with no
-sockets, no threads and no sleeps."""
+sockets, no threads and no sleeps; and the answering side's session (`ServerSession`) on its own,
+joined to a client session the same way."""
 
 from __future__ import annotations
 
 import itertools
 
+import pytest
+
+from arosctl.protocol import server_session as ss
 from arosctl.protocol import session as s
 from arosctl.protocol.commands import encode
 from arosctl.protocol.models import DEFAULT_MODEL, get_model
+from arosctl.protocol.packet import frame
 from arosctl.sim.firmware import WATCHDOG_S, SimFirmware
 from arosctl.sim.world import builtin_world
 
@@ -156,3 +161,145 @@ def test_the_session_keeps_the_odometry():
     pose = pair.client.odometry.pose
     true_x, true_y, _th = pair.robot.pose
     assert pose.x_mm > 200 and abs(pose.x_mm - true_x) < 40 and abs(pose.y_mm - true_y) < 40
+
+
+# ---- the answering side: ServerSession, which SimFirmware and serve build on --------------------
+
+IDENTITY = ss.Identity("pump-robot", "Pioneer", "p3dx-sh")
+
+
+class ServerPair:
+    """A ClientSession joined to a bare ServerSession: the test plays what stands behind it."""
+
+    def __init__(self, **options: object) -> None:
+        self.now = 0.0
+        self.server = ss.ServerSession(IDENTITY, now=0.0)
+        self.client = s.ClientSession(s.SessionOptions(**options))  # type: ignore[arg-type]
+        self.server_events: list[ss.ServerEvent] = []
+
+    def pump(self) -> None:
+        while True:
+            out = self.client.data_to_send()
+            for wire in out:
+                self.server.receive_data(wire, self.now)
+            self.server_events += self.server.events()
+            back = self.server.data_to_send()
+            if back:
+                self.client.receive_data(back, self.now)
+            if not out and not back:
+                return
+
+
+def test_the_server_session_answers_a_client_sessions_handshake_and_open():
+    pair = ServerPair(request_config=False)
+    pair.client.start(pair.now)
+    pair.pump()
+    assert pair.client.identity is not None
+    assert (pair.client.identity.name, pair.client.identity.subclass) == ("pump-robot", "p3dx-sh")
+    assert pair.client.phase is s.Phase.CONNECTED
+    assert pair.server_events == [ss.HandshakeCompleted(), ss.Opened()]
+    assert pair.server.phase is ss.ServerPhase.OPEN and pair.server.is_open
+
+
+def test_commands_other_than_open_close_and_pulse_come_out_for_the_caller():
+    pair = ServerPair()
+    pair.client.start(pair.now)
+    pair.pump()
+    names = [e.spec.name for e in pair.server_events if isinstance(e, ss.CommandReceived)]
+    assert names == ["CONFIG"]  # OPEN was the session's own
+    pair.client.send_command(encode("VEL", 150), pair.now)
+    pair.client.send_command(encode("PULSE"), pair.now)
+    pair.pump()
+    last = pair.server_events[-1]
+    assert isinstance(last, ss.CommandReceived) and (last.spec.name, last.argument) == ("VEL", 150)
+
+
+def test_a_sync_out_of_order_is_ignored_and_a_sync0_restarts_the_handshake():
+    server = ss.ServerSession(IDENTITY)
+    replies = []
+    for step in (1, 0, 0, 2, 1, 2):
+        server.receive_data(encode(f"SYNC{step}"), 0.0)
+        assert server.events() == ([ss.HandshakeCompleted()] if len(replies) == 5 else [])
+        replies.append(server.data_to_send())
+    assert [r[3:4] for r in replies[:5]] == [b"", b"\x00", b"\x00", b"", b"\x01"]
+    assert replies[5][3] == 2 and b"pump-robot\x00Pioneer\x00p3dx-sh\x00" in replies[5]
+    assert server.handshake_done and not server.is_open
+
+
+def test_close_ends_the_session_and_the_next_client_starts_from_sync0():
+    pair = ServerPair(request_config=False)
+    pair.client.start(pair.now)
+    pair.pump()
+    pair.client.close(pair.now)
+    pair.pump()
+    assert pair.server_events[-1] == ss.Closed("CLOSE", by_client=True)
+    assert pair.server.phase is ss.ServerPhase.SYNC0
+    again = s.ClientSession(s.SessionOptions(request_config=False))
+    pair.client = again
+    again.start(pair.now)
+    pair.pump()
+    assert again.phase is s.Phase.CONNECTED and pair.server.is_open
+
+
+def test_the_watchdog_trips_once_for_a_silent_client_and_any_command_releases_it():
+    pair = ServerPair(request_config=False)
+    pair.client.start(pair.now)
+    pair.pump()
+    assert pair.server.watchdog_deadline() == pytest.approx(ss.WATCHDOG_S)
+    assert pair.server.check_watchdog(1.9) == []
+    tripped = pair.server.check_watchdog(2.1)
+    assert [type(e) for e in tripped] == [ss.WatchdogTripped] and pair.server.watchdog_tripped
+    assert pair.server.check_watchdog(5.0) == [] and pair.server.watchdog_deadline() is None
+    pair.now = 5.0
+    pair.client.send_command(encode("PULSE"), pair.now)  # a PULSE is a command: it touches the watchdog
+    pair.pump()
+    assert pair.server_events[-1] == ss.WatchdogReleased() and not pair.server.watchdog_tripped
+    assert pair.server.watchdog_deadline() == pytest.approx(5.0 + ss.WATCHDOG_S)
+
+
+def test_what_the_caller_does_about_one_packet_applies_to_the_packets_after_it():
+    # RESET and SYNC0 in one read: the caller's reset must come before SYNC0 is looked at, and its
+    # 0xFF reply before the SYNC0 echo.
+    server = ss.ServerSession(IDENTITY)
+    server.receive_data(b"".join(encode(n) for n in ("SYNC0", "SYNC1", "SYNC2")) + encode("OPEN", 1)
+                        + encode("RESET") + encode("SYNC0"), 0.0)
+    seen = []
+    while (event := server.next_event()) is not None:
+        seen.append(type(event))
+        if isinstance(event, ss.CommandReceived) and event.spec.name == "RESET":
+            assert server.reset("RESET") == [ss.Closed("RESET")]
+            server.send(frame(b"\xff"))
+    assert seen == [ss.HandshakeCompleted, ss.Opened, ss.CommandReceived]
+    out = server.data_to_send()
+    assert out.endswith(frame(b"\xff") + frame(b"\x00")) and server.phase is ss.ServerPhase.SYNC1
+
+
+def test_a_dropped_link_ends_an_open_session_without_close_and_junk_is_only_reported():
+    server = ss.ServerSession(IDENTITY)
+    corrupt = bytearray(encode("SYNC0"))
+    corrupt[-1] ^= 0xFF  # a bad checksum
+    server.receive_data(bytes(corrupt) + b"".join(encode(n) for n in ("SYNC0", "SYNC1", "SYNC2")), 0.0)
+    assert [type(e) for e in server.events()] == [ss.JunkIgnored, ss.HandshakeCompleted]
+    assert server.connection_lost(1.0) == [ss.Closed("the client left without CLOSE")]
+    assert server.phase is ss.ServerPhase.SYNC0 and server.connection_lost(1.0) == []
+
+
+def test_a_client_that_never_completes_the_handshake_is_overdue_after_5_s():
+    server = ss.ServerSession(IDENTITY)
+    for t in range(5):  # a byte a second
+        server.receive_data(encode("SYNC0")[t:t + 1], float(t))
+        server.events()
+    assert not server.handshake_overdue(0.0, 4.9) and server.handshake_overdue(0.0, ss.HANDSHAKE_TIMEOUT_S)
+    server.receive_data(encode("SYNC0")[5:] + encode("SYNC1") + encode("SYNC2"), 5.5)
+    server.events()
+    assert not server.handshake_overdue(0.0, 60.0)
+
+
+def test_the_simulators_receive_data_reports_a_clients_close():
+    pair = Pair()
+    pair.connect()
+    pair.client.close(pair.now)
+    events = []
+    for wire in pair.client.data_to_send():
+        events += pair.robot.receive_data(wire, pair.now)
+    assert ss.Closed("CLOSE", by_client=True) in events and not pair.robot.is_open

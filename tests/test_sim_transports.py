@@ -314,3 +314,35 @@ def test_a_client_that_reads_nothing_is_dropped_not_waited_for():
         assert time.monotonic() - t0 < 5.0
         served.close()
         stuck.close()
+
+
+def test_a_client_that_never_completes_the_handshake_is_dropped_and_one_with_a_session_keeps_its_robot():
+    # Two robots of one simulator, two clients arriving together: one completes the handshake, the
+    # other sends one byte and then nothing. The silent one is hung up on (after 5 s); the other,
+    # by then as long connected, still has its robot.
+    import socket
+
+    from arosctl.protocol.commands import encode
+
+    lines: list[str] = []
+    server = SimServer(SimClock(), log=lines.append)
+    eps = [server.add_tcp(make_robot(SimSpec(), now=0.0), "127.0.0.1", 0) for _ in range(2)]
+    with server:
+        talker, silent = (socket.create_connection(("127.0.0.1", ep.listener.port)) for ep in eps)
+        talker.settimeout(5.0)
+        silent.settimeout(30.0)
+        talker.sendall(b"".join(encode(f"SYNC{step}") for step in range(3)))
+        reply = b""
+        while b"arosctl-sim" not in reply:  # the SYNC2 reply names the robot
+            reply += talker.recv(4096)
+        assert b"arosctl-sim" in reply
+        silent.sendall(b"\xfa")
+        t0 = time.monotonic()
+        assert silent.recv(100) == b""  # hung up on
+        assert time.monotonic() - t0 >= 4.0
+        talker.sendall(encode("OPEN", 1))
+        assert talker.recv(4096)  # SIPs: the robot is still this client's
+        assert any("no handshake within 5 s" in line for line in lines), lines
+        assert not any(eps[0].label in line and "disconnected" in line for line in lines), lines
+        talker.close()
+        silent.close()

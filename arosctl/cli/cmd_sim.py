@@ -51,7 +51,9 @@ def sim(
     """Simulate robots that behave like the real firmware (the watchdog included).
 
     One client per robot: while one holds it, the next is refused at once (it reads
-    'AROS-BUSY another client holds HOST:PORT' and arosctl exits 3: robot busy).
+    'AROS-BUSY another client holds HOST:PORT' and arosctl exits 3: robot busy). A client keeps
+    its robot while it has a session, as on a serial port; one that has not completed the
+    handshake 5 s after connecting is hung up on.
 
     Ctrl-C, SIGTERM and SIGHUP are its normal end: it exits 0 (a robot's SIM_EXIT sets the code)."""
     from arosctl.links.resolve import parse_listen

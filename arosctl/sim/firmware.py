@@ -7,7 +7,9 @@ Feed received bytes with `receive_data(data, now)`, call `advance(now)` no later
 What it does, compared with AMRISim (PROTOCOL.md §9):
 
 * handshake SYNC0 → SYNC1 → SYNC2 strictly in order (a SYNC0 always restarts it), SYNC2 reply
-  with the robot's name, class `Pioneer` and the model's subclass; no SIPs until OPEN;
+  with the robot's name, class `Pioneer` and the model's subclass; no SIPs until OPEN. The
+  session itself (handshake, OPEN, CLOSE, PULSE, the watchdog's clock) is the answering side's
+  state machine, `protocol.server_session`; this module carries out what it reports;
 * after OPEN one SIP per SIP cycle (the first answers the OPEN), type 0x33 while moving and 0x32
   when still (AMRISim: always 0x32), CONTROL carrying the heading set-point; ENCODER and IO
   streams after the SIP, SIMSTAT before it;
@@ -30,13 +32,12 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from arosctl.protocol import server_packets as sp
-from arosctl.protocol.command_table import CommandSpec, lookup_number
-from arosctl.protocol.commands import decode_argument
+from arosctl.protocol import server_session as ss
+from arosctl.protocol.command_table import CommandSpec
 from arosctl.protocol.config_packet import Config, encode_config
-from arosctl.protocol.errors import UnknownCommand
 from arosctl.protocol.laser_mounts import laser_mount
 from arosctl.protocol.models import RobotModel
-from arosctl.protocol.packet import Packet, PacketParser, frame
+from arosctl.protocol.packet import frame
 from arosctl.protocol.sip import (
     FLAG_ESTOP,
     FLAG_MOTORS,
@@ -54,7 +55,7 @@ from arosctl.sim.physics import STEP_S, DiffDrive, Limits, wrap_pi
 from arosctl.sim.world import Body, World
 
 SIP_CYCLE_S = 0.1
-WATCHDOG_S = 2.0
+WATCHDOG_S = ss.WATCHDOG_S
 SONAR_CYCLE_MS = 40
 SONAR_MIN_MM, SONAR_MAX_MM = 100.0, 5000.0
 TICKS_PER_MM = 66.0
@@ -112,8 +113,8 @@ class SimFirmware:
         self.estop_button = False  # the red STOP button on the robot (tests and --estop press it)
         self._t = now
         self._next_sip = now
-        self._out = bytearray()
-        self._parser = PacketParser()
+        self.session = ss.ServerSession(ss.Identity(self.options.name, model.robot_class, model.subclass),
+                                        simulator=True, now=now)
         self._battery_dv = 250.0 if model.subclass.startswith("powerbot") else 130.0
         self._battest = 0
         self._digout = 0xFF
@@ -122,18 +123,19 @@ class SimFirmware:
 
     # ---- the driver's interface -----------------------------------------------------------------
 
-    def receive_data(self, data: bytes, now: float) -> None:
+    def receive_data(self, data: bytes, now: float) -> list[ss.ServerEvent]:
+        """Take a client's bytes; the session's events they made, each already carried out (a
+        server reads `Closed` among them to hang up on a client that sent CLOSE)."""
         self.advance(now)
-        for item in self._parser.feed(data):
-            if isinstance(item, Packet):
-                self._on_packet(item)
-            else:
-                self.bad_packets += 1
+        self.session.receive_data(data, self._t)
+        handled: list[ss.ServerEvent] = []
+        while (event := self.session.next_event()) is not None:
+            self._on_event(event)
+            handled.append(event)
+        return handled
 
     def data_to_send(self) -> bytes:
-        data = bytes(self._out)
-        self._out.clear()
-        return data
+        return self.session.data_to_send()
 
     def next_deadline(self) -> float | None:
         """When `advance` next has something to send: the simulation step that carries the next
@@ -161,19 +163,23 @@ class SimFirmware:
 
     def client_gone(self) -> None:
         """The connection dropped without CLOSE: the next client starts a fresh handshake."""
-        if self.is_open:
+        if self.session.connection_lost(self._t):
             self.log.append("client left without CLOSE; robot stopped, session reset")
         self.drive.stop()
         self._reset_session()
 
     @property
     def is_open(self) -> bool:
-        return self._phase == "open"
+        return self.session.is_open
 
     @property
     def watchdog_tripped(self) -> bool:
         """True while the wheels are held because no command came for the watchdog time."""
-        return self._watchdog_tripped
+        return self.session.watchdog_tripped
+
+    @property
+    def watchdog_s(self) -> float:
+        return self.session.watchdog_s
 
     @property
     def pose(self) -> tuple[float, float, float]:
@@ -183,13 +189,10 @@ class SimFirmware:
     # ---- state ----------------------------------------------------------------------------------
 
     def _reset_session(self) -> None:
-        self._phase = "sync"
-        self._sync_step = 0
+        """What a new session starts with (the session's own phase is reset by the session)."""
         self._next_sip = self._t
         self.motors = False
         self._estop = False
-        self._last_command = self._t
-        self._watchdog_tripped = False
         self._encoder_stream = self._io_stream = self._simstat_stream = False
         self._pending_readings: dict[int, int] = {}
         self._sonar_on = [True, True, True, True]
@@ -197,9 +200,7 @@ class SimFirmware:
         self.sonar_cycle_ms = SONAR_CYCLE_MS
         self._next_fire = self._t
         self._sonar_cursor = [0, 0, 0, 0]
-        self.watchdog_s = WATCHDOG_S
         self._vel2 = False
-        self.closed_by_client = False
         self.laser.reset()
 
     def _default_sequences(self) -> list[list[int]]:
@@ -211,57 +212,48 @@ class SimFirmware:
     # ---- packets --------------------------------------------------------------------------------
 
     def _send(self, wire: bytes) -> None:
-        self._out += wire
+        self.session.send(wire)
         if self.sent_log is not None:
             self.sent_log.append(wire)
 
-    def _on_packet(self, packet: Packet) -> None:
-        number = packet.type
-        if self._phase == "sync":
-            self._on_sync(number)
-            return
-        try:
-            spec = lookup_number(number, handshake=False, simulator=True)
-        except UnknownCommand:
+    def _on_event(self, event: ss.ServerEvent) -> None:
+        if isinstance(event, ss.CommandReceived):
+            handler = _HANDLERS.get(event.spec.name)
+            if handler is None:
+                self.log.append(f"accepted {event.spec.name} (not simulated)")
+            else:
+                handler(self, event.spec, event.argument, event.packet.payload)
+        elif isinstance(event, ss.JunkIgnored):
+            self.bad_packets += 1
+        elif isinstance(event, ss.UnknownCommandReceived):
             self.unknown_commands += 1
-            self.log.append(f"ignored unknown command {number}")
-            self._touch_watchdog()
-            return
-        self._touch_watchdog()
-        handler = _HANDLERS.get(spec.name)
-        if handler is None:
-            self.log.append(f"accepted {spec.name} (not simulated)")
-            return
-        handler(self, spec, decode_argument(spec, packet.payload), packet.payload)
-
-    def _on_sync(self, number: int) -> None:
-        if number == 0:
-            self._sync_step = 1
-            self._send(frame(b"\x00"))
-        elif number == 1 and self._sync_step == 1:
-            self._sync_step = 2
-            self._send(frame(b"\x01"))
-        elif number == 2 and self._sync_step == 2:
-            self._sync_step = 0
-            self._phase = "ready"
-            self._last_command = self._t
-            self._send(sp.encode_sync2(self.options.name, self.model.robot_class, self.model.subclass))
+            self.log.append(f"ignored unknown command {event.number}")
+        elif isinstance(event, ss.Opened):
+            self._on_open()
+        elif isinstance(event, ss.Closed):
+            self.log.append("CLOSE: session ended")
+            self.drive.stop()
+            self._reset_session()
+        elif isinstance(event, ss.HandshakeCompleted):
             self.log.append("handshake complete")
-        # anything else before the handshake is ignored, as on the real controller
-
-    def _touch_watchdog(self) -> None:
-        self._last_command = self._t
-        if self._watchdog_tripped:
-            self._watchdog_tripped = False
+        elif isinstance(event, ss.WatchdogReleased):
             self.log.append("watchdog: command received, motion may resume")
+
+    def _on_open(self) -> None:
+        self._next_fire = self._t
+        self.log.append("OPEN: servers started")
+        # The SIP clock starts at OPEN (§4: SIPs every cycle from OPEN on): the first cycle
+        # answers the OPEN itself, with the last step's state, rather than at the next step.
+        # A client's first question after OPEN is the robot's state, and it waits for it.
+        self._emit_cycle()
+        self._next_sip = self._t + SIP_CYCLE_S
 
     # ---- per step and per SIP cycle -------------------------------------------------------------
 
     def _step(self, dt: float) -> None:
-        if self.is_open and not self._watchdog_tripped and self._t - self._last_command > self.watchdog_s:
-            self._watchdog_tripped = True
+        if self.session.check_watchdog(self._t):
             self.log.append(f"watchdog: no command for {self.watchdog_s:.1f} s, wheels stopped")
-        halted = not self.motors or self._watchdog_tripped
+        halted = not self.motors or self.session.watchdog_tripped
         if self._t - self._neighbours_at >= NEIGHBOURS_EVERY_S and len(self.world.bodies) > 1:
             self._neighbours = self.world.bodies_near(self.drive.x, self.drive.y, NEIGHBOUR_REACH_MM, self.drive)
             self._neighbours_at = self._t
@@ -417,27 +409,6 @@ class SimFirmware:
 
     def _motion_allowed(self) -> bool:
         return not self._estop
-
-    def h_open(self, spec: CommandSpec, arg: object, payload: bytes) -> None:
-        if self._phase == "ready":
-            self._phase = "open"
-            self._next_fire = self._t
-            self.log.append("OPEN: servers started")
-            # The SIP clock starts at OPEN (§4: SIPs every cycle from OPEN on): the first cycle
-            # answers the OPEN itself, with the last step's state, rather than at the next step.
-            # A client's first question after OPEN is the robot's state, and it waits for it.
-            self._emit_cycle()
-            self._next_sip = self._t + SIP_CYCLE_S
-
-    def h_close(self, spec: CommandSpec, arg: object, payload: bytes) -> None:
-        self.log.append("CLOSE: session ended")
-        self.motors = False
-        self.drive.stop()
-        self._reset_session()
-        self.closed_by_client = True
-
-    def h_pulse(self, spec: CommandSpec, arg: object, payload: bytes) -> None:
-        pass
 
     def h_enable(self, spec: CommandSpec, arg: object, payload: bytes) -> None:
         self.motors = arg == 1
@@ -637,8 +608,8 @@ class SimFirmware:
 
     def h_reset(self, spec: CommandSpec, arg: object, payload: bytes) -> None:
         self.log.append(f"{spec.name}: controller reset")
-        self.motors = False
         self.drive.stop()
+        self.session.reset(f"{spec.name}: controller reset")
         self._reset_session()
         self._send(RESET_PACKET)
 
@@ -653,7 +624,6 @@ def _s32(v: float) -> int:
 
 Handler = Callable[[SimFirmware, CommandSpec, object, bytes], None]
 _HANDLERS: dict[str, Handler] = {
-    "PULSE": SimFirmware.h_pulse, "OPEN": SimFirmware.h_open, "CLOSE": SimFirmware.h_close,
     "ENABLE": SimFirmware.h_enable, "VEL": SimFirmware.h_vel, "RVEL": SimFirmware.h_rvel,
     "ROTATE": SimFirmware.h_rvel, "MOVE": SimFirmware.h_move, "HEAD": SimFirmware.h_head,
     "DHEAD": SimFirmware.h_dhead, "DCHEAD": SimFirmware.h_dchead, "VEL2": SimFirmware.h_vel2,

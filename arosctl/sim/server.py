@@ -5,7 +5,11 @@ firmware, advances every robot to the current simulation time (`--speed` scales 
 writes what the firmware produced. Clients are accepted through `links.listen`: one robot per TCP
 port (8101, 8102, … for `--robots N`), one client per robot at a time; a second client is turned
 away at once with a `listen.busy_line` naming the first. A client that disconnects without CLOSE leaves
-the robot stopped and ready for the next one. Listeners bind 127.0.0.1 unless told otherwise.
+the robot stopped and ready for the next one. A TCP client that has not completed the handshake
+within 5 s of connecting is hung up on (one that connects and says nothing, or a byte a second,
+would hold the robot for good); a client that has a session keeps the robot as long as it stays,
+as on a real serial port, where the robot has one end. Listeners bind 127.0.0.1 unless told
+otherwise.
 """
 
 from __future__ import annotations
@@ -14,12 +18,14 @@ import os
 import selectors
 import socket
 import threading
+import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from arosctl.links.base import HungUp, LinkClosed
 from arosctl.links.listen import Listener, PtyLink
 from arosctl.links.tcp import TcpLink
+from arosctl.protocol.server_session import HANDSHAKE_TIMEOUT_S, Closed
 from arosctl.sim.clock import SimClock
 from arosctl.sim.firmware import SimFirmware
 
@@ -40,6 +46,7 @@ class Endpoint:
     link_path: str | None = None
     log_seen: int = field(default=0)
     client_addr: str = ""
+    arrived_at: float = 0.0  # (wall clock) when the client connected, for the handshake's time limit
 
 
 class SimServer:
@@ -116,6 +123,7 @@ class SimServer:
                 now = self.clock.now()
                 deadlines = [d for d in (ep.robot.next_deadline() for ep in self.endpoints) if d is not None]
                 timeout = 0.5 if not deadlines else min(0.5, self.clock.wall_delay(min(deadlines) - now))
+                timeout = min([timeout, *self._handshake_waits()])
                 # Clients before listeners: a client's leaving and the next one's arrival can be
                 # seen in one round, and the robot must be free before the newcomer is judged.
                 ready = sorted(self._sel.select(timeout), key=lambda event: event[0].data[0] == "accept")
@@ -130,6 +138,7 @@ class SimServer:
                         self._accept(ep)
                     elif kind == "client":
                         self._read_client(ep)
+                self._drop_stalled_handshakes()
                 if self.endpoints:
                     self.clock.advance([ep.robot for ep in self.endpoints])
                 for ep in self.endpoints:
@@ -143,6 +152,18 @@ class SimServer:
         self.log("sim: SIM_EXIT received, shutting down")
         self.exit_code = code
         self._stop.set()
+
+    def _handshake_waits(self) -> list[float]:
+        """Wall seconds until each TCP client still in its handshake runs out of time."""
+        now = time.monotonic()
+        return [max(0.0, ep.arrived_at + HANDSHAKE_TIMEOUT_S - now) for ep in self.endpoints
+                if ep.client is not None and not ep.serial_line and not ep.robot.session.handshake_done]
+
+    def _drop_stalled_handshakes(self) -> None:
+        now = time.monotonic()
+        for ep in self.endpoints:
+            if ep.client is not None and not ep.serial_line and ep.robot.session.handshake_overdue(ep.arrived_at, now):
+                self._drop_client(ep, f"no handshake within {HANDSHAKE_TIMEOUT_S:g} s")
 
     # ---- I/O -----------------------------------------------------------------------------------
 
@@ -158,6 +179,7 @@ class SimServer:
             return
         ep.client = client
         ep.client_addr = client.description.removeprefix("tcp://")
+        ep.arrived_at = time.monotonic()
         self._sel.register(client.fileno(), selectors.EVENT_READ, ("client", ep))
         self.log(f"sim: {ep.label}: client connected from {ep.client_addr}")
 
@@ -196,14 +218,12 @@ class SimServer:
         if not data:
             return  # nothing after all, or (a pty) no client has the device open right now
         self.clock.advance([ep.robot])
-        ep.robot.receive_data(data, ep.robot.time)
+        events = ep.robot.receive_data(data, ep.robot.time)
         self._flush(ep)
-        if ep.serial_line:
-            ep.robot.closed_by_client = False  # a serial line stays up after CLOSE
-        elif ep.robot.closed_by_client:
-            ep.robot.closed_by_client = False
-            if ep.robot.options.close_link_on_close:
-                self._drop_client(ep, "CLOSE")
+        # A serial line stays up after CLOSE; AMRISim hangs up a TCP client that sent it.
+        closed = any(isinstance(e, Closed) and e.by_client for e in events)
+        if closed and not ep.serial_line and ep.robot.options.close_link_on_close:
+            self._drop_client(ep, "CLOSE")
 
     def _flush(self, ep: Endpoint) -> None:
         data = ep.robot.data_to_send()
