@@ -24,7 +24,7 @@ RANKS = {
     "sniffing": 3, "trajectory": 3, "links": 3,
     "sim": 4,
     "runtime": 5,
-    "ui": 6, "plotting": 6, "api": 6,
+    "ui": 6, "plotting": 6, "api": 6, "serve": 6,
     "cli": 7,
     "docgen": 8, "__main__": 8,
 }
