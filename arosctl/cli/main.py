@@ -54,7 +54,7 @@ COMMAND_MODULES = {
     "sync": "cmd_sync", "status": "cmd_status", "config": "cmd_status", "ports": "cmd_status",
     "drive": "cmd_drive", "send": "cmd_send", "sonar-poll": "cmd_sonar", "say": "cmd_say", "sniff": "cmd_sniff",
     "decode": "cmd_decode", "replay": "cmd_replay", "run": "cmd_run", "shell": "cmd_shell", "sim": "cmd_sim",
-    "plot": "cmd_plot",
+    "plot": "cmd_plot", "serve": "cmd_serve",
 }
 _built: dict[int, Any] = {}
 
@@ -76,6 +76,7 @@ COMMAND_SUMMARIES = {
     "run": "Run a script of commands over one session.",
     "shell": "An interactive shell with a live dashboard and teleop.",
     "sim": "Simulate robots that behave like the real firmware.",
+    "serve": "Share one robot with many programs: hold its session, serve clients.",
     "ports": "List serial ports (USB adapters with VID:PID).",
 }
 
@@ -88,7 +89,7 @@ METAVARS = {
     "--model": "MODEL", "--capture": "FILE", "--input": "FILE", "--map": "FILE", "--output": "FILE",
     "--profile": "NAME", "--name": "NAME", "--tune": "NAME", "--count": "N", "--robots": "N", "--seed": "N",
     "--listen": "HOST:PORT", "--serve": "HOST:PORT", "--format": "FORMAT", "--type": "NAMES", "--dir": "tx|rx",
-    "--speed": "FACTOR", "--cmd": "COMMANDS", "--link": "PATH", "--start": "X,Y,TH", "--sequence": "LIST",
+    "--speed": "FACTOR", "--allow": "CIDR", "--cmd": "COMMANDS", "--link": "PATH", "--start": "X,Y,TH", "--sequence": "LIST",
     "--hex": "HEX", "--title": "TEXT", "--then-sips": "N", "--width": "PIXELS", "--height": "PIXELS",
     "--from": "SECONDS", "plot --to": "SECONDS",  # `COMMAND --option`: where a command means something else
 }

@@ -73,7 +73,12 @@ class Note(NamedTuple):
         return {"client": self.client, "event": self.what, "detail": self.detail}
 
     def text(self) -> str:
-        return f"{self.client}: {self.what}" + (f" ({self.detail})" if self.detail else "")
+        said = _SAID.get(self.what, self.what)
+        return f"{self.client}: {said}" + (f" ({self.detail})" if self.detail else "")
+
+
+_SAID = {"holder": "became the holder", "stopped": "robot stopped for it", "stop": "stop sent",
+         "setting": "setting sent", "hung-up": "hung up on"}
 
 
 Action = ToRobot | ToClient | HangUp | Note

@@ -1,0 +1,269 @@
+"""The threads and sockets around the serve core: clients in through `links.listen`, the robot
+through a runtime `Robot`.
+
+One loop (`serve_forever`, on the caller's thread, so that a signal ends it) accepts clients on
+every listener, reads them, feeds the core, runs its timers and carries out its actions. What
+the robot sends comes in on the `Robot`'s own I/O thread, as a listener's events, and is fanned
+out from there at once. Both go through one lock, so the core sees one event at a time. A client
+that reads nothing of what it is sent is dropped (`send_timeout=0`), never waited for; a pty is
+a serial line, which stays up for whoever opens it next, so what nobody reads there is lost, as
+on a real line.
+"""
+
+from __future__ import annotations
+
+import ipaddress
+import os
+import selectors
+import socket
+import threading
+import time
+from collections.abc import Callable, Sequence
+
+from arosctl.errors import LinkLost
+from arosctl.links.base import LinkClosed
+from arosctl.links.listen import Listener, PtyLink
+from arosctl.links.tcp import TcpLink
+from arosctl.protocol import session as s
+from arosctl.protocol.commands import encode
+from arosctl.protocol.server_session import WATCHDOG_S, Identity
+from arosctl.runtime.robot import Robot, RobotEvent
+from arosctl.serve.core import HangUp, Note, ServeCore, ToClient, ToRobot
+
+Network = ipaddress.IPv4Network | ipaddress.IPv6Network
+
+
+def robot_watchdog_s(robot: Robot) -> float:
+    config = robot.config
+    return config.watchdog_ms / 1000 if config is not None and config.watchdog_ms else WATCHDOG_S
+
+
+class ServeHub:
+    def __init__(self, robot: Robot, on_note: Callable[[Note], None], *, allow: Sequence[Network] = (),
+                 clock: Callable[[], float] = time.monotonic) -> None:
+        ident = robot.identity
+        if ident is None:
+            raise ValueError("serve needs a robot that has been identified")
+        self.core = ServeCore(Identity(ident.name, ident.robot_class, ident.subclass), simulator=robot.is_simulator,
+                              watchdog_s=robot_watchdog_s(robot))
+        self.robot = robot
+        self.allow = tuple(allow)
+        self.failure: LinkLost | None = None
+        self._note, self._clock = on_note, clock
+        self._lock = threading.RLock()
+        self._links: dict[int, TcpLink | PtyLink] = {}
+        self.listeners: list[Listener] = []
+        self._sel = selectors.DefaultSelector()
+        self._wake_r, self._wake_w = socket.socketpair()
+        self._wake_r.setblocking(False)
+        self._sel.register(self._wake_r, selectors.EVENT_READ, ("wake", None))
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self._remove = robot.add_listener(self._on_robot_event)
+        # The handshake's CONFIG came before this listener: ask again, for the clients' CONFIG.
+        self._to_robot(encode("CONFIG", 1))
+
+    # ---- clients' ways in ----------------------------------------------------------------------
+
+    def add_listener(self, listener: Listener) -> None:
+        """Serve the clients of `listener` (a TCP one: `Listener.tcp(..., send_timeout=0)`)."""
+        self.listeners.append(listener)
+        self._sel.register(listener.fileno(), selectors.EVENT_READ, ("accept", listener))
+
+    def add_pty(self, symlink: str | None = None) -> PtyLink:
+        """A pty whose path (or `symlink`) a client opens as a serial port."""
+        pty = PtyLink(symlink)
+        os.set_blocking(pty.fileno(), False)
+        with self._lock:
+            cid = self.core.client_connected(pty.symlink or pty.path, self._clock(), serial_line=True)
+            self._links[cid] = pty
+        self._sel.register(pty.fileno(), selectors.EVENT_READ, ("client", cid))
+        self._carry_out()
+        return pty
+
+    # ---- running -------------------------------------------------------------------------------
+
+    def serve_forever(self) -> None:
+        """Serve until `stop()` or the robot's link is lost (`LinkLost` is raised then)."""
+        try:
+            while not self._stop.is_set() and self.failure is None:
+                with self._lock:
+                    deadline = self.core.next_deadline()
+                wait = 0.5 if deadline is None else min(0.5, max(0.0, deadline - self._clock()))
+                for key, _mask in self._sel.select(wait):
+                    kind, what = key.data
+                    if kind == "wake":
+                        self._drain_wake()
+                    elif kind == "accept":
+                        self._accept(what)
+                    else:
+                        self._read(what)
+                with self._lock:
+                    self.core.tick(self._clock())
+                self._carry_out()
+        finally:
+            self._shutdown()
+        if self.failure is not None:
+            raise self.failure
+
+    def start(self) -> ServeHub:
+        """Serve from a thread of its own (tests, benchmarks)."""
+        self._thread = threading.Thread(target=self._serve_quietly, name="arosctl-serve", daemon=True)
+        self._thread.start()
+        return self
+
+    def _serve_quietly(self) -> None:
+        try:
+            self.serve_forever()
+        except LinkLost:
+            pass  # kept in `failure`
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._wake()
+        if self._thread is not None and self._thread is not threading.current_thread():
+            self._thread.join(timeout=5.0)
+        self._shutdown()
+
+    def __enter__(self) -> ServeHub:
+        return self.start()
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()
+
+    # ---- I/O -----------------------------------------------------------------------------------
+
+    def _accept(self, listener: Listener) -> None:
+        link = listener.accept(0)
+        if not isinstance(link, TcpLink):
+            return
+        if not self._allowed(link.host):
+            link.close()
+            self._note(Note(link.address, "refused", "not in --allow"))
+            return
+        with self._lock:
+            cid = self.core.client_connected(link.address, self._clock())
+            self._links[cid] = link
+        self._sel.register(link.fileno(), selectors.EVENT_READ, ("client", cid))
+        self._carry_out()
+
+    def _allowed(self, host: str) -> bool:
+        if not self.allow:
+            return True
+        address = ipaddress.ip_address(host.split("%")[0])
+        mapped = getattr(address, "ipv4_mapped", None)
+        address = mapped or address
+        return address.is_loopback or any(address in net for net in self.allow)
+
+    def _read(self, cid: int) -> None:
+        link = self._links.get(cid)
+        if link is None:
+            return
+        try:
+            data = link.read(65536, 0)
+        except LinkClosed:
+            self._gone(cid)
+            return
+        if data:
+            with self._lock:
+                self.core.client_data(cid, data, self._clock())
+            self._carry_out()
+
+    def _gone(self, cid: int) -> None:
+        self._close_link(cid)
+        with self._lock:
+            self.core.client_gone(cid, self._clock())
+        self._carry_out()
+
+    def _close_link(self, cid: int) -> None:
+        link = self._links.pop(cid, None)
+        if link is None:
+            return
+        try:
+            self._sel.unregister(link.fileno())
+        except (KeyError, ValueError):
+            pass
+        try:
+            link.close()
+        except OSError:
+            pass
+
+    def _carry_out(self) -> None:
+        """Do what the core asked, in order, until it asks nothing more."""
+        with self._lock:
+            while actions := self.core.actions():
+                for action in actions:
+                    if isinstance(action, ToClient):
+                        self._to_client(action.client, action.data)
+                    elif isinstance(action, ToRobot):
+                        self._to_robot(action.wire)
+                    elif isinstance(action, HangUp):
+                        self._close_link(action.client)
+                    else:
+                        self._note(action)
+
+    def _to_client(self, cid: int, data: bytes) -> None:
+        link = self._links.get(cid)
+        if link is None:
+            return
+        try:
+            link.write(data)
+        except LinkClosed as exc:
+            if isinstance(link, TcpLink):  # (nobody reading a pty: a serial line drops the bytes too)
+                self._close_link(cid)
+                self.core.client_gone(cid, self._clock())
+                self._note(Note(self.core.label(cid), "hung-up", str(exc)))
+
+    def _to_robot(self, wire: bytes) -> None:
+        if self.failure is not None:
+            return
+        try:
+            self.robot.send_packet(wire)
+        except LinkLost as exc:
+            self.failure = exc
+            self._wake()
+
+    def _on_robot_event(self, ev: RobotEvent) -> None:
+        """On the robot's I/O thread: its packets go out to the clients at once."""
+        event = ev.event
+        if isinstance(event, s.PacketReceived):
+            with self._lock:
+                self.core.robot_packet(event.packet.wire)
+                self._carry_out()
+        elif isinstance(event, s.ConnectionLost):
+            self.failure = LinkLost(f"link lost: {event.reason}", "check the cable / that the robot is powered")
+            self._wake()
+
+    def _wake(self) -> None:
+        try:
+            self._wake_w.send(b"x")
+        except OSError:
+            pass
+
+    def _drain_wake(self) -> None:
+        try:
+            self._wake_r.recv(64)
+        except OSError:
+            pass
+
+    def _shutdown(self) -> None:
+        self._remove()
+        with self._lock:
+            for cid in list(self._links):
+                self._close_link(cid)
+            for listener in self.listeners:
+                try:
+                    self._sel.unregister(listener.fileno())
+                except (KeyError, ValueError):
+                    pass
+                listener.close()
+            self.listeners.clear()
+        for sock in (self._wake_r, self._wake_w):
+            try:
+                sock.close()
+            except OSError:
+                pass
+        try:
+            self._sel.close()
+        except Exception:
+            pass
