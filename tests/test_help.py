@@ -13,7 +13,7 @@ import pytest
 from conftest import ROOT, arosctl_exe
 
 ORDER = ["sync", "status", "config", "drive", "send", "sonar-poll", "say", "sniff", "decode", "replay", "plot",
-         "run", "shell", "sim", "ports"]
+         "run", "shell", "sim", "serve", "ports"]
 
 
 def run(*args: str, env: dict[str, str] | None = None) -> subprocess.CompletedProcess[str]:

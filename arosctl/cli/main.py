@@ -76,7 +76,7 @@ COMMAND_SUMMARIES = {
     "run": "Run a script of commands over one session.",
     "shell": "An interactive shell with a live dashboard and teleop.",
     "sim": "Simulate robots that behave like the real firmware.",
-    "serve": "Share one robot with many programs: hold its session, serve clients.",
+    "serve": "Share one robot with many programs: one session, many clients.",
     "ports": "List serial ports (USB adapters with VID:PID).",
 }
 

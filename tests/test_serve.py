@@ -1,0 +1,246 @@
+"""`arosctl serve` as its users run it: a real serve process in front of the in-process simulator
+(sim://) or of a TCP `arosctl sim`, real arosctl commands as its clients over TCP and a pty, a
+watcher in this process (a runtime `Robot`) as the witness of what the robot does."""
+
+from __future__ import annotations
+
+import os
+import signal
+import socket
+import subprocess
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+from arosctl.io.aroslog import open_text, read_records
+from arosctl.protocol.packet import Packet, PacketParser
+from arosctl.protocol.session import SessionOptions
+from arosctl.runtime.connect import ConnectSettings, open_port
+from arosctl.runtime.robot import Robot, at_rest
+from conftest import CAPTURES, arosctl_exe
+
+MOVING = 190  # mm/s: a robot told VEL 200 is under way
+
+
+class Served:
+    """A serve process (and the simulator behind it), its addresses and its log."""
+
+    def __init__(self, robot: str, *, pty: bool = False) -> None:
+        self.sim: subprocess.Popen[str] | None = None
+        port = "sim://?seed=1"
+        if robot == "tcp-sim":
+            self.sim = subprocess.Popen([*arosctl_exe(), "sim", "--listen", "127.0.0.1:0", "-q"],
+                                        stdout=subprocess.PIPE, text=True)
+            assert self.sim.stdout is not None
+            port = self.sim.stdout.readline().strip()
+        args = [*arosctl_exe(), "serve", "--port", port, "--listen", "127.0.0.1:0"] + (["--pty"] if pty else [])
+        self.proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        assert self.proc.stdout is not None
+        self.pty_path = self.proc.stdout.readline().strip() if pty else None
+        self.address = self.proc.stdout.readline().strip()
+        assert self.address.startswith("127.0.0.1:"), (self.address, self._stderr_now())
+        self.log: list[str] = []
+        self._changed = threading.Condition()
+        self._reader = threading.Thread(target=self._read_log, name="test-serve-log", daemon=True)
+        self._reader.start()
+
+    def _stderr_now(self) -> str:
+        self.proc.kill()
+        return self.proc.communicate(timeout=10)[1]
+
+    def _read_log(self) -> None:
+        assert self.proc.stderr is not None
+        for line in self.proc.stderr:
+            with self._changed:
+                self.log.append(line.rstrip("\n"))
+                self._changed.notify_all()
+
+    def wait_log(self, text: str, timeout: float = 10.0) -> bool:
+        end = time.monotonic() + timeout
+        with self._changed:
+            while not any(text in line for line in self.log):
+                left = end - time.monotonic()
+                if left <= 0:
+                    return False
+                self._changed.wait(left)
+            return True
+
+    def close(self) -> None:
+        for proc in (self.proc, self.sim):
+            if proc is not None and proc.poll() is None:
+                proc.terminate()
+                proc.wait(timeout=20)
+        self._reader.join(timeout=5)
+
+    def __enter__(self) -> Served:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+@pytest.fixture(params=["sim-url", "tcp-sim"])
+def served(request):
+    with Served(request.param) as s:
+        yield s
+
+
+def watcher(address: str) -> Robot:
+    link, _spec = open_port(ConnectSettings(port=address), lambda _m: None)
+    robot = Robot(link, SessionOptions())
+    robot.connect(timeout=10.0)
+    return robot
+
+
+def arosctl(*args: str, timeout: float = 60) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([*arosctl_exe(), *args], capture_output=True, text=True, timeout=timeout)
+
+
+def driving(port: str, seconds: float = 30) -> subprocess.Popen[str]:
+    return subprocess.Popen([*arosctl_exe(), "drive", "--port", port, "--enable", "--vel", "200", "--for",
+                             str(seconds)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def speeds(robot: Robot) -> list[tuple[float, float]]:
+    """(arrival, vel mm/s) of every SIP from now on, as they come."""
+    seen: list[tuple[float, float]] = []
+    from arosctl.protocol import session as s
+    from arosctl.protocol.sip import Sip
+
+    def note(ev) -> None:
+        if isinstance(ev.event, s.PacketReceived) and isinstance(ev.event.decoded, Sip):
+            seen.append((time.monotonic(), ev.event.decoded.vel_mm_s))
+
+    robot.add_listener(note)
+    return seen
+
+
+def final_x(drive_output: str) -> int:
+    """The x of `drive`'s last line: `x=300 mm y=0 mm th=0.0° …`."""
+    return int(drive_output.split("x=")[1].split(" mm")[0])
+
+
+def end(proc: subprocess.Popen[str]) -> None:
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGCONT)
+        proc.kill()
+    proc.communicate(timeout=20)
+
+
+def test_a_logger_and_a_driver_at_once_and_a_watcher_coming_and_going_does_not_cut_the_motion(served):
+    with watcher(served.address) as logger:
+        seen = speeds(logger)
+        drive = driving(served.address, seconds=6)
+        try:
+            logger.wait_for_sip(lambda sip: sip.vel_mm_s >= MOVING, timeout=20)
+            since = time.monotonic()
+            for _ in range(2):  # one-shot watchers: each connects, reads, closes (its VEL 0 / RVEL 0 dropped)
+                result = arosctl("status", "--port", served.address, "--json")
+                assert result.returncode == 0, result.stderr
+                assert '"type":"sip"' in result.stdout
+            until = time.monotonic()
+            _out, err = drive.communicate(timeout=60)
+        finally:
+            end(drive)
+        assert drive.returncode == 0, err
+        during = [v for t, v in seen if since <= t <= until]
+        assert during and min(during) >= MOVING, during
+        assert served.wait_log("dropped (VEL 0: not the holder)")
+        assert served.wait_log("became the holder (ENABLE 1)")
+
+
+def test_an_estop_from_a_watcher_stops_the_robot(served):
+    with watcher(served.address) as logger:
+        drive = driving(served.address)
+        try:
+            logger.wait_for_sip(lambda sip: sip.vel_mm_s >= MOVING, timeout=20)
+            result = arosctl("send", "--port", served.address, "ESTOP")
+            assert result.returncode == 0, result.stderr
+            logger.wait_for_sip(at_rest, timeout=5)
+            assert served.wait_log("stop sent (ESTOP)")
+        finally:
+            end(drive)
+
+
+@pytest.mark.parametrize("how", [signal.SIGKILL, signal.SIGSTOP], ids=["kill-9", "SIGSTOP"])
+def test_a_holder_killed_or_frozen_gets_the_robot_stopped_within_2_5_s(served, how):
+    with watcher(served.address) as logger:
+        logger.send("SETA", -3000)  # a setting from anyone: the stop itself takes no time to see
+        drive = driving(served.address)
+        try:
+            logger.wait_for_sip(lambda sip: sip.vel_mm_s >= MOVING, timeout=20)
+            signalled = time.monotonic()
+            drive.send_signal(how)
+            logger.wait_for_sip(at_rest, timeout=10)
+            took = time.monotonic() - signalled
+            assert served.wait_log("robot stopped for it")
+        finally:
+            end(drive)
+        assert took <= 2.5, f"the robot stood {took:.2f} s after the holder's {how.name}"
+
+
+def test_the_pose_persists_from_one_one_shot_command_to_the_next(served):
+    xs = []
+    for _ in range(2):
+        result = arosctl("drive", "--port", served.address, "--enable", "--distance", "300")
+        assert result.returncode == 0, result.stderr
+        xs.append(final_x(result.stdout))
+    assert xs[0] == pytest.approx(300, abs=20) and xs[1] == pytest.approx(600, abs=40), xs
+
+
+def test_a_client_replaying_the_vendor_librarys_start_up_connects(served):
+    """ARIA's simpleConnect, byte for byte as captured against the vendor's simulator: its SYNCs,
+    OPEN 1, CONFIG 1, BATTERYINFO, ENABLE 1, settings, PULSEs, ENABLE 0, CLOSE 1."""
+    records = [r for r in read_records(open_text(CAPTURES / "a_simpleConnect_p3dx.aroslog")) if r.direction == "tx"]
+    parser, got = PacketParser(), []
+    with socket.create_connection(tuple(served.address.rsplit(":", 1))) as sock:  # type: ignore[arg-type]
+        sock.settimeout(0.05)
+        previous = records[0].t
+        for record in records:
+            pause = min(record.t - previous, 0.5)  # its own pace, a little quicker where it waited
+            previous = record.t
+            until = time.monotonic() + pause
+            while time.monotonic() < until:
+                got += _receive(sock, parser)
+            sock.sendall(record.data)
+        until = time.monotonic() + 0.5
+        while time.monotonic() < until:
+            got += _receive(sock, parser)
+    types = [p.type for p in got]
+    assert types[:3] == [0x00, 0x01, 0x02], types[:10]
+    assert b"arosctl-sim" in got[2].payload
+    assert 0x20 in types and sum(t in (0x32, 0x33) for t in types) >= 10
+    assert served.wait_log("became the holder (ENABLE 1)")
+    assert served.wait_log("setting sent (SETV 3000: affects every client)")
+    assert served.wait_log(": closed")
+    assert not any("refused" in line for line in served.log), served.log
+
+
+def _receive(sock: socket.socket, parser: PacketParser) -> list[Packet]:
+    try:
+        data = sock.recv(65536)
+    except TimeoutError:
+        return []
+    return [p for p in parser.feed(data) if isinstance(p, Packet)]
+
+
+def test_over_a_pty_a_driver_holds_and_a_frozen_one_gets_the_robot_stopped():
+    with Served("sim-url", pty=True) as served, watcher(served.address) as logger:
+        assert served.pty_path and Path(served.pty_path).exists()
+        result = arosctl("drive", "--port", served.pty_path, "--enable", "--distance", "300")
+        assert result.returncode == 0, result.stderr
+        assert final_x(result.stdout) == pytest.approx(300, abs=20), result.stdout
+        logger.send("SETA", -3000)
+        drive = driving(served.pty_path)
+        try:
+            logger.wait_for_sip(lambda sip: sip.vel_mm_s >= MOVING, timeout=20)
+            signalled = time.monotonic()
+            os.kill(drive.pid, signal.SIGSTOP)  # a serial line has no hang-up: silence is all serve sees
+            logger.wait_for_sip(at_rest, timeout=10)
+            took = time.monotonic() - signalled
+        finally:
+            end(drive)
+        assert served.wait_log("sent no command for 2 s")
+        assert took <= 2.5, took
