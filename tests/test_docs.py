@@ -120,7 +120,7 @@ def readme_blocks() -> list[str]:
 def test_the_readme_has_a_run_example_for_every_command():
     examples = "\n".join(readme_blocks())  # only the blocks that test_readme_example_runs runs
     for name in ("sync", "status", "config", "drive", "send", "sonar-poll", "say", "sniff", "decode", "replay",
-                 "run", "shell", "sim", "ports", "plot"):
+                 "run", "shell", "sim", "serve", "ports", "plot"):
         assert f"arosctl {name}" in examples, name
 
 
