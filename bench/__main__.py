@@ -9,7 +9,7 @@ import time
 
 from bench.common import Row
 
-SUITES = ("codec", "offline", "startup", "roundtrip", "latency", "simulator", "mapview", "memory")
+SUITES = ("codec", "offline", "startup", "roundtrip", "latency", "simulator", "mapview", "memory", "serve")
 
 
 def main() -> int:
