@@ -11,7 +11,9 @@ Layer rule: imports `protocol` and `arosctl.errors` (pyserial inside the functio
 port); never `sim`, `runtime`, `ui` or `cli`. Owns every transport. Nothing above this package
 knows which kind of link it has: a link describes itself (`description`, `baud_matters`,
 `no_sync_hint`) and paces its own writes. `listen` is the other end and the only place that listens:
-clients accepted on HOST:PORT or a pty as Links, waited on or polled, a busy robot's refusal.
+clients accepted on HOST:PORT or a pty as Links, waited on or polled, a busy robot's refusal;
+`loop` is a server's one selector loop, wakeable and stoppable from any thread (the simulator's
+server and `serve`).
 """
 
 from arosctl.links.base import Link

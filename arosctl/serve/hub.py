@@ -14,8 +14,6 @@ from __future__ import annotations
 
 import ipaddress
 import os
-import selectors
-import socket
 import threading
 import time
 from collections.abc import Callable, Sequence
@@ -23,6 +21,7 @@ from collections.abc import Callable, Sequence
 from arosctl.errors import LinkLost
 from arosctl.links.base import LinkClosed
 from arosctl.links.listen import Listener, PtyLink
+from arosctl.links.loop import SelectorLoop
 from arosctl.links.tcp import TcpLink
 from arosctl.protocol import session as s
 from arosctl.protocol.commands import encode
@@ -38,12 +37,15 @@ def robot_watchdog_s(robot: Robot) -> float:
     return config.watchdog_ms / 1000 if config is not None and config.watchdog_ms else WATCHDOG_S
 
 
-class ServeHub:
+class ServeHub(SelectorLoop):
+    thread_name = "arosctl-serve"
+
     def __init__(self, robot: Robot, on_note: Callable[[Note], None], *, allow: Sequence[Network] = (),
                  clock: Callable[[], float] = time.monotonic) -> None:
         ident = robot.identity
         if ident is None:
             raise ValueError("serve needs a robot that has been identified")
+        super().__init__()
         self.core = ServeCore(Identity(ident.name, ident.robot_class, ident.subclass), simulator=robot.is_simulator,
                               watchdog_s=robot_watchdog_s(robot))
         self.robot = robot
@@ -53,12 +55,6 @@ class ServeHub:
         self._lock = threading.RLock()
         self._links: dict[int, TcpLink | PtyLink] = {}
         self.listeners: list[Listener] = []
-        self._sel = selectors.DefaultSelector()
-        self._wake_r, self._wake_w = socket.socketpair()
-        self._wake_r.setblocking(False)
-        self._sel.register(self._wake_r, selectors.EVENT_READ, ("wake", None))
-        self._stop = threading.Event()
-        self._thread: threading.Thread | None = None
         self._remove = robot.add_listener(self._on_robot_event)
         # The handshake's CONFIG came before this listener: ask again, for the clients' CONFIG.
         self._to_robot(encode("CONFIG", 1))
@@ -68,7 +64,7 @@ class ServeHub:
     def add_listener(self, listener: Listener) -> None:
         """Serve the clients of `listener` (a TCP one: `Listener.tcp(..., send_timeout=0)`)."""
         self.listeners.append(listener)
-        self._sel.register(listener.fileno(), selectors.EVENT_READ, ("accept", listener))
+        self.register(listener.fileno(), ("accept", listener))
 
     def add_pty(self, symlink: str | None = None) -> PtyLink:
         """A pty whose path (or `symlink`) a client opens as a serial port."""
@@ -77,7 +73,7 @@ class ServeHub:
         with self._lock:
             cid = self.core.client_connected(pty.symlink or pty.path, self._clock(), serial_line=True)
             self._links[cid] = pty
-        self._sel.register(pty.fileno(), selectors.EVENT_READ, ("client", cid))
+        self.register(pty.fileno(), ("client", cid))
         self._carry_out()
         return pty
 
@@ -86,15 +82,12 @@ class ServeHub:
     def serve_forever(self) -> None:
         """Serve until `stop()` or the robot's link is lost (`LinkLost` is raised then)."""
         try:
-            while not self._stop.is_set() and self.failure is None:
+            while not self.stopping and self.failure is None:
                 with self._lock:
                     deadline = self.core.next_deadline()
                 wait = 0.5 if deadline is None else min(0.5, max(0.0, deadline - self._clock()))
-                for key, _mask in self._sel.select(wait):
-                    kind, what = key.data
-                    if kind == "wake":
-                        self._drain_wake()
-                    elif kind == "accept":
+                for kind, what in self.ready(wait):
+                    if kind == "accept":
                         self._accept(what)
                     else:
                         self._read(what)
@@ -106,30 +99,11 @@ class ServeHub:
         if self.failure is not None:
             raise self.failure
 
-    def start(self) -> ServeHub:
-        """Serve from a thread of its own (tests, benchmarks)."""
-        self._thread = threading.Thread(target=self._serve_quietly, name="arosctl-serve", daemon=True)
-        self._thread.start()
-        return self
-
-    def _serve_quietly(self) -> None:
+    def _run_in_thread(self) -> None:
         try:
             self.serve_forever()
         except LinkLost:
             pass  # kept in `failure`
-
-    def stop(self) -> None:
-        self._stop.set()
-        self._wake()
-        if self._thread is not None and self._thread is not threading.current_thread():
-            self._thread.join(timeout=5.0)
-        self._shutdown()
-
-    def __enter__(self) -> ServeHub:
-        return self.start()
-
-    def __exit__(self, *exc: object) -> None:
-        self.stop()
 
     # ---- I/O -----------------------------------------------------------------------------------
 
@@ -144,7 +118,7 @@ class ServeHub:
         with self._lock:
             cid = self.core.client_connected(link.address, self._clock())
             self._links[cid] = link
-        self._sel.register(link.fileno(), selectors.EVENT_READ, ("client", cid))
+        self.register(link.fileno(), ("client", cid))
         self._carry_out()
 
     def _allowed(self, host: str) -> bool:
@@ -179,10 +153,7 @@ class ServeHub:
         link = self._links.pop(cid, None)
         if link is None:
             return
-        try:
-            self._sel.unregister(link.fileno())
-        except (KeyError, ValueError):
-            pass
+        self.unregister(link.fileno())
         try:
             link.close()
         except OSError:
@@ -221,7 +192,7 @@ class ServeHub:
             self.robot.send_packet(wire)
         except LinkLost as exc:
             self.failure = exc
-            self._wake()
+            self.wake()
 
     def _on_robot_event(self, ev: RobotEvent) -> None:
         """On the robot's I/O thread: its packets go out to the clients at once."""
@@ -232,19 +203,7 @@ class ServeHub:
                 self._carry_out()
         elif isinstance(event, s.ConnectionLost):
             self.failure = LinkLost(f"link lost: {event.reason}", "check the cable / that the robot is powered")
-            self._wake()
-
-    def _wake(self) -> None:
-        try:
-            self._wake_w.send(b"x")
-        except OSError:
-            pass
-
-    def _drain_wake(self) -> None:
-        try:
-            self._wake_r.recv(64)
-        except OSError:
-            pass
+            self.wake()
 
     def _shutdown(self) -> None:
         self._remove()
@@ -252,18 +211,7 @@ class ServeHub:
             for cid in list(self._links):
                 self._close_link(cid)
             for listener in self.listeners:
-                try:
-                    self._sel.unregister(listener.fileno())
-                except (KeyError, ValueError):
-                    pass
+                self.unregister(listener.fileno())
                 listener.close()
             self.listeners.clear()
-        for sock in (self._wake_r, self._wake_w):
-            try:
-                sock.close()
-            except OSError:
-                pass
-        try:
-            self._sel.close()
-        except Exception:
-            pass
+        self.close_selector()

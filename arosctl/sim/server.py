@@ -15,15 +15,13 @@ otherwise.
 from __future__ import annotations
 
 import os
-import selectors
-import socket
-import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from arosctl.links.base import HungUp, LinkClosed
 from arosctl.links.listen import Listener, PtyLink
+from arosctl.links.loop import SelectorLoop
 from arosctl.links.tcp import TcpLink
 from arosctl.protocol.server_session import HANDSHAKE_TIMEOUT_S, Closed
 from arosctl.sim.clock import SimClock
@@ -49,17 +47,14 @@ class Endpoint:
     arrived_at: float = 0.0  # (wall clock) when the client connected, for the handshake's time limit
 
 
-class SimServer:
+class SimServer(SelectorLoop):
+    thread_name = "arosctl-sim-server"
+
     def __init__(self, clock: SimClock | None = None, log: Log | None = None) -> None:
+        super().__init__()
         self.clock = clock or SimClock()
         self.log = log or (lambda _m: None)
         self.endpoints: list[Endpoint] = []
-        self._sel = selectors.DefaultSelector()
-        self._wake_r, self._wake_w = socket.socketpair()
-        self._wake_r.setblocking(False)
-        self._sel.register(self._wake_r, selectors.EVENT_READ, ("wake", None))
-        self._stop = threading.Event()
-        self._thread: threading.Thread | None = None
         self.exit_code: int | None = None
 
     # ---- endpoints ---------------------------------------------------------------------------------
@@ -69,7 +64,7 @@ class SimServer:
         # One loop serves every robot: a client that reads nothing is dropped, not waited for.
         listener = Listener.tcp(host, port, backlog=4, send_timeout=0.0)
         ep = Endpoint(robot, f"{host}:{listener.port}", listener=listener)
-        self._sel.register(listener.fileno(), selectors.EVENT_READ, ("accept", ep))
+        self.register(listener.fileno(), ("accept", ep))
         self._add(ep)
         return ep
 
@@ -78,7 +73,7 @@ class SimServer:
         pty = PtyLink(link)
         os.set_blocking(pty.fileno(), False)  # bytes nobody reads are dropped, as on a serial line
         ep = Endpoint(robot, pty.path, client=pty, serial_line=True, pty_path=pty.path, link_path=pty.symlink)
-        self._sel.register(pty.fileno(), selectors.EVENT_READ, ("client", ep))
+        self.register(pty.fileno(), ("client", ep))
         self._add(ep)
         return ep
 
@@ -95,46 +90,17 @@ class SimServer:
 
     # ---- running -----------------------------------------------------------------------------------
 
-    def start(self) -> SimServer:
-        """Run the loop in a background thread (tests, in-process use)."""
-        self._thread = threading.Thread(target=self.serve_forever, name="arosctl-sim-server", daemon=True)
-        self._thread.start()
-        return self
-
-    def stop(self) -> None:
-        self._stop.set()
-        try:
-            self._wake_w.send(b"x")
-        except OSError:
-            pass
-        if self._thread is not None and self._thread is not threading.current_thread():
-            self._thread.join(timeout=5.0)
-        self._shutdown()
-
-    def __enter__(self) -> SimServer:
-        return self.start()
-
-    def __exit__(self, *exc: object) -> None:
-        self.stop()
-
     def serve_forever(self) -> None:
         try:
-            while not self._stop.is_set():
+            while not self.stopping:
                 now = self.clock.now()
                 deadlines = [d for d in (ep.robot.next_deadline() for ep in self.endpoints) if d is not None]
                 timeout = 0.5 if not deadlines else min(0.5, self.clock.wall_delay(min(deadlines) - now))
                 timeout = min([timeout, *self._handshake_waits()])
                 # Clients before listeners: a client's leaving and the next one's arrival can be
                 # seen in one round, and the robot must be free before the newcomer is judged.
-                ready = sorted(self._sel.select(timeout), key=lambda event: event[0].data[0] == "accept")
-                for key, _mask in ready:
-                    kind, ep = key.data
-                    if kind == "wake":
-                        try:
-                            self._wake_r.recv(64)
-                        except OSError:
-                            pass
-                    elif kind == "accept":
+                for kind, ep in sorted(self.ready(timeout), key=lambda data: data[0] == "accept"):
+                    if kind == "accept":
                         self._accept(ep)
                     elif kind == "client":
                         self._read_client(ep)
@@ -180,7 +146,7 @@ class SimServer:
         ep.client = client
         ep.client_addr = client.description.removeprefix("tcp://")
         ep.arrived_at = time.monotonic()
-        self._sel.register(client.fileno(), selectors.EVENT_READ, ("client", ep))
+        self.register(client.fileno(), ("client", ep))
         self.log(f"sim: {ep.label}: client connected from {ep.client_addr}")
 
     def _refuse(self, ep: Endpoint) -> None:
@@ -195,7 +161,7 @@ class SimServer:
     def _drop_client(self, ep: Endpoint, why: str) -> None:
         if ep.client is None:
             return
-        self._sel.unregister(ep.client.fileno())
+        self.unregister(ep.client.fileno())
         try:
             ep.client.close()
         except OSError:
@@ -253,12 +219,4 @@ class SimServer:
                         pass
             ep.client = ep.listener = None
             ep.link_path = None
-        for s in (self._wake_r, self._wake_w):
-            try:
-                s.close()
-            except OSError:
-                pass
-        try:
-            self._sel.close()
-        except Exception:
-            pass
+        self.close_selector()
