@@ -244,3 +244,78 @@ def test_over_a_pty_a_driver_holds_and_a_frozen_one_gets_the_robot_stopped():
             end(drive)
         assert served.wait_log("sent no command for 2 s")
         assert took <= 2.5, took
+
+
+# ---- the command's edges -----------------------------------------------------------------------------
+
+
+def test_serving_on_the_robots_own_address_or_a_taken_port_is_a_usage_error_that_suggests_listen():
+    from arosctl.links.listen import Listener
+
+    itself = arosctl("serve", "--port", "127.0.0.1:8101")
+    assert itself.returncode == 2 and "where serve would listen" in itself.stderr and "--listen" in itself.stderr
+    assert itself.stderr.count("\n") <= 2 and "Traceback" not in itself.stderr
+    with Listener("127.0.0.1:0") as taken:
+        busy = arosctl("serve", "--port", "sim://", "--listen", taken.address)
+    assert busy.returncode == 2 and f"cannot listen on {taken.address}" in busy.stderr and "--listen" in busy.stderr
+    assert "connected" not in busy.stderr  # refused before any handshake
+
+
+@pytest.mark.parametrize(("args", "said"), [
+    (["--link", "/tmp/x"], "--link goes with --pty"),
+    (["--allow", "not-a-net"], "--allow: 'not-a-net' is not an address or a network"),
+    (["--listen", "127.0.0.1:99999"], "bad listen address"),
+])
+def test_bad_options_are_one_line_usage_errors(args, said):
+    result = arosctl("serve", "--port", "sim://", *args)
+    assert result.returncode == 2 and said in result.stderr and "Traceback" not in result.stderr
+
+
+def test_a_non_loopback_address_is_served_with_a_warning_and_allow_names_who_may_connect():
+    import ipaddress
+
+    from arosctl.serve.hub import allowed
+
+    lan = [ipaddress.ip_network("192.168.1.0/24")]
+    assert allowed("192.168.1.7", lan) and allowed("127.0.0.1", lan) and allowed("::ffff:192.168.1.9", lan)
+    assert not allowed("10.0.0.5", lan) and allowed("10.0.0.5", [])
+    proc = subprocess.Popen([*arosctl_exe(), "serve", "--port", "sim://", "--listen", "0.0.0.0:0"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout is not None and proc.stdout.readline().startswith("0.0.0.0:")
+    finally:
+        proc.terminate()
+        _out, err = proc.communicate(timeout=20)
+    assert "no authentication" in err and "--allow CIDR" in err
+
+
+def test_the_log_as_json_lines_and_the_robots_safe_close_on_sigterm():
+    import json
+
+    proc = subprocess.Popen([*arosctl_exe(), "serve", "--port", "sim://", "--listen", "127.0.0.1:0", "--json"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout is not None
+        first = json.loads(proc.stdout.readline())
+        assert first["event"] == "serving"
+        assert arosctl("status", "--port", first["address"]).returncode == 0
+        lines = [json.loads(proc.stdout.readline()) for _ in range(6)]
+    finally:
+        proc.terminate()
+        _out, err = proc.communicate(timeout=20)
+    assert [line["event"] for line in lines] == ["connected", "opened", "dropped", "dropped", "closed", "left"]
+    assert all(set(line) == {"t", "client", "event", "detail"} for line in lines)
+    assert proc.returncode == 130 and "the robot was stopped and the session closed" in err
+
+
+def test_a_robot_that_goes_away_ends_serve_as_a_lost_link():
+    with Served("tcp-sim") as served, watcher(served.address) as logger:
+        assert served.sim is not None
+        served.sim.kill()
+        served.proc.wait(timeout=20)
+        assert served.proc.returncode == 5
+        assert served.wait_log("link lost")
+        from arosctl.errors import LinkLost
+
+        with pytest.raises(LinkLost):  # the clients lose their robot too
+            logger.wait_for_sip(timeout=5)

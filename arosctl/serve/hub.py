@@ -32,6 +32,16 @@ from arosctl.serve.core import HangUp, Note, ServeCore, ToClient, ToRobot
 Network = ipaddress.IPv4Network | ipaddress.IPv6Network
 
 
+def allowed(host: str, networks: Sequence[Network]) -> bool:
+    """Whether a client from `host` may connect: anyone when no network is named, else one from
+    a named network or from this machine."""
+    if not networks:
+        return True
+    address = ipaddress.ip_address(host.split("%")[0])
+    address = getattr(address, "ipv4_mapped", None) or address
+    return address.is_loopback or any(address in net for net in networks)
+
+
 def robot_watchdog_s(robot: Robot) -> float:
     config = robot.config
     return config.watchdog_ms / 1000 if config is not None and config.watchdog_ms else WATCHDOG_S
@@ -111,7 +121,7 @@ class ServeHub(SelectorLoop):
         link = listener.accept(0)
         if not isinstance(link, TcpLink):
             return
-        if not self._allowed(link.host):
+        if not allowed(link.host, self.allow):
             link.close()
             self._note(Note(link.address, "refused", "not in --allow"))
             return
@@ -120,14 +130,6 @@ class ServeHub(SelectorLoop):
             self._links[cid] = link
         self.register(link.fileno(), ("client", cid))
         self._carry_out()
-
-    def _allowed(self, host: str) -> bool:
-        if not self.allow:
-            return True
-        address = ipaddress.ip_address(host.split("%")[0])
-        mapped = getattr(address, "ipv4_mapped", None)
-        address = mapped or address
-        return address.is_loopback or any(address in net for net in self.allow)
 
     def _read(self, cid: int) -> None:
         link = self._links.get(cid)
