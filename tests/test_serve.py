@@ -271,6 +271,12 @@ def test_bad_options_are_one_line_usage_errors(args, said):
     assert result.returncode == 2 and said in result.stderr and "Traceback" not in result.stderr
 
 
+def test_serve_needs_a_port_named_since_one_looked_for_could_be_its_own_address():
+    unported = subprocess.run([*arosctl_exe(), "serve"], capture_output=True, text=True, timeout=60,
+                              env={k: v for k, v in os.environ.items() if k != "AROSCTL_PORT"})
+    assert unported.returncode == 2 and "serve needs --port" in unported.stderr
+
+
 def test_a_non_loopback_address_is_served_with_a_warning_and_allow_names_who_may_connect():
     import ipaddress
 

@@ -55,6 +55,9 @@ def serve(
 
     if link and not pty:
         raise BadArgument("--link goes with --pty")
+    if conn.port is None:  # looked for, it could be serve's own address (localhost:8101) next
+        raise BadArgument("serve needs --port: where the robot is",
+                          "e.g. --port /dev/ttyUSB0, or --port sim:// to try it with a simulated robot")
     addresses = list(listen or ([] if pty else [DEFAULT_LISTEN]))
     where = [_parse_listen(a) for a in addresses]
     networks = [_parse_allow(a) for a in allow or []]
