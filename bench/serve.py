@@ -96,6 +96,9 @@ class _PacedLine:
         self.server.start()
         assert ep.pty_path is not None
         self._robot_fd = os.open(ep.pty_path, os.O_RDWR | os.O_NOCTTY)
+        import tty
+
+        tty.setraw(self._robot_fd)  # no echo, no line discipline: bytes as they are, both ways
         self._port = PtyLink()  # the serial port the commands open
         self.path = self._port.path
         self._stop = threading.Event()
