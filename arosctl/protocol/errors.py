@@ -1,9 +1,11 @@
 """The error hierarchy shared by every layer.
 
-Split as in h11: `LocalProtocolError` is *our* side asking for something the protocol cannot
-express (a bad command name, an argument out of range); `RemoteProtocolError` is the peer sending
-something we cannot make sense of. Every error carries a one-line message and an optional hint
-that the command-line tool prints beneath it.
+h11 splits its errors into ours and the peer's. Only ours is raised here: `LocalProtocolError`
+is *our* side asking for something the protocol cannot express (a bad command name, an argument
+out of range, a command before the session is open). What the peer sends that we cannot make
+sense of is never raised: the parser counts it and hunts for the next packet, as on the wire, so
+there is no class for it. Every error carries a one-line message and an optional hint that the
+command-line tool prints beneath it.
 """
 
 from __future__ import annotations
@@ -45,6 +47,3 @@ class UnknownCommand(BadArgument):
 class UnknownModel(BadArgument):
     """No robot model of that name is in the model table."""
 
-
-class RemoteProtocolError(ArosError):
-    """The peer sent bytes that break the protocol (counted and skipped by the parser)."""

@@ -36,6 +36,7 @@ from arosctl.protocol.command_table import lookup, lookup_number
 from arosctl.protocol.command_view import SIM_SERIAL
 from arosctl.protocol.commands import decode_argument, encode
 from arosctl.protocol.decode import Decoded, decode_packet
+from arosctl.protocol.errors import LocalProtocolError
 from arosctl.protocol.models import DEFAULT_MODEL, RobotModel, get_model, model_for_subclass
 from arosctl.protocol.odometry import Odometry
 from arosctl.protocol.packet import Junk, Packet, PacketParser
@@ -220,7 +221,7 @@ class ClientSession:
 
     def start(self, now: float) -> list[SessionEvent]:
         if self.phase is not Phase.IDLE:
-            raise RuntimeError(f"session already started ({self.phase.value})")
+            raise LocalProtocolError(f"session already started ({self.phase.value})")
         events: list[SessionEvent] = [self._set_phase(Phase.SYNCING)]
         events += self._send_sync(SYNC0, now)
         return events
@@ -267,8 +268,11 @@ class ClientSession:
 
     def send_command(self, wire: bytes, now: float) -> list[SessionEvent]:
         """Queue an already-encoded command packet (from `commands.encode`)."""
+        if self.phase is Phase.IDENTIFIED:
+            raise LocalProtocolError("cannot send a command: the session was not opened (identified only)",
+                                     "connect with the session opened (the default) to send commands")
         if self.phase not in (Phase.CONNECTED, Phase.OPENING):
-            raise RuntimeError(f"cannot send a command while {self.phase.value}")
+            raise LocalProtocolError(f"cannot send a command while {self.phase.value}")
         if enables_motors(wire):
             self.motors_enabled_by_us = True
         name = self._name_of(wire)

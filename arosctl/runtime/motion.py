@@ -7,6 +7,18 @@ motion stops at once then), always stops the robot at the end, and returns a `Mo
 it ended. Whether the goal was reached is `Motion.completed`; callers that must not carry on
 after a blocked motion raise `MotionIncomplete` (exit code 8 in the CLI).
 
+One motion at a time per robot: a second `perform` while one runs (another thread, a callback)
+is refused at once with `UsageError("a motion is already running")`, before anything is sent,
+and the first goes on undisturbed. (Refused rather than preempting: two threads that both
+believe they drive the robot is the mistake to report, not to resolve by who came last.)
+
+A position goal is done only at its goal, within `DISTANCE_TOLERANCE_MM` or
+`DISTANCE_TOLERANCE_FRACTION` of the distance (whichever is larger) and `TURN_TOLERANCE_DEG`
+for a turn or a heading. A robot that comes to rest short of it without a stall is watched on
+until the time limit, and then ends as `timeout`, not `done`.
+
+Time is the robot's own clock (`Robot.now`), so a test can drive a motion on a fake one.
+
 Bumpers stop a motion only on the side it is driving towards: a robot backing away from the
 wall it touched is not blocked by its front bumper.
 """
@@ -14,14 +26,18 @@ wall it touched is not blocked by its front bumper.
 from __future__ import annotations
 
 import math
-import time
-from collections.abc import Callable
+import threading
+import weakref
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Literal
 
-from arosctl.errors import BadArgument, LinkLost, MotionIncomplete, RobotRefused
+from arosctl.errors import BadArgument, LinkLost, MotionIncomplete, UsageError
 from arosctl.protocol.odometry import Pose
+from arosctl.protocol.session import Phase
 from arosctl.protocol.sip import Sip
+from arosctl.runtime.readiness import refuse_unless_ready
 from arosctl.runtime.robot import at_rest
 
 if TYPE_CHECKING:
@@ -42,7 +58,9 @@ POSITION_COMMANDS = {"distance": "MOVE", "turn": "DHEAD", "heading": "HEAD"}
 # of the rotation so far (odometry's `turned_deg`), the last one the start heading plus the turn.
 TURN_LEAD_DEG = 135
 TURN_LEAD_STEP_DEG = 30  # the lead is renewed once the robot has caught up this much of it
-TURN_DONE_DEG = 5.0  # a led turn at rest this close to its goal is done, even if it never moved again
+TURN_TOLERANCE_DEG = 5.0  # a turn or heading at rest this close to its goal is done
+DISTANCE_TOLERANCE_MM = 20.0  # a distance at rest this close to its goal is done …
+DISTANCE_TOLERANCE_FRACTION = 0.02  # … or this fraction of the distance, if that is more
 
 
 @dataclass(frozen=True)
@@ -172,20 +190,24 @@ def perform(robot: Robot, goal: Goal, *, timeout: float | None = None,
 
     `timeout` bounds a position goal (default: estimated from its size); `on_sip` sees every SIP
     during the motion (progress displays); `warn` receives notes (velocity limited, no stop seen).
-    Raises `RobotRefused` (motors off, e-stop) before sending anything and `LinkLost` if the link
-    goes. Ctrl-C (or any exception) inside stops the robot before it propagates."""
-    say = warn or (lambda _m: None)
+    Raises `UsageError` (a bad timeout, a session not opened, a motion already running) and
+    `RobotRefused` (motors off, e-stop) before sending anything, and `LinkLost` if the link goes.
+    Ctrl-C (or any exception) inside stops the robot before it propagates."""
+    check_seconds(timeout, "timeout")
+    refuse_unless_opened(robot)
+    with _only_motion(robot):
+        return _perform(robot, goal, timeout, on_sip, warn or (lambda _m: None))
+
+
+def _perform(robot: Robot, goal: Goal, timeout: float | None, on_sip: Callable[[Sip], None] | None,
+             say: Callable[[str], None]) -> Motion:
     goal, notes = limited(goal, robot.config)
     for note in notes:
         say(note)
-    sip = robot.latest_sip or robot.wait_for_sip(timeout=2.0, newer_than=0)
-    if sip.estop:
-        raise RobotRefused("the robot's e-stop is pressed", "release the STOP button, then try again")
-    if not sip.motors_enabled:
-        raise RobotRefused("the motors are disabled", "enable the motors first")
+    refuse_unless_ready(robot.latest_sip or robot.wait_for_sip(timeout=2.0, newer_than=0))
     start = robot.pose
     assert start is not None  # a SIP has arrived, so odometry has a pose
-    t0 = time.monotonic()
+    t0 = robot.now()
     watch = _Watch(robot, goal, on_sip)
     limit: float | None = None
     try:
@@ -194,11 +216,12 @@ def perform(robot: Robot, goal: Goal, *, timeout: float | None = None,
         else:
             (name, value), = goal.commands
             limit = timeout if timeout is not None else estimate_s(goal, robot.config)
+            reached = _reached(robot, goal, start)
             if goal.kind == "turn" and abs(value) > TURN_LEAD_DEG:
-                stopped_by = watch.led_turn(value, start, t0 + limit)
+                stopped_by = watch.led_turn(value, start, t0 + limit, reached)
             else:
                 watch.send(name, value)
-                stopped_by = watch.until_still(t0 + limit)
+                stopped_by = watch.until_still(t0 + limit, reached)
     except LinkLost:
         # No hint of the watchdog here: the session's close says what became of the robot, once.
         raise LinkLost(f"link lost while driving: {robot.lost or 'the session closed'}") from None
@@ -216,8 +239,64 @@ def perform(robot: Robot, goal: Goal, *, timeout: float | None = None,
         say(f"the robot did not report a stop within {STOP_WAIT_S:g} s")
     pose = robot.pose
     assert pose is not None
-    return Motion(pose, pose.distance_mm - start.distance_mm, time.monotonic() - t0, stopped_by,
+    return Motion(pose, pose.distance_mm - start.distance_mm, robot.now() - t0, stopped_by,
                   watch.stalled, tuple(sorted(watch.bumpers)), goal, pose.turned_deg - start.turned_deg, limit)
+
+
+def check_seconds(value: float | None, what: str) -> None:
+    """`UsageError` unless `value` is None or a finite number of seconds, zero or more."""
+    if value is None:
+        return
+    if isinstance(value, bool) or not _finite(value) or value < 0:
+        raise UsageError(f"{what} must be a finite number of seconds, 0 or more (or None), not {value!r}")
+
+
+def refuse_unless_opened(robot: Robot) -> None:
+    """A session that only identified the robot (`open_session=False`, `--no-open`) cannot move it."""
+    if robot.session.phase is Phase.IDENTIFIED:
+        raise UsageError("the session was not opened (identified only): the robot cannot be moved",
+                         "connect with the session opened (the default) to drive")
+
+
+def tolerance_mm(distance_mm: float) -> float:
+    """How close to a distance goal the robot must come to rest for it to be done."""
+    return max(DISTANCE_TOLERANCE_MM, DISTANCE_TOLERANCE_FRACTION * abs(distance_mm))
+
+
+def _reached(robot: Robot, goal: Goal, start: Pose) -> Callable[[], bool]:
+    """Whether the robot, by odometry, is within the goal's tolerance now."""
+    (_name, value), = goal.commands
+    th0 = math.radians(start.th_deg)
+
+    def reached() -> bool:
+        pose = robot.pose
+        assert pose is not None
+        if goal.kind == "distance":  # along the start heading: MOVE drives straight
+            along = (pose.x_mm - start.x_mm) * math.cos(th0) + (pose.y_mm - start.y_mm) * math.sin(th0)
+            return abs(along - value) <= tolerance_mm(value)
+        if goal.kind == "turn":
+            return abs(pose.turned_deg - start.turned_deg - value) <= TURN_TOLERANCE_DEG
+        return abs((pose.th_deg - value + 180.0) % 360.0 - 180.0) <= TURN_TOLERANCE_DEG
+
+    return reached
+
+
+_RUNNING: weakref.WeakSet[Robot] = weakref.WeakSet()  # the robots a motion is running on
+_RUNNING_LOCK = threading.Lock()
+
+
+@contextmanager
+def _only_motion(robot: Robot) -> Iterator[None]:
+    with _RUNNING_LOCK:
+        if robot in _RUNNING:
+            raise UsageError("a motion is already running",
+                             "wait for it to end: one motion at a time per robot (robot.stop() may be called)")
+        _RUNNING.add(robot)
+    try:
+        yield
+    finally:
+        with _RUNNING_LOCK:
+            _RUNNING.discard(robot)
 
 
 def estimate_s(goal: Goal, config: Config | None) -> float:
@@ -256,7 +335,7 @@ class _Watch:
 
     def next_sip(self, until: float) -> Sip | None:
         """The next SIP before the monotonic time `until`, or None."""
-        left = until - time.monotonic()
+        left = until - self.robot.now()
         if left <= 0:
             return None
         try:
@@ -283,7 +362,7 @@ class _Watch:
         """Velocity goal: resend the set-points every RESEND_S until the time is up or blocked."""
         end = t0 + (goal.duration_s or 0.0)
         resend = 0.0
-        while (now := time.monotonic()) < end:
+        while (now := self.robot.now()) < end:
             if now >= resend:
                 for name, value in goal.commands:
                     self.send(name, value)
@@ -293,7 +372,7 @@ class _Watch:
                 return reason
         return "time"
 
-    def led_turn(self, degrees: int, start: Pose, deadline: float) -> StopReason:
+    def led_turn(self, degrees: int, start: Pose, deadline: float, reached: Callable[[], bool]) -> StopReason:
         """A turn of more than TURN_LEAD_DEG: HEAD set-points that stay at most that far ahead of
         the rotation so far, until the last (start heading + `degrees`) is sent and reached."""
         sign, total = (1 if degrees > 0 else -1), abs(degrees)
@@ -313,28 +392,29 @@ class _Watch:
             self.send("HEAD", round((start.th_deg + sign * lead + 180.0) % 360.0 - 180.0))
             return True
 
-        def settled(moved: bool) -> bool:
-            return lead >= total and (moved or abs(total - turned()) <= TURN_DONE_DEG)
+        def settled(_moved: bool) -> bool:
+            return lead >= total
 
         next_setpoint()
-        return self.until_still(deadline, settled, next_setpoint)
+        return self.until_still(deadline, reached, settled, next_setpoint)
 
-    def until_still(self, deadline: float, settled: Callable[[bool], bool] | None = None,
+    def until_still(self, deadline: float, reached: Callable[[], bool], settled: Callable[[bool], bool] | None = None,
                     next_setpoint: Callable[[], bool] | None = None) -> StopReason:
-        """Position goal: until the robot is blocked, time is up, or a SIP shows it at rest and
-        `settled(moved)`: by default, once it has moved or has shown it had nowhere to go.
-        `next_setpoint`, called after each SIP, says whether it sent a new goal: the motion that
-        counts is then the one after it."""
+        """Position goal: until the robot is blocked, time is up, or a SIP shows it at rest within
+        the goal's tolerance (`reached`) and `settled(moved)`: by default, once it has moved or has
+        shown it had nowhere to go. At rest short of the goal is not done: the watch goes on, and
+        ends at the deadline. `next_setpoint`, called after each SIP, says whether it sent a new
+        goal: the motion that counts is then the one after it."""
         moved = False
-        while time.monotonic() < deadline:
-            sip = self.next_sip(min(deadline, time.monotonic() + 0.5))
+        while self.robot.now() < deadline:
+            sip = self.next_sip(min(deadline, self.robot.now() + 0.5))
             if sip is None:
                 continue
             if reason := self.blocked(sip):
                 return reason
             if not at_rest(sip):
                 moved = True
-            elif settled(moved) if settled else moved or self.seen - self.sent_at > ALREADY_THERE_SIPS:
+            elif (settled(moved) if settled else moved or self.seen - self.sent_at > ALREADY_THERE_SIPS) and reached():
                 return "done"
             if next_setpoint is not None and next_setpoint():
                 moved = False

@@ -30,6 +30,7 @@ from arosctl.protocol.models import RobotModel
 from arosctl.protocol.odometry import Pose
 from arosctl.protocol.packet import Packet
 from arosctl.protocol.sip import Sip
+from arosctl.runtime.readiness import refuse_if_estopped
 from arosctl.runtime.signals import Terminated, signals_blocked
 
 if TYPE_CHECKING:
@@ -229,17 +230,22 @@ class Robot:
         return self.stop_confirmed
 
     def enable_motors(self, timeout: float = 1.0) -> None:
-        """ENABLE 1, then wait for a SIP showing the motors on; `RobotRefused` if they stay off."""
+        """ENABLE 1, then wait for a SIP showing the motors on; `RobotRefused` if the e-stop is pressed
+        (nothing is sent then) or they stay off."""
+        refuse_if_estopped(self.latest_sip, "cannot enable the motors")
         self.send("ENABLE", 1)
         try:
             self.wait_for_sip(lambda sip: sip.motors_enabled, timeout)
         except TimeoutError:
-            sip = self.latest_sip
-            why = "the e-stop is pressed" if sip is not None and sip.estop else "the motors stayed disabled"
-            raise RobotRefused(f"cannot enable the motors: {why}",
-                               "release the e-stop / check the motor power switch") from None
+            refuse_if_estopped(self.latest_sip, "cannot enable the motors")
+            raise RobotRefused("cannot enable the motors: the motors stayed disabled",
+                               "check the motor power switch") from None
 
     # ---- state -----------------------------------------------------------------------------
+
+    def now(self) -> float:
+        """The session's clock (monotonic seconds, or a test's fake clock): motions time themselves by it."""
+        return self._clock()
 
     @property
     def identity(self) -> s.Identified | None:

@@ -1,0 +1,29 @@
+"""Whether the robot may be asked to move, read from its latest SIP: the one e-stop check.
+
+The motions, `enable_motors` and the Python API all ask here, so the refusal reads the same
+wherever it comes from (`RobotRefused`, exit 6 in the CLI).
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from arosctl.errors import RobotRefused
+
+if TYPE_CHECKING:
+    from arosctl.protocol.sip import Sip
+
+ESTOP_HINT = "release the STOP button, then try again"
+
+
+def refuse_if_estopped(sip: Sip | None, doing: str) -> None:
+    """`RobotRefused` when `sip` shows the e-stop pressed; `doing` says what could not be done."""
+    if sip is not None and sip.estop:
+        raise RobotRefused(f"{doing}: the e-stop is pressed", ESTOP_HINT)
+
+
+def refuse_unless_ready(sip: Sip) -> None:
+    """`RobotRefused` unless `sip` shows the robot able to move: e-stop out, motors enabled."""
+    refuse_if_estopped(sip, "cannot move")
+    if not sip.motors_enabled:
+        raise RobotRefused("the motors are disabled", "enable the motors first")
