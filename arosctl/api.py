@@ -15,9 +15,9 @@ flavour can be written over the same runtime and motion code later.
 from __future__ import annotations
 
 import atexit
+import math
 import signal
 import threading
-import time
 import warnings
 import weakref
 from collections.abc import Callable, Iterable, Iterator
@@ -26,14 +26,14 @@ from pathlib import Path
 from types import FrameType, TracebackType
 from typing import TYPE_CHECKING, Any, Literal, TypeAlias
 
-from arosctl.errors import LinkLost, RobotRefused, UsageError
+from arosctl.errors import LinkLost, UsageError
 from arosctl.protocol.commands import ArgValue
 from arosctl.protocol.config_packet import Config
 from arosctl.protocol.decode import Decoded
 from arosctl.protocol.models import RobotModel
 from arosctl.protocol.odometry import Pose
 from arosctl.protocol.sip import Sip
-from arosctl.runtime.motion import Goal, Motion
+from arosctl.runtime.motion import Goal, Motion, check_seconds
 
 if TYPE_CHECKING:
     from arosctl.protocol.command_view import CommandView
@@ -73,6 +73,8 @@ def decode(data: bytes | str, direction: Literal["rx", "tx"] = "rx",
 
     if direction not in ("rx", "tx"):
         raise UsageError(f"direction must be 'rx' or 'tx', not {direction!r}")
+    if not isinstance(data, bytes | bytearray | memoryview | str):
+        raise UsageError(f"data must be bytes or hex text, not {type(data).__name__}")
     robot_model = get_model(model or DEFAULT_MODEL)
     if isinstance(data, str):
         try:
@@ -160,7 +162,12 @@ def connect(port: str | None = None, *, timeout: float = 5.0, baud: Baud | None 
     `model` forces the unit conversions; `profile` reads `[profiles.NAME]` (and `[defaults]`)
     from the config file for whatever is not given here; `capture` records every packet.
 
+    With `open_session=False` the robot is only identified: nothing can be sent or moved (a
+    `UsageError`, or `LocalProtocolError` from `send`, says the session was not opened).
+
     Raises `PortError`, `NoSync`, `UsageError` or `BadFile`."""
+    if port is not None and not isinstance(port, str):
+        raise UsageError(f"port must be a string such as 'sim://' or 'HOST:PORT', not {port!r}")
     settings = _settings(port, timeout, baud, model, profile, capture, open_session)
     from arosctl.runtime.connect import start_robot
 
@@ -192,8 +199,8 @@ def _settings(port: str | None, timeout: float, baud: Baud | None, model: str | 
         for key, value in load_settings(profile).items():
             if key in given and given[key] is None:
                 given[key] = value
-    if not isinstance(timeout, int | float) or not timeout > 0:
-        raise UsageError(f"timeout must be a positive number of seconds, not {timeout!r}")
+    if isinstance(timeout, bool) or not isinstance(timeout, int | float) or not 0 < timeout < math.inf:
+        raise UsageError(f"timeout must be a positive, finite number of seconds, not {timeout!r}")
     if given["model"] is not None:
         from arosctl.protocol.models import get_model
 
@@ -210,11 +217,17 @@ class Robot:
     returns a `Motion`; by default a motion that did not reach its goal raises
     `MotionIncomplete` (whose `.motion` says where the robot got to). `close()` (or leaving the
     `with` block) stops the robot, disables the motors if this session enabled them, and closes
-    the session."""
+    the session; after it every method raises `LinkLost("the session is closed")`.
+
+    One motion at a time: a motion started while another runs (from another thread or a callback)
+    raises `UsageError("a motion is already running")` before anything is sent, and the first goes
+    on; `stop()` is always allowed. Bad values (a negative, infinite or NaN timeout, a wrong type)
+    are `UsageError`s, raised before anything is sent."""
 
     def __init__(self, runtime: rt.Robot, restore_signals: Callable[[], None] = lambda: None) -> None:
         self._rt = runtime
         self._restore = restore_signals
+        self._closed = False
         _OPEN.add(self)
 
     def __enter__(self) -> Robot:
@@ -229,12 +242,19 @@ class Robot:
 
     def close(self) -> None:
         """Stop the robot and close the session (idempotent; never raises for a dead link)."""
+        self._closed = True
         try:
             self._rt.close()
         finally:
             _OPEN.discard(self)
             self._restore()
             self._restore = lambda: None
+
+    def _live(self) -> rt.Robot:
+        """The runtime session, or `LinkLost` once this handle is closed."""
+        if self._closed:
+            raise LinkLost("the session is closed")
+        return self._rt
 
     # ---- who and what ------------------------------------------------------------------------
 
@@ -272,34 +292,51 @@ class Robot:
 
     # ---- commands ----------------------------------------------------------------------------
 
-    def send(self, command: str | int, *args: ArgValue) -> bytes:
+    def send(self, command: str | int, *args: ArgValue, force: bool = False) -> bytes:
         """Send any protocol command by name or number, range-checked; returns the bytes sent.
 
-        `UsageError` if the command or a value is invalid (nothing is sent); `LinkLost` if the
-        link has gone."""
-        return self._rt.send(command, *args)
+        The commands that reset the controller (RESET, 253; MAINTENANCE, 255) are sent only with
+        `force=True`, as the CLI's `send --force`. `UsageError` if the command or a value is
+        invalid, or such a command comes without `force` (nothing is sent then); `LinkLost` if
+        the link has gone."""
+        from arosctl.protocol.command_table import resets_controller
+        from arosctl.protocol.commands import encode as _encode
+
+        runtime = self._live()
+        wire = _encode(command, *args)
+        if resets_controller(wire[3]) and force is not True:
+            raise UsageError("that command resets the robot's controller (and aborts AMRISim/MobileSim)",
+                             "pass force=True if you really mean it")
+        runtime.send_packet(wire)
+        return wire
 
     def stop(self) -> None:
         """Set both velocities to zero (VEL 0, RVEL 0) at the normal deceleration."""
-        self._rt.stop()
+        self._live().stop()
 
     def enable_motors(self, timeout: float = 1.0) -> None:
-        """Enable the motors (ENABLE 1) and wait until a SIP shows them on.
+        """Enable the motors (ENABLE 1) and wait up to `timeout` seconds until a SIP shows them on.
 
-        Raises `RobotRefused` if the e-stop is pressed or the motors stay off."""
-        sip = self.sip or self._rt.wait_for_sip(timeout=2.0, newer_than=0)
-        if sip.estop:
-            raise RobotRefused("cannot enable the motors: the e-stop is pressed", "release the STOP button")
-        self._rt.enable_motors(timeout)
+        Raises `RobotRefused` if the e-stop is pressed (nothing is sent) or the motors stay off."""
+        check_seconds(timeout, "timeout")
+        self._live().enable_motors(timeout)
 
     def drive(self, distance: float | None = None, *, vel: float | None = None, rvel: float | None = None,
               duration: float | None = None, timeout: float | None = None, check: bool = True) -> Motion:
         """Drive `distance` mm (+ forward), or at `vel` mm/s and `rvel` deg/s for `duration` seconds.
 
-        Blocks until the motion ends, stops the robot, and returns the `Motion`. A stall, a bumper
-        in the direction of travel, or (for a distance) `timeout` seconds passing first ends it
-        early: `MotionIncomplete` then, or the `Motion` itself with `check=False`. Velocities
-        above the robot's CONFIG maxima are limited to them (with a `RuntimeWarning`)."""
+        Blocks until the motion ends, stops the robot, and returns the `Motion`. A distance is
+        done when the robot comes to rest within max(20 mm, 2 %) of it. A stall, a bumper in the
+        direction of travel, or (for a distance) `timeout` seconds passing first ends it early
+        (so does coming to rest short of the goal: the time limit then ends it as `timeout`):
+        `MotionIncomplete` then, or the `Motion` itself with `check=False`. Velocities above the
+        robot's CONFIG maxima are limited to them (with a `RuntimeWarning`).
+
+        `UsageError`, with nothing sent, for a timeout or duration that is not a finite number of
+        seconds (0 or more, or None), for a session not opened, and while another motion is
+        already running on this robot (one motion at a time)."""
+        check_seconds(timeout, "timeout")
+        check_seconds(duration, "duration")
         if distance is not None:
             if vel is not None or rvel is not None or duration is not None:
                 raise UsageError("give a distance, or vel/rvel with a duration, not both")
@@ -311,17 +348,19 @@ class Robot:
         return self._move(Goal.velocity(vel or 0.0, rvel or 0.0, duration=duration), timeout, check)
 
     def turn(self, degrees: float, *, timeout: float | None = None, check: bool = True) -> Motion:
-        """Turn by `degrees` (+ left) and stop; as `drive` for the result and errors."""
+        """Turn by `degrees` (+ left) and stop; done at rest within 5° of the turn; as `drive` for
+        the result and errors."""
         return self._move(Goal.turn(degrees), timeout, check)
 
     def heading(self, degrees: float, *, timeout: float | None = None, check: bool = True) -> Motion:
-        """Turn to the absolute heading `degrees` (odometry frame) and stop; as `drive`."""
+        """Turn to the absolute heading `degrees` (odometry frame) and stop; done at rest within 5°
+        of it; as `drive`."""
         return self._move(Goal.heading(degrees), timeout, check)
 
     def _move(self, goal: Goal, timeout: float | None, check: bool) -> Motion:
         from arosctl.runtime.motion import perform
 
-        motion = perform(self._rt, goal, timeout=timeout,
+        motion = perform(self._live(), goal, timeout=timeout,
                          warn=lambda m: warnings.warn(m, RuntimeWarning, stacklevel=5))
         return motion.check() if check else motion
 
@@ -331,29 +370,44 @@ class Robot:
         the last packet is sent. `UsageError` for a word that is not a tone."""
         from arosctl.protocol.tones import parse_tune, say_packets
 
+        runtime = self._live()
+        if not isinstance(tune, str) and not isinstance(tune, Iterable):
+            raise UsageError(f"a tune is text or words, not {tune!r}")
         words = tune.split() if isinstance(tune, str) else list(tune)
+        if not all(isinstance(w, str) for w in words):
+            raise UsageError(f"a tune's words are text, not {words!r}")
         packets = say_packets(parse_tune(words))
         for i, (wire, seconds) in enumerate(packets):
-            self._rt.send_packet(wire)
-            if i + 1 < len(packets) and self._rt.wait_closed_or_lost(seconds):
-                raise LinkLost(f"link lost: {self._rt.lost}")
+            runtime.send_packet(wire)
+            if i + 1 < len(packets) and runtime.wait_closed_or_lost(seconds):
+                raise LinkLost(f"link lost: {runtime.lost}")
 
     # ---- what the robot reports --------------------------------------------------------------
 
     def sips(self, count: int | None = None, timeout: float | None = None) -> Iterator[Sip]:
         """New SIPs as they arrive: at most `count` of them, for at most `timeout` seconds
-        (None: no limit). Raises `LinkLost` if the link goes."""
-        end = None if timeout is None else time.monotonic() + timeout
-        seen, n = self._rt.sip_count, 0
+        (None: no limit). Raises `LinkLost` if the link goes, and `UsageError` (before the first
+        SIP is waited for) for a count that is not a whole number ≥ 0, or a timeout that is not a
+        finite number of seconds ≥ 0."""
+        runtime = self._live()
+        check_seconds(timeout, "timeout")
+        if count is not None and (isinstance(count, bool) or not isinstance(count, int) or count < 0):
+            raise UsageError(f"count must be a whole number, 0 or more (or None), not {count!r}")
+        return self._sips(runtime, count, timeout)
+
+    @staticmethod
+    def _sips(runtime: rt.Robot, count: int | None, timeout: float | None) -> Iterator[Sip]:
+        end = None if timeout is None else runtime.now() + timeout
+        seen, n = runtime.sip_count, 0
         while count is None or n < count:
-            left = 1.0 if end is None else end - time.monotonic()
+            left = 1.0 if end is None else end - runtime.now()
             if left <= 0:
                 return
             try:
-                sip = self._rt.wait_for_sip(timeout=min(left, 1.0), newer_than=seen)
+                sip = runtime.wait_for_sip(timeout=min(left, 1.0), newer_than=seen)
             except TimeoutError:
                 continue
-            seen = self._rt.sip_count
+            seen = runtime.sip_count
             n += 1
             yield sip
 
@@ -366,16 +420,21 @@ class Robot:
         and does not stop the session)."""
         from arosctl.protocol.session import PacketReceived
 
+        runtime = self._live()
+        if not callable(callback):
+            raise UsageError(f"the callback must be callable, not {callback!r}")
+
         def listener(ev: rt.RobotEvent) -> None:
             if isinstance(ev.event, PacketReceived) and isinstance(ev.event.decoded, Sip):
                 callback(ev.event.decoded)
 
-        return self._rt.add_listener(listener)
+        return runtime.add_listener(listener)
 
     def sonar(self, timeout: float = 2.0) -> dict[int, int]:
         """Fresh sonar ranges, `{transducer: mm}`, read from the SIPs after this call until every
         transducer of the model has reported once (or `timeout` seconds have passed: then the
         ones that did). Sonar must be on (it is after OPEN; `send("SONAR", 1)` otherwise)."""
+        check_seconds(timeout, "timeout")
         wanted = set(self.model.transducers)
         readings: dict[int, int] = {}
         for sip in self.sips(timeout=timeout):

@@ -48,20 +48,20 @@ class LockstepLink:
         return self.now
 
     def _driver_waits(self) -> bool:
-        frame = sys._current_frames().get(self._driver)  # noqa: SLF001 (the one portable way to ask)
+        frame = sys._current_frames().get(self._driver)
         return frame is not None and frame.f_code in _WAITS
 
     def read(self, max_bytes: int, timeout: float) -> bytes:
         with self._cond:
             if self._closed:
                 raise LinkClosed("the lockstep link is closed")
-            if timeout > 0 and not self._cancelled:
+            if not self._cancelled:
                 if self._driver_ran and self._driver_waits():
                     self._driver_ran = False
                     # To the next SIP, even past the session's keep-alive (by less than a SIP's 100 ms):
                     # each step then wakes the driver, which would otherwise wait out its poll.
                     deadline = self.firmware.next_deadline()
-                    self.now = self.now + timeout if deadline is None else max(self.now, deadline)
+                    self.now = self.now + max(timeout, 0.001) if deadline is None else max(self.now, deadline)
                     self.firmware.advance(self.now)
                 else:
                     self._cond.wait(0.002)  # the driver is busy: let it run, then look again
@@ -99,9 +99,10 @@ def firmware(model: str = "p3dx-sh", world: World | None = None,
 
 
 @contextmanager
-def runtime_robot(fw: SimFirmware | None = None, *, open_session: bool = True) -> Iterator[Robot]:
-    """A connected runtime `Robot` over `fw` (default: a p3dx-sh in the built-in room), closed after."""
-    link = LockstepLink(fw or firmware())
+def runtime_robot(far_end: SimFirmware | LockstepLink | None = None, *, open_session: bool = True) -> Iterator[Robot]:
+    """A connected runtime `Robot` over `far_end` (a firmware, or a link to one, to look at what it
+    received; default: a p3dx-sh in the built-in room), closed after."""
+    link = far_end if isinstance(far_end, LockstepLink) else LockstepLink(far_end or firmware())
     robot = Robot(link, SessionOptions(open_session=open_session), clock=link.clock, wall=link.clock)
     with robot:
         robot.connect(timeout=5.0)
@@ -109,7 +110,8 @@ def runtime_robot(fw: SimFirmware | None = None, *, open_session: bool = True) -
 
 
 @contextmanager
-def api_robot(fw: SimFirmware | None = None, *, open_session: bool = True) -> Iterator[arosctl.Robot]:
+def api_robot(far_end: SimFirmware | LockstepLink | None = None, *,
+              open_session: bool = True) -> Iterator[arosctl.Robot]:
     """The public `arosctl.Robot` over the same in-memory simulator."""
-    with runtime_robot(fw, open_session=open_session) as runtime, arosctl.Robot(runtime) as robot:
+    with runtime_robot(far_end, open_session=open_session) as runtime, arosctl.Robot(runtime) as robot:
         yield robot

@@ -70,10 +70,9 @@ def send(
 
 
 def _refuse_dangerous(packet: bytes, force: bool) -> None:
-    from arosctl.protocol.command_table import COMMANDS
+    from arosctl.protocol.command_table import resets_controller
 
-    dangerous = {c.number for c in COMMANDS if c.dangerous}
-    if packet[3] in dangerous and not force:
+    if resets_controller(packet[3]) and not force:
         raise BadArgument("that command resets the robot's controller (and aborts AMRISim/MobileSim)",
                           "add --force if you really mean it")
 

@@ -22,7 +22,7 @@ from collections.abc import Callable
 from enum import Enum
 from typing import NamedTuple
 
-from arosctl.protocol.errors import UnknownCommand
+from arosctl.protocol.errors import BadArgument, UnknownCommand
 
 INT_RANGE = (-32767, 32767)
 UINT_RANGE = (0, 65535)
@@ -368,6 +368,8 @@ def lookup_number(number: int, *, handshake: bool = False, simulator: bool = Fal
 
 def lookup(command: str | int) -> CommandSpec:
     """By name (case-insensitive, aliases), by number, or by a number written as text."""
+    if isinstance(command, bool) or not isinstance(command, int | str):
+        raise BadArgument(f"a command is a name or a number, not {command!r}")
     if isinstance(command, int):
         return lookup_number(command)
     text = command.strip()
@@ -376,3 +378,9 @@ def lookup(command: str | int) -> CommandSpec:
     except ValueError:
         return lookup_name(text)
     return lookup_number(number)
+
+
+def resets_controller(number: int) -> bool:
+    """The command of this number resets the robot's controller (or aborts a simulator): a caller
+    sends it only when asked outright (`--force`, `force=True`)."""
+    return any(c.dangerous for c in COMMANDS if c.number == number)

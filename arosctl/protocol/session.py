@@ -477,10 +477,12 @@ class ClientSession:
         return []
 
     def _tick_connected(self, now: float) -> list[SessionEvent]:
-        if now - self._last_sip_at >= self.options.link_timeout:
+        # The same sums as next_deadline's: `now - last >= interval` can be false at the very time
+        # that deadline named, and a caller woken for it would find nothing due, and spin.
+        if now >= self._last_sip_at + self.options.link_timeout:
             reason = f"no SIP from the robot for {now - self._last_sip_at:.1f} s"
             return [ConnectionLost(reason), self._set_phase(Phase.LOST, reason)]
-        if now - self._last_sent >= self.options.keepalive:
+        if now >= self._last_sent + self.options.keepalive:
             self.stats.pulses_sent += 1
             return [self._queue(encode("PULSE"), now, "PULSE", keepalive=True)]
         return []

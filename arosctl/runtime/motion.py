@@ -422,7 +422,7 @@ class _Watch:
 
 
 def _finite(x: float) -> bool:
-    return isinstance(x, int | float) and math.isfinite(x)
+    return isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
 
 
 def _whole(x: float, what: str) -> int:

@@ -16,14 +16,14 @@ if TYPE_CHECKING:
 ESTOP_HINT = "release the STOP button, then try again"
 
 
-def refuse_if_estopped(sip: Sip | None, doing: str) -> None:
+def refuse_if_estopped(sip: Sip | None, doing: str | None = None) -> None:
     """`RobotRefused` when `sip` shows the e-stop pressed; `doing` says what could not be done."""
     if sip is not None and sip.estop:
-        raise RobotRefused(f"{doing}: the e-stop is pressed", ESTOP_HINT)
+        raise RobotRefused(f"{doing + ': ' if doing else ''}the robot's e-stop is pressed", ESTOP_HINT)
 
 
 def refuse_unless_ready(sip: Sip) -> None:
     """`RobotRefused` unless `sip` shows the robot able to move: e-stop out, motors enabled."""
-    refuse_if_estopped(sip, "cannot move")
+    refuse_if_estopped(sip)
     if not sip.motors_enabled:
         raise RobotRefused("the motors are disabled", "enable the motors first")

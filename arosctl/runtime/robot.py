@@ -212,8 +212,9 @@ class Robot:
         """The panic stop (`emergency_stop_packets`), then up to `timeout` for a SIP that shows the
         robot at rest: True when one came. `stop_confirmed` keeps the answer, for what is said of it.
         Signals are held meanwhile, as during the close; a lost or closed session is left alone
-        (False): nothing can reach the robot."""
-        if self._lost is not None or self._closed:
+        (False): nothing can reach the robot. So is one never opened (identified only): no command
+        can be sent on it, so nothing of ours moves the robot."""
+        if self._lost is not None or self._closed or self.session.phase is s.Phase.IDENTIFIED:
             return False
         with signals_blocked():
             seen = self.sip_count
