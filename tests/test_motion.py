@@ -12,13 +12,13 @@ import subprocess
 import threading
 
 import pytest
-from lockstep import LockstepLink, api_robot, firmware, runtime_robot
 
 import arosctl
 from arosctl.runtime import motion
 from arosctl.runtime.motion import Goal, _Watch, perform
 from arosctl.sim.factory import load_world
 from conftest import MAPS, ROOT, arosctl_exe
+from lockstep import LockstepLink, api_robot, firmware, runtime_robot
 
 WALL_MAP = """2D-Map
 LineMinPos: 0 0
