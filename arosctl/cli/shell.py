@@ -14,7 +14,6 @@ import os
 import sys
 import time
 from collections.abc import Iterable, Iterator
-from pathlib import Path
 from typing import Any
 
 from prompt_toolkit.completion import Completer, Completion
@@ -43,14 +42,6 @@ SHELL_WORD_HELP = {
     "exit": "exit [CODE]: stop the robot, close the session and leave the shell (with CODE, default 0).",
     "quit": "quit: the same as exit.",
 }
-
-
-def history_path() -> Path:
-    explicit = os.environ.get("AROSCTL_HISTORY")
-    if explicit:
-        return Path(explicit)
-    base = os.environ.get("XDG_STATE_HOME") or os.path.join(os.path.expanduser("~"), ".local", "state")
-    return Path(base) / "arosctl" / "history"
 
 
 class Shell:
@@ -370,7 +361,6 @@ class Shell:
         from prompt_toolkit import PromptSession
         from prompt_toolkit.filters import Condition
         from prompt_toolkit.formatted_text import ANSI
-        from prompt_toolkit.history import FileHistory
         from prompt_toolkit.key_binding import KeyBindings
         from prompt_toolkit.styles import Style
 
@@ -390,9 +380,10 @@ class Shell:
         def _teleops_arrow(_event: Any) -> None:
             """An arrow still held when teleop ended by itself (a lost link) was a drive key."""
 
-        hist = history_path()
-        hist.parent.mkdir(parents=True, exist_ok=True)
-        session: PromptSession[str] = PromptSession(history=FileHistory(str(hist)), completer=ShellCompleter(self),
+        from arosctl.cli.history import open_history
+        from arosctl.cli.output import info
+
+        session: PromptSession[str] = PromptSession(history=open_history(info), completer=ShellCompleter(self),
                                                     complete_while_typing=False, refresh_interval=0.1,
                                                     key_bindings=keys,
                                                     style=Style.from_dict({"bottom-toolbar": "noreverse"}))
