@@ -171,7 +171,7 @@ def _proxy(conn: Connection, printer: Any, listen: str, duration: float | None) 
                 client.close()
                 raise
             conn.say(f"arosctl: sniff: relaying {listener.address} <-> {upstream.description}")
-            with proxy(client, upstream) as live:
+            with proxy(client, upstream, listener) as live:
                 try:
                     _show(printer, live.records(duration))
                 except BaseException as exc:

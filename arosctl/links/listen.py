@@ -193,10 +193,15 @@ class Listener:
         link.send_timeout = self._send_timeout
         return link
 
-    def turn_away(self, holder: str) -> str | None:
+    @property
+    def takes_more(self) -> bool:
+        """More clients can come (HOST:PORT); a pty has its one client once it is accepted."""
+        return self._sock is not None
+
+    def turn_away(self, holder: str, timeout: float = 0) -> str | None:
         """Refuse the next client at once: it reads `busy_line(holder)`, then is hung up on. The
-        refused client's HOST:PORT, or None if none was waiting."""
-        conn_peer = self._next(0)
+        refused client's HOST:PORT, or None if none came within `timeout` (0: was waiting)."""
+        conn_peer = self._next(timeout)
         if conn_peer is None:
             return None
         conn, peer = conn_peer

@@ -16,12 +16,16 @@ import queue
 import threading
 import time
 from collections.abc import Callable, Iterator
+from typing import TYPE_CHECKING
 
 from arosctl.io.records import Record
 from arosctl.links.base import HungUp, Link, LinkBusy, LinkClosed
 from arosctl.protocol.command_view import CommandNamer
 from arosctl.protocol.packet import Packet, PacketParser
 from arosctl.protocol.session import enables_motors, safe_close_packets
+
+if TYPE_CHECKING:
+    from arosctl.links.listen import Listener
 
 
 class ObservedSession:
@@ -135,8 +139,9 @@ class LiveTraffic:
         self.close()
 
 
-def proxy(client: Link, robot: Link) -> LiveTraffic:
-    """Relay `client` <-> `robot` byte for byte, untouched, recording both directions."""
+def proxy(client: Link, robot: Link, listener: Listener | None = None) -> LiveTraffic:
+    """Relay `client` <-> `robot` byte for byte, untouched, recording both directions. Meanwhile
+    another client of `listener` (the one `client` came from) is refused at once."""
     live = LiveTraffic()
     live._links = [robot, client]
     live._robot = robot
@@ -173,7 +178,20 @@ def proxy(client: Link, robot: Link) -> LiveTraffic:
 
     live._start("client_to_robot", relay, "client", client, "robot", robot, "tx", session.client_sent)
     live._start("robot_to_client", relay, "robot", robot, "client", client, "rx", session.robot_sent)
+    if listener is not None and listener.takes_more:
+        live._start("turn_away", _turn_away_while, listener, client.description.removeprefix("tcp://"), stop)
     return live
+
+
+def _turn_away_while(listener: Listener, holder: str, stop: threading.Event) -> None:
+    """One client at a time, as the simulator serves: a second one reads the simulator's busy line
+    (`AROS-BUSY`; an arosctl client exits 3) at once, rather than waiting in the backlog to be
+    reset when the relay ends."""
+    while not stop.is_set():
+        try:
+            listener.turn_away(holder, timeout=0.1)
+        except (OSError, ValueError):  # the listener closed under us: the relay is over
+            return
 
 
 def tap(links: list[tuple[str, Link]]) -> LiveTraffic:
