@@ -354,24 +354,29 @@ def test_a_silent_robot_gets_the_stop_and_is_told_it_was_not_confirmed():
         assert after == [encode("VEL", 0), encode("RVEL", 0), encode("CLOSE", 1)]  # on the wire, no status poll
 
 
+LOADED_S = 60.0  # a wait that only fails on a machine that never got there (a load of 5 takes its time)
+
+
 def test_pty_shell_after_kill_9_shows_the_loss_and_status_exits_5(tmp_path):
+    # Every screen is waited for, never read at once after another: on a loaded machine the
+    # dashboard's lines are drawn one redraw apart.
     os.environ["AROSCTL_TEST_HISTORY"] = str(tmp_path / "history")
     sim = SimProcess()
     term = Terminal("shell", "--port", sim.port, cols=140)
     try:
-        assert term.wait_for("link ok"), term.text()
+        assert term.wait_for("link ok", LOADED_S), term.report()
         sim.proc.kill()
         sim.proc.wait()
-        assert term.wait_for(" s ago: 127.0.0.1"), term.text()
-        assert "LINK LOST " in term.text() and "SIP  0.0 Hz" in term.text(), term.text()
+        for shown in (" s ago: 127.0.0.1", "LINK LOST ", "SIP  0.0 Hz"):
+            assert term.wait_for(shown, LOADED_S), (shown, term.report())
         term.type("status\r")
-        assert term.wait_for("arosctl: error: link lost"), term.text()
-        assert term.wait_for("could not send stop; the robot's watchdog stops it within 2 s"), term.text()
-        assert term.wait_for("aros[disconnected]>"), term.text()
+        for said in ("arosctl: error: link lost", "could not send stop; the robot's watchdog stops it within 2 s",
+                     "aros[disconnected]>"):
+            assert term.wait_for(said, LOADED_S), (said, term.report())
         assert "SIP x=" not in term.text()  # the old SIP was not printed as the robot's state
         term.type("exit\r")
     finally:
-        code = term.close()
+        code = term.close(timeout=LOADED_S)
         sim.close()
     assert code == 0
 
