@@ -101,7 +101,7 @@ def check_exit(words: list[str]) -> None:
 def run_line(line: str, robot: object) -> int:
     """One command line over the shared session; returns its exit status."""
     from arosctl.cli.main import main
-    from arosctl.cli.session import shared_session
+    from arosctl.cli.session_handle import SessionHandle
 
     words = split_line(line)
     if words is None:
@@ -120,8 +120,7 @@ def run_line(line: str, robot: object) -> int:
     refused = refuse_in_batch(head)
     if refused is not None:
         return refused
-    with shared_session(robot):  # type: ignore[arg-type]
-        return main(words)
+    return main(words, handle=SessionHandle.over(robot))  # type: ignore[arg-type]
 
 
 def _wait_seconds(words: list[str]) -> float | None:
@@ -177,8 +176,8 @@ def check_line(line: str, model: RobotModel | None = None) -> int:
         return refused
     # What the check prints (a --dry-run's packets, notes) is not the run's: only its errors are shown.
     out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err), checking_only(model):
-        code = main(words, parse_only=head not in CHECKED_BY_RUNNING)
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        code = main(words, parse_only=head not in CHECKED_BY_RUNNING, handle=checking_only(model))
     if code:
         sys.stderr.write(err.getvalue())
     return code

@@ -31,11 +31,11 @@ def decode(
 ) -> None:
     """Decode packets given as hex and print each one."""
     from arosctl.cli.decoding import decode_words
-    from arosctl.cli.session import checking
+    from arosctl.cli.session_handle import current_handle
 
     words = list(hex_text or [])
     if not words or words == ["-"]:
-        if checking():
+        if current_handle().checking:
             return  # a script's check must not eat the input its run will read
         if sys.stdin.isatty() and not words:
             raise BadArgument("no packet given", "pass hex bytes, or - to read them from stdin")

@@ -39,6 +39,7 @@ def plot(
 
     from arosctl.cli.options import check_finite
     from arosctl.cli.session import stop_if_checking
+    from arosctl.cli.session_handle import current_handle
     from arosctl.errors import BadArgument, BadFile
     from arosctl.io.reader import open_records
     from arosctl.io.records import capture_events
@@ -52,7 +53,7 @@ def plot(
     if t_from is not None and t_to is not None and t_to <= t_from:
         raise BadArgument(f"--to {t_to:g} is not after --from {t_from:g}")
     pose = parse_pose(start)
-    stop_if_checking()  # `run` checks its lines up to here: nothing read yet
+    stop_if_checking(current_handle())  # `run` checks its lines up to here: nothing read yet
     walls = load_map(map_file) if map_file else None
     if walls is not None and pose is None:
         pose = walls.start or (0.0, 0.0, 0.0)

@@ -111,9 +111,9 @@ def _to_robot(conn: Connection, port: str, events: list[Any], speed: float, prin
                 sent = _send_all(link, safe_close_packets(enabled))
             if was_open:
                 note_outcome(STOPPED_AND_CLOSED if sent else "link lost: could not send stop; "
-                             "the robot's watchdog stops it")
+                             "the robot's watchdog stops it", conn.handle)
         elif was_open:
-            note_outcome(STOPPED_AND_CLOSED)
+            note_outcome(STOPPED_AND_CLOSED, conn.handle)
         link.close()
 
 

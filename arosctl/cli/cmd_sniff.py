@@ -57,7 +57,7 @@ def sniff(
         raise BadArgument("--listen needs --port: where the robot is")
     if input_file is None and listen is None and not (rx_port or tx_port or conn.port):
         raise BadArgument("nothing to sniff", "give --input FILE, --listen ADDR with --port, or --port / --rx / --tx")
-    stop_if_checking()  # `run` checks its lines up to here: nothing opened yet
+    stop_if_checking(conn.handle)  # `run` checks its lines up to here: nothing opened yet
     capture = CaptureWriter(conn.capture) if conn.capture else None
     out_json, out_line = emit_json, emit_line
     if input_file not in (None, "-") and not stdout_is_terminal():
@@ -175,15 +175,15 @@ def _proxy(conn: Connection, printer: Any, listen: str, duration: float | None) 
                 try:
                     _show(printer, live.records(duration))
                 except BaseException as exc:
-                    if _leave(printer, live, exc) and isinstance(exc, KeyboardInterrupt):
+                    if _leave(conn, printer, live, exc) and isinstance(exc, KeyboardInterrupt):
                         # Ctrl-C ends an idle relay quietly; one that cut a session short is an interruption
                         raise sigint() from None
                     raise
-                _leave(printer, live, None)
+                _leave(conn, printer, live, None)
     _check_ended(live, "relay")
 
 
-def _leave(printer: Any, live: Any, exc: BaseException | None) -> bool:
+def _leave(conn: Connection, printer: Any, live: Any, exc: BaseException | None) -> bool:
     """Stop relaying and leave the robot safe (`LiveTraffic.stop`); say what was done, note it for
     a signal's line, and show (and capture) what was still on its way, the stop included.
     Whether the robot's session was open."""
@@ -195,7 +195,7 @@ def _leave(printer: Any, live: Any, exc: BaseException | None) -> bool:
         stopped = live.stop()
     if stopped is not None:
         done = STOPPED_AND_CLOSED if stopped else LOST_OUTCOME
-        note_outcome(done)
+        note_outcome(done, conn.handle)
         signal = isinstance(exc, KeyboardInterrupt | Terminated)  # the signal's own line says it
         if not signal and stopped:  # (and a link lost says it in its error)
             why = ("the client left without CLOSE" if live.ended_by == "client"

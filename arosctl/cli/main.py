@@ -9,13 +9,16 @@ from __future__ import annotations
 
 import sys
 from collections.abc import Callable, Sequence
-from typing import Annotated, Any, TypeVar
+from typing import TYPE_CHECKING, Annotated, Any, TypeVar
 
 import typer
 
 from arosctl import __version__
 from arosctl.cli.exitcodes import ExitStatus
 from arosctl.cli.output import info
+
+if TYPE_CHECKING:
+    from arosctl.cli.session_handle import SessionHandle
 
 app = typer.Typer(
     name="arosctl",
@@ -221,12 +224,16 @@ def _parse(group: Any, args: list[str]) -> None:
         pass
 
 
-def main(argv: Sequence[str] | None = None, *, parse_only: bool = False) -> int:
+def main(argv: Sequence[str] | None = None, *, parse_only: bool = False, handle: SessionHandle | None = None) -> int:
     """Run the tool; return the exit status instead of exiting (for tests and the batch runner).
 
     `parse_only`: check the command line (as `run --check` does for commands that open ports of
-    their own) and run nothing."""
+    their own) and run nothing. `handle`: how the command reaches a robot (a batch's line: the
+    batch's; default: a session of its own), given to the command as click's context object."""
     from arosctl.cli.boundary import report
+    from arosctl.cli.session_handle import SessionHandle
+
+    handle = handle if handle is not None else SessionHandle()
 
     args = list(sys.argv[1:] if argv is None else argv)
     if not args and not _completing():
@@ -238,7 +245,7 @@ def main(argv: Sequence[str] | None = None, *, parse_only: bool = False) -> int:
         if parse_only:
             _parse(command, args)
             return ExitStatus.OK
-        result = command.main(args=args, prog_name="arosctl", standalone_mode=False)
+        result = command.main(args=args, prog_name="arosctl", standalone_mode=False, obj=handle)
     except typer.TyperException as exc:  # usage errors and the like
         from arosctl.cli.boundary import current_place, error
 
@@ -272,7 +279,7 @@ def main(argv: Sequence[str] | None = None, *, parse_only: bool = False) -> int:
 
             return stdout_closed()
         if isinstance(exc, Terminated | KeyboardInterrupt):
-            return _interrupted(exc)
+            return _interrupted(exc, handle)
         raise
     return int(result) if isinstance(result, int) else ExitStatus.OK
 
@@ -287,12 +294,12 @@ def _echo_failed(exc: OSError) -> bool:
     return last == "echo"
 
 
-def _interrupted(exc: BaseException) -> int:
+def _interrupted(exc: BaseException, handle: SessionHandle) -> int:
     """Print the signal's one line — unless a batch or the shell runs this command: then the
     signal goes on up to it, which ends (or, at the shell's prompt, survives) it and says so."""
-    from arosctl.cli.session import in_shared_session, interrupted_line
+    from arosctl.cli.session import interrupted_line
 
-    if in_shared_session():
+    if handle.shared is not None:
         raise exc
-    info(interrupted_line(exc))
+    info(interrupted_line(exc, handle))
     return ExitStatus.INTERRUPTED

@@ -17,6 +17,7 @@ import typer
 
 from arosctl.cli import complete
 from arosctl.cli.output import info
+from arosctl.cli.session_handle import SessionHandle, current_handle
 
 JsonOpt = Annotated[bool, typer.Option("--json", help="Machine-readable output: one JSON object per line.")]
 ModelOpt = Annotated[
@@ -46,7 +47,8 @@ class Connection:
 
     def __init__(self, port: str | None, baud: str | None, model: str | None, timeout: float | None,
                  capture: str | None, verbose: int, quiet: bool, debug: bool, profile: str | None = None,
-                 limits: dict[str, float] | None = None) -> None:
+                 limits: dict[str, float] | None = None, handle: SessionHandle | None = None) -> None:
+        self.handle = handle if handle is not None else SessionHandle()  # how this command reaches a robot
         self.port, self.baud, self.model, self.timeout, self.capture = port, baud, model, timeout, capture
         self.verbose, self.quiet, self.debug, self.profile = verbose, quiet, debug, profile
         self.limits: dict[str, float] = {} if limits is None else limits  # teleop limits a profile may set
@@ -106,10 +108,12 @@ class Connection:
     def settings(self, **overrides: Any) -> Any:
         """What opening the port needs; every command opens its port with these (the shell's
         disconnected state refuses here, before anything is opened)."""
-        from arosctl.cli.session import check_online
         from arosctl.runtime.connect import ConnectSettings
 
-        check_online()
+        if self.handle.offline:
+            from arosctl.errors import BadArgument
+
+            raise BadArgument("not connected (use 'connect [PORT]')")
 
         base: dict[str, Any] = dict(port=self.port, baud=self.baud or "9600", timeout=self.connect_timeout,
                                     model=self.model, capture=self.capture)
@@ -154,7 +158,7 @@ def connection_options(fn: Callable[..., Any]) -> Callable[..., Any]:
     @functools.wraps(fn)
     def wrapper(**kwargs: Any) -> Any:
         check_finite(kwargs, flags)
-        conn = Connection(**{name: kwargs.pop(name) for name in _CONNECTION_PARAMS})
+        conn = Connection(**{name: kwargs.pop(name) for name in _CONNECTION_PARAMS}, handle=current_handle())
         conn.check()
         try:
             return fn(conn=conn, **kwargs)

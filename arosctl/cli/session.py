@@ -4,45 +4,29 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 from contextlib import contextmanager
-from contextvars import ContextVar
 from typing import TYPE_CHECKING, Any
 
 from arosctl.cli.options import Connection
+from arosctl.cli.session_handle import SessionHandle
 from arosctl.runtime.robot import Robot, RobotEvent
 
 if TYPE_CHECKING:
     from arosctl.protocol.models import RobotModel
 
-_SHARED: ContextVar[Robot | None] = ContextVar("arosctl_shared_robot", default=None)
-_OFFLINE: ContextVar[bool] = ContextVar("arosctl_offline", default=False)
-_CHECKING: ContextVar[bool] = ContextVar("arosctl_checking_only", default=False)
-_CHECK_MODEL: ContextVar[RobotModel | None] = ContextVar("arosctl_checking_model", default=None)
+
+def checking_only(model: RobotModel | None = None) -> SessionHandle:
+    """A handle under which a command runs up to the point where it would open its session, or
+    open anything else (`stop_if_checking`), and no further (`run` checks a whole script this way
+    before the first line runs): every option and value the command checks before connecting is
+    checked, and nothing is sent. `model` is the robot's, when known (`known_model`): `run` checks
+    again with the connected robot's, so that what depends on it (a transducer number) is checked too."""
+    return SessionHandle(checking=True, check_model=model)
 
 
-@contextmanager
-def checking_only(model: RobotModel | None = None) -> Iterator[None]:
-    """Inside this block a command runs up to the point where it would open its session, or open
-    anything else (`stop_if_checking`), and no further (`run` checks a whole script this way before
-    the first line runs): every option and value the command checks before connecting is checked,
-    and nothing is sent. `model` is the robot's, when known (`known_model`): `run` checks again
-    with the connected robot's, so that what depends on it (a transducer number) is checked too."""
-    token, model_token = _CHECKING.set(True), _CHECK_MODEL.set(model)
-    try:
-        yield
-    finally:
-        _CHECK_MODEL.reset(model_token)
-        _CHECKING.reset(token)
-
-
-def checking() -> bool:
-    """Whether this command runs only to be checked (see `checking_only`)."""
-    return _CHECKING.get()
-
-
-def stop_if_checking() -> None:
+def stop_if_checking(handle: SessionHandle) -> None:
     """Where a command that opens no robot session would open a file, a port or a socket: a check
     (`checking_only`) ends here, every argument before it accepted."""
-    if _CHECKING.get():
+    if handle.checking:
         from arosctl.cli.main import ScriptChecked
 
         raise ScriptChecked
@@ -52,11 +36,11 @@ def known_model(conn: Connection) -> RobotModel | None:
     """The model of the robot this command will talk to, if known before connecting: a batch's
     connected robot (whose model a line's --model does not change), the one a check was given,
     else the one --model names."""
-    shared = _SHARED.get()
-    if shared is not None:
-        return shared.model
-    if _CHECKING.get() and _CHECK_MODEL.get() is not None:
-        return _CHECK_MODEL.get()
+    handle = conn.handle
+    if handle.shared is not None:
+        return handle.shared.model
+    if handle.checking and handle.check_model is not None:
+        return handle.check_model
     if conn.model:
         from arosctl.protocol.models import get_model
 
@@ -64,7 +48,6 @@ def known_model(conn: Connection) -> RobotModel | None:
     return None
 
 
-_CLOSED: list[str] = []  # what each closed session's safe close did, for the interrupt message
 STOPPED_AND_CLOSED = "the robot was stopped and the session closed"
 
 
@@ -104,68 +87,43 @@ def halt_outcome(robot: Robot) -> str:
     return "the robot was stopped"
 
 
-def note_closed(robot: Robot) -> None:
-    note_outcome(close_outcome(robot))
+def note_closed(robot: Robot, handle: SessionHandle) -> None:
+    note_outcome(close_outcome(robot), handle)
 
 
-def note_outcome(done: str) -> None:
+def note_outcome(done: str, handle: SessionHandle) -> None:
     """What a command that leaves a robot by itself (no `Robot`: a replay, a proxy) did about it."""
-    _CLOSED.append(done)
+    handle.closed.append(done)
 
 
-def interrupted_line(exc: BaseException) -> str:
+def interrupted_line(exc: BaseException, handle: SessionHandle) -> str:
     """The one line every signal prints: which signal, and what was done about the robot."""
     name = "SIGINT" if isinstance(exc, KeyboardInterrupt) else (str(exc) or type(exc).__name__)
-    shared = _SHARED.get()
+    shared = handle.shared
     if shared is not None:
         done = lost_outcome(shared) if shared.lost is not None else halt_outcome(shared)
-    elif _CLOSED:
-        done = _CLOSED[-1]
+    elif handle.closed:
+        done = handle.closed[-1]
     else:
         done = "no robot session was open"
     return f"arosctl: interrupted ({name}); {done}"
 
 
-@contextmanager
-def shared_session(robot: Robot) -> Iterator[None]:
-    """Inside this block every command uses `robot` instead of opening its own session
-    (the batch runner and the shell: many commands, one session)."""
-    token = _SHARED.set(robot)
-    try:
-        yield
-    finally:
-        _SHARED.reset(token)
-
-
-@contextmanager
-def offline() -> Iterator[None]:
-    """Inside this block no port may be opened: the shell is disconnected, and a robot command
+def offline() -> SessionHandle:
+    """A handle under which no port may be opened: the shell is disconnected, and a robot command
     must not quietly open a port of its own (least of all an auto-detected one)."""
-    token = _OFFLINE.set(True)
-    try:
-        yield
-    finally:
-        _OFFLINE.reset(token)
-
-
-def check_online() -> None:
-    if _OFFLINE.get():
-        from arosctl.errors import BadArgument
-
-        raise BadArgument("not connected (use 'connect [PORT]')")
-
-
-def in_shared_session() -> bool:
-    return _SHARED.get() is not None
+    return SessionHandle(offline=True)
 
 
 @contextmanager
 def robot_session(conn: Connection, **overrides: Any) -> Iterator[Robot]:
-    """`with robot_session(conn) as robot:` — every way out stops the robot and closes the session."""
-    shared = _SHARED.get()
-    if shared is not None or _CHECKING.get():
+    """`with robot_session(conn) as robot:` — every way out stops the robot and closes the session.
+    Under a batch's or the shell's handle (`conn.handle`) that is their robot, and closing it is theirs."""
+    handle = conn.handle
+    shared = handle.shared
+    if shared is not None or handle.checking:
         _refuse_session_options(shared)
-    if _CHECKING.get():
+    if handle.checking:
         from arosctl.cli.main import ScriptChecked
 
         raise ScriptChecked
@@ -183,7 +141,7 @@ def robot_session(conn: Connection, **overrides: Any) -> Iterator[Robot]:
 
     with terminate_on_signals():
         robot = start_robot(conn.settings(**overrides), conn.say)
-        with _noting_close(robot):
+        with _noting_close(robot, handle):
             if conn.verbose:
                 robot.add_listener(phases)
             ident = robot.identity
@@ -219,12 +177,12 @@ def _refuse_session_options(shared: Robot | None) -> None:
 
 
 @contextmanager
-def _noting_close(robot: Robot) -> Iterator[Robot]:
+def _noting_close(robot: Robot, handle: SessionHandle) -> Iterator[Robot]:
     try:
         with robot:  # a signal: the panic stop, then the close (Robot.leave)
             yield robot
     finally:
-        note_closed(robot)
+        note_closed(robot, handle)
         if robot.lost is not None:
             say_lost(robot)
 

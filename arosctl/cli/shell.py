@@ -21,6 +21,7 @@ from prompt_toolkit.completion import Completer, Completion
 from arosctl.cli.boundary import error
 from arosctl.cli.exitcodes import ExitStatus
 from arosctl.cli.output import info
+from arosctl.cli.session_handle import SessionHandle
 
 SHELL_WORDS = ("connect", "disconnect", "teleop", "view", "get", "help", "exit", "quit", "wait")
 CTRL_C_WINDOW_S = 2.0
@@ -129,7 +130,7 @@ class Shell:
 
             robot, self.robot = self.robot, None
             robot.close()
-            note_closed(robot)
+            note_closed(robot, self.conn.handle)
             if robot.lost is not None:
                 say_lost(robot)
             else:
@@ -205,8 +206,7 @@ class Shell:
             return ExitStatus.USAGE
         from arosctl.cli.session import offline
 
-        with offline():  # decode, ports, send --dry-run… work; whatever would open a port refuses
-            return _run_unshared(words)
+        return _run_unshared(words, offline())  # decode, ports, send --dry-run… work; opening a port refuses
 
     def help(self, rest: list[str]) -> int:
         import shutil
@@ -476,10 +476,10 @@ def _discard_typed_input() -> None:
         pass  # not a terminal: nothing is held
 
 
-def _run_unshared(words: list[str]) -> int:
+def _run_unshared(words: list[str], handle: SessionHandle | None = None) -> int:
     from arosctl.cli.main import main
 
-    return main(words)
+    return main(words, handle=handle)
 
 
 _COMMAND_CACHE: dict[str, list[str]] = {}

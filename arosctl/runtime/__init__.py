@@ -5,6 +5,7 @@ stands above both `links` and the simulator and joins them: `connect` puts the s
 handler on pyserial's search path by name (the simulator loads only when a sim:// port opens).
 Owns the I/O thread, keep-alive timing, listeners, signals during the safe close
 (`signals`), the one way to open a --port with `--baud auto` (`connect.open_port`), the config
-file's profiles (`profiles`), live traffic for sniff (`traffic`) and motions (`motion`). The
+file's profiles (`profiles`), live traffic for sniff (`traffic`), motions (`motion`: one at a
+time, timed by the `Robot`'s clock) and the one check of whether the robot may move (`readiness`). The
 protocol state it reads belongs to `ClientSession`; it reports a failed link in, never sets it.
 """
