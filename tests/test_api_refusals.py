@@ -116,3 +116,36 @@ def test_a_controller_reset_needs_force(command):
         assert link.received == before
         wire = robot.send("MAINTENANCE" if command in ("MAINTENANCE", 255) else "RESET", force=True)
         assert link.received[len(before)] == wire
+
+
+def test_a_pressed_e_stop_refuses_motions_and_enabling_before_anything_is_sent():
+    link = LockstepLink(firmware())
+    with api_robot(link) as robot:
+        robot.enable_motors()
+        link.firmware.estop_button = True
+        next(robot.sips(count=1, timeout=5))  # a SIP that shows it
+        next(robot.sips(count=1, timeout=5))
+        before = list(link.received)
+        for call in (lambda: robot.drive(100), lambda: robot.turn(90), lambda: robot.drive(vel=100, duration=1)):
+            with pytest.raises(arosctl.RobotRefused, match="the robot's e-stop is pressed"):
+                call()
+        with pytest.raises(arosctl.RobotRefused, match="cannot enable the motors: the robot's e-stop is pressed"):
+            robot.enable_motors()
+        assert [w for w in link.received[len(before):] if w != arosctl.encode("PULSE")] == []
+
+
+def test_the_e_stop_is_checked_in_one_place():
+    # Where a refusal is decided (the runtime, the API, the CLI), only readiness.py branches on the
+    # e-stop; the screens (ui/, render.py) only show it, and the simulator has its own button.
+    import ast
+
+    from conftest import ROOT
+
+    pkg = ROOT / "arosctl"
+    deciding = [*(pkg / "runtime").glob("*.py"), pkg / "api.py", *(pkg / "cli").glob("*.py")]
+
+    def branches_on_estop(path) -> bool:
+        tests = [n.test for n in ast.walk(ast.parse(path.read_text())) if isinstance(n, ast.If | ast.IfExp)]
+        return any(isinstance(a, ast.Attribute) and a.attr == "estop" for t in tests for a in ast.walk(t))
+
+    assert [p.name for p in deciding if branches_on_estop(p)] == ["readiness.py"]

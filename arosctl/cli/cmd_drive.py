@@ -44,11 +44,11 @@ def drive(
     goal = _plan(vel, rvel, for_s, distance, turn, heading)
     from arosctl.cli.session import first_sip, robot_session
     from arosctl.runtime.motion import perform
+    from arosctl.runtime.readiness import refuse_if_estopped
 
     with robot_session(conn) as robot:
         sip = first_sip(robot)
-        if sip.estop:
-            raise RobotRefused("the robot's e-stop is pressed", "release the STOP button, then try again")
+        refuse_if_estopped(sip)  # before --enable's ENABLE, and before "the motors are disabled"
         if enable:
             robot.enable_motors()
         elif not sip.motors_enabled:
