@@ -207,20 +207,26 @@ def test_a_proxy_to_a_busy_robot_tells_its_client_so():
     assert busy[0] in err.splitlines()
 
 
+def proxy_address(proxy: subprocess.Popen[str]) -> str:
+    """The address `sniff --listen 127.0.0.1:0` prints for its clients to dial."""
+    where = proxy.stdout.readline().strip()
+    assert where.startswith("tcp://127.0.0.1:"), proxy.stderr.read()
+    return where
+
+
 def test_a_second_client_of_a_proxy_is_refused_at_once_as_the_simulator_refuses():
     with ScriptedRobot() as peer:
         proxy = popen("sniff", "--listen", "127.0.0.1:0", "--port", peer.port)
-        holder = None
         try:
-            where = proxy.stdout.readline().strip()
-            assert where.startswith("tcp://127.0.0.1:"), proxy.stderr.read()
+            where = proxy_address(proxy)
             holder = popen("status", "--watch", "--port", where, stdout=subprocess.DEVNULL)
-            assert peer.wait_until(lambda p: any(s.wire == encode("OPEN") for s in p.received), timeout=20)
-            second = run("status", "--port", where, timeout=30)
-            assert holder.poll() is None  # the relayed client goes on undisturbed
-            assert proxy.poll() is None
+            try:
+                assert peer.wait_until(lambda p: any(s.wire == encode("OPEN") for s in p.received), timeout=20)
+                second = run("status", "--port", where, timeout=30)
+                assert holder.poll() is None and proxy.poll() is None  # the relay goes on undisturbed
+            finally:
+                ended(holder)
         finally:
-            ended(holder)
             ended(proxy)
     assert second.returncode == 3, second.stderr
     busy = [line for line in second.stderr.splitlines() if "robot busy: another client holds 127.0.0.1:" in line]
