@@ -35,9 +35,8 @@ from typing import TYPE_CHECKING, Any, Literal
 
 from arosctl.errors import BadArgument, LinkLost, MotionIncomplete, UsageError
 from arosctl.protocol.odometry import Pose
-from arosctl.protocol.session import Phase
 from arosctl.protocol.sip import Sip
-from arosctl.runtime.readiness import refuse_unless_ready
+from arosctl.runtime.readiness import refuse_unless_opened, refuse_unless_ready
 from arosctl.runtime.robot import at_rest
 
 if TYPE_CHECKING:
@@ -249,13 +248,6 @@ def check_seconds(value: float | None, what: str) -> None:
         return
     if isinstance(value, bool) or not _finite(value) or value < 0:
         raise UsageError(f"{what} must be a finite number of seconds, 0 or more (or None), not {value!r}")
-
-
-def refuse_unless_opened(robot: Robot) -> None:
-    """A session that only identified the robot (`open_session=False`, `--no-open`) cannot move it."""
-    if robot.session.phase is Phase.IDENTIFIED:
-        raise UsageError("the session was not opened (identified only): the robot cannot be moved",
-                         "connect with the session opened (the default) to drive")
 
 
 def tolerance_mm(distance_mm: float) -> float:

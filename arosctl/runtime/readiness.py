@@ -1,4 +1,5 @@
-"""Whether the robot may be asked to move, read from its latest SIP: the one e-stop check.
+"""Whether the robot may be asked to move: the session opened, and (from its latest SIP) the one
+e-stop check and the motors.
 
 The motions, `enable_motors` and the Python API all ask here, so the refusal reads the same
 wherever it comes from (`RobotRefused`, exit 6 in the CLI).
@@ -8,10 +9,12 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-from arosctl.errors import RobotRefused
+from arosctl.errors import RobotRefused, UsageError
+from arosctl.protocol.session import Phase
 
 if TYPE_CHECKING:
     from arosctl.protocol.sip import Sip
+    from arosctl.runtime.robot import Robot
 
 ESTOP_HINT = "release the STOP button, then try again"
 
@@ -27,3 +30,10 @@ def refuse_unless_ready(sip: Sip) -> None:
     refuse_if_estopped(sip)
     if not sip.motors_enabled:
         raise RobotRefused("the motors are disabled", "enable the motors first")
+
+
+def refuse_unless_opened(robot: Robot) -> None:
+    """A session that only identified the robot (`open_session=False`, `--no-open`) cannot move it."""
+    if robot.session.phase is Phase.IDENTIFIED:
+        raise UsageError("the session was not opened (identified only): the robot cannot be moved",
+                         "connect with the session opened (the default) to drive")
