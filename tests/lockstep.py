@@ -31,11 +31,12 @@ class LockstepLink:
     baud_matters = False
     no_sync_hint = "the in-memory simulator always answers"
 
-    def __init__(self, firmware: SimFirmware, driver: threading.Thread | None = None) -> None:
+    def __init__(self, firmware: SimFirmware) -> None:
+        """The thread that makes the link drives the robot (the test's)."""
         self.firmware = firmware
         self.now = 0.0
         self.received: list[bytes] = []  # every write, as it reached the firmware
-        self._driver = (driver or threading.current_thread()).ident
+        self._driver = threading.current_thread().ident
         self._cond = threading.Condition()
         self._driver_ran = True  # the driver looked at the clock since the last step
         self._closed = self._cancelled = False
@@ -48,6 +49,7 @@ class LockstepLink:
         return self.now
 
     def _driver_waits(self) -> bool:
+        """A thread blocked in a wait has that wait's frame on top (its lock's acquire is C code)."""
         frame = sys._current_frames().get(self._driver)
         return frame is not None and frame.f_code in _WAITS
 
