@@ -63,7 +63,7 @@ def serve(
     networks = [_parse_allow(a) for a in allow or []]
     conn.check()
     _refuse_the_robot_itself(conn.port, where)
-    stop_if_checking()
+    stop_if_checking(conn.handle)
     for host, _port in where:
         if not _is_loopback(host):
             info(f"arosctl: serve: warning: listening on {host}, beyond this machine: the robot's protocol has no "
