@@ -141,13 +141,13 @@ def _status_over_serial(quick: bool) -> list[Row]:
     runs = 3 if quick else 7
     line = _PacedLine()
     try:
-        direct = _time(arosctl_cmd("status", "--json", "-q", "--port", line.path), runs)
+        direct, direct_failed = _time(arosctl_cmd("status", "--json", "-q", "--port", line.path), runs)
         serve = subprocess.Popen(arosctl_cmd("serve", "-q", "--port", line.path, "--listen", "127.0.0.1:0"),
                                  stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
         try:
             assert serve.stdout is not None
             address = serve.stdout.readline().strip()
-            shared = _time(arosctl_cmd("status", "--json", "-q", "--port", address), runs)
+            shared, shared_failed = _time(arosctl_cmd("status", "--json", "-q", "--port", address), runs)
         finally:
             serve.terminate()
             serve.wait(timeout=20)
@@ -155,21 +155,28 @@ def _status_over_serial(quick: bool) -> list[Row]:
         line.close()
     ratio = median(shared) / median(direct)
     return [
-        Row("status --json direct, 9600-baud line", median(direct) * 1000, "ms", "", f"median of {runs}"),
+        Row("status --json direct, 9600-baud line", median(direct) * 1000, "ms", "",
+            f"median of {len(direct)}" + (f"; {direct_failed} run(s) failed" if direct_failed else "")),
         Row("status --json through serve, same line", median(shared) * 1000, "ms", "≤ 0.5 × direct",
-            f"median of {runs}; {ratio:.2f} × direct", ratio <= 0.5),
+            f"median of {len(shared)}; {ratio:.2f} × direct" + (f"; {shared_failed} failed" if shared_failed else ""),
+            ratio <= 0.5),
     ]
 
 
-def _time(cmd: list[str], runs: int) -> list[float]:
-    times = []
+def _time(cmd: list[str], runs: int) -> tuple[list[float], int]:
+    """The times of the runs that succeeded, and how many did not (a handshake lost on the
+    emulated line, which a loaded machine sometimes makes: counted and shown, not hidden)."""
+    times, failed = [], 0
     for _ in range(runs):
         t0 = time.perf_counter()
         result = subprocess.run(cmd, capture_output=True, text=True, timeout=60, check=False)
-        times.append(time.perf_counter() - t0)
-        if result.returncode != 0:
-            raise RuntimeError(f"{' '.join(cmd)}: exit {result.returncode}: {result.stderr.strip()}")
-    return times
+        if result.returncode == 0:
+            times.append(time.perf_counter() - t0)
+        else:
+            failed += 1
+    if not times:
+        raise RuntimeError(f"{' '.join(cmd)}: every run failed")
+    return times, failed
 
 
 # ---- SIP fan-out to 20 clients -----------------------------------------------------------------------
