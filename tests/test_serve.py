@@ -218,6 +218,27 @@ def test_a_client_replaying_the_vendor_librarys_start_up_connects(served):
     assert not any("refused" in line for line in served.log), served.log
 
 
+def test_a_client_that_sends_close_is_hung_up_on_at_once_as_a_tcp_robot_does(served):
+    """The simulator and AMRISim close the socket on CLOSE; serve too, and logs the client as left,
+    not as one that never finished its handshake (it has gone back to waiting for SYNC0)."""
+    from arosctl.protocol.commands import encode
+
+    host, port = served.address.rsplit(":", 1)
+    with socket.create_connection((host, int(port)), timeout=20) as sock:
+        label = "{}:{}".format(*sock.getsockname())
+        parser, got = PacketParser(), []
+        sock.sendall(b"".join(encode(name) for name in ("SYNC0", "SYNC1", "SYNC2")) + encode("OPEN", 1))
+        while not any(p.type in (0x32, 0x33) for p in got):  # a SIP: it is open
+            data = sock.recv(65536)
+            assert data, served.log
+            got += [p for p in parser.feed(data) if isinstance(p, Packet)]
+        sock.sendall(encode("CLOSE", 1))
+        while sock.recv(65536):  # what was on its way, then serve's end of the connection
+            pass
+    assert served.wait_log(f"{label}: left"), served.log
+    assert not any("hung up on" in line for line in served.log), served.log
+
+
 def _receive(sock: socket.socket, parser: PacketParser) -> list[Packet]:
     try:
         data = sock.recv(65536)

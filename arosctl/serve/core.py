@@ -20,7 +20,8 @@ VEL 0, RVEL 0, VEL2 0 0, ENABLE 0      goes through from the holder; from anyone
                                        and logged (a watcher's way out never stops the robot)
 ESTOP, QSTOP, STOP                     always goes through, from anyone
 CLOSE, hang-up, silence (the           the client is detached; if it held the motion, serve sends
-robot's watchdog time) of the holder   VEL 0, RVEL 0 and logs that it stopped the robot for it
+robot's watchdog time) of the holder   VEL 0, RVEL 0 and logs that it stopped the robot for it; a
+                                       TCP client is hung up on after its CLOSE, as the robot does
 a setting (SONAR, POLLING, SETV, …)    goes through from anyone and is logged: it affects everyone
 RESET, MAINTENANCE, HOSTBAUD, SIM_EXIT refused and logged: serve owns the link
 PULSE, unknown numbers                 PULSE only keeps that client's watchdog; unknown: dropped
@@ -142,7 +143,7 @@ class ServeCore:
         if client is None:
             return
         client.session.receive_data(data, now)
-        while (event := client.session.next_event()) is not None:
+        while cid in self.clients and (event := client.session.next_event()) is not None:
             self._on_event(cid, event)
         self._reply(cid)
 
@@ -215,6 +216,8 @@ class ServeCore:
         elif isinstance(event, ss.Closed):
             self._note(cid, "closed")
             self._release(cid, "sent CLOSE", self.label(cid))
+            if not self.clients[cid].serial_line:
+                self._hang_up_closed(cid)
         elif isinstance(event, ss.UnknownCommandReceived):
             self._note(cid, "dropped", f"unknown command {event.number}")
 
@@ -241,6 +244,14 @@ class ServeCore:
             self._forward(wire, spec.name)
             self._config_fresh = False  # a setting may change what CONFIG says: ask the robot next time
             self._note(cid, "setting", f"{what}: affects every client")
+
+    def _hang_up_closed(self, cid: int) -> None:
+        """A TCP robot (the simulator, AMRISim) closes the socket on CLOSE: a new session is a new
+        connection. So does serve, at once, rather than let the handshake's time limit find a client
+        that has gone back to waiting for SYNC0."""
+        client = self.clients.pop(cid)
+        self._actions.append(HangUp(cid, "sent CLOSE"))
+        self._actions.append(Note(client.label, "left"))
 
     def _config_for(self, cid: int, wire: bytes) -> None:
         if self.config is not None and self._config_fresh:
