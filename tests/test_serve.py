@@ -292,6 +292,17 @@ def test_bad_options_are_one_line_usage_errors(args, said):
     assert result.returncode == 2 and said in result.stderr and "Traceback" not in result.stderr
 
 
+def test_a_link_that_cannot_be_made_is_a_usage_error_before_the_robot_is_connected(tmp_path):
+    taken = tmp_path / "robot"
+    taken.write_text("")
+    for link, said in [(str(tmp_path / "no-such-folder" / "robot"), "there is no folder"),
+                       (str(taken), "that path exists already")]:
+        result = arosctl("serve", "--port", "sim://", "--pty", "--link", link)
+        assert result.returncode == 2 and f"--link {link}: {said}" in result.stderr, result.stderr
+        assert "connected" not in result.stderr and "Traceback" not in result.stderr
+    assert taken.read_text() == ""
+
+
 def test_serve_needs_a_port_named_since_one_looked_for_could_be_its_own_address():
     unported = subprocess.run([*arosctl_exe(), "serve"], capture_output=True, text=True, timeout=60,
                               env={k: v for k, v in os.environ.items() if k != "AROSCTL_PORT"})

@@ -55,6 +55,8 @@ def serve(
 
     if link and not pty:
         raise BadArgument("--link goes with --pty")
+    if link:
+        _check_link(link)
     if conn.port is None:  # looked for, it could be serve's own address (localhost:8101) next
         raise BadArgument("serve needs --port: where the robot is",
                           "e.g. --port /dev/ttyUSB0, or --port sim:// to try it with a simulated robot")
@@ -90,6 +92,18 @@ def serve(
     finally:
         for listener in listeners:
             listener.close()
+
+
+def _check_link(link: str) -> None:
+    """The symlink can be made, before the robot is connected (else a raw errno once it is, or an
+    existing link, perhaps another serve's, silently taken over)."""
+    import os
+
+    if os.path.lexists(link):
+        raise BadArgument(f"--link {link}: that path exists already", "remove it, or give --link a new path")
+    folder = os.path.dirname(os.path.abspath(link))
+    if not os.path.isdir(folder):
+        raise BadArgument(f"--link {link}: there is no folder {folder}", "give --link a path in a folder that exists")
 
 
 def _parse_listen(address: str) -> tuple[str, int]:
