@@ -247,8 +247,9 @@ def _receive(sock: socket.socket, parser: PacketParser) -> list[Packet]:
     return [p for p in parser.feed(data) if isinstance(p, Packet)]
 
 
-def test_over_a_pty_a_driver_holds_and_a_frozen_one_gets_the_robot_stopped():
-    with Served("sim-url", pty=True) as served, watcher(served.address) as logger:
+@pytest.mark.parametrize("robot", ["sim-url", "tcp-sim"])
+def test_over_a_pty_a_driver_holds_and_a_frozen_one_gets_the_robot_stopped(robot):
+    with Served(robot, pty=True) as served, watcher(served.address) as logger:
         assert served.pty_path and Path(served.pty_path).exists()
         result = arosctl("drive", "--port", served.pty_path, "--enable", "--distance", "300")
         assert result.returncode == 0, result.stderr
