@@ -304,6 +304,32 @@ def test_a_link_that_cannot_be_made_is_a_usage_error_before_the_robot_is_connect
     assert taken.read_text() == ""
 
 
+def test_serve_ending_before_it_serves_removes_its_pty_link(tmp_path):
+    link = tmp_path / "robot"
+    proc = subprocess.Popen([*arosctl_exe(), "serve", "--port", "sim://", "--pty", "--link", str(link)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert proc.stdout is not None
+    proc.stdout.close()  # the reader leaves before serve has said where it serves
+    _out, err = proc.communicate(timeout=30)
+    assert proc.returncode == 141, err
+    assert not os.path.lexists(link), err
+
+
+def test_a_link_left_by_a_killed_serve_is_taken_over(tmp_path):
+    left = tmp_path / "robot"
+    left.symlink_to(tmp_path / "a-pty-gone-with-its-serve")
+    proc = subprocess.Popen([*arosctl_exe(), "serve", "--port", "sim://", "--pty", "--link", str(left)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout is not None and proc.stdout.readline().strip() == str(left)
+        assert os.readlink(left).startswith("/dev/pts/")
+    finally:
+        proc.terminate()
+        _out, err = proc.communicate(timeout=20)
+    assert proc.returncode == 130, err
+    assert not os.path.lexists(left), err  # serve's own link goes with it
+
+
 def test_serve_needs_a_port_named_since_one_looked_for_could_be_its_own_address():
     unported = subprocess.run([*arosctl_exe(), "serve"], capture_output=True, text=True, timeout=60,
                               env={k: v for k, v in os.environ.items() if k != "AROSCTL_PORT"})

@@ -77,29 +77,33 @@ def serve(
             from arosctl.serve.hub import ServeHub
 
             hub = ServeHub(robot, _logger(conn, json_out), allow=networks)
-            for listener in listeners:
-                hub.add_listener(listener)
-            listeners = []
-            if pty:
-                device = hub.add_pty(link)
-                _served(device.symlink or device.path, json_out)
-            for served in hub.listeners:
-                _served(served.address, json_out)
-            ident = robot.identity
-            name = f"{ident.name!r} ({ident.robot_class} {ident.subclass})" if ident else "the robot"
-            conn.say(f"arosctl: serve: sharing {name} on {robot.link.description}")
-            hub.serve_forever()
+            try:
+                for listener in listeners:
+                    hub.add_listener(listener)
+                listeners = []
+                if pty:
+                    device = hub.add_pty(link)
+                    _served(device.symlink or device.path, json_out)
+                for served in hub.listeners:
+                    _served(served.address, json_out)
+                ident = robot.identity
+                name = f"{ident.name!r} ({ident.robot_class} {ident.subclass})" if ident else "the robot"
+                conn.say(f"arosctl: serve: sharing {name} on {robot.link.description}")
+                hub.serve_forever()
+            finally:  # a signal or an unwritable stdout before serve_forever: its pty link goes too
+                hub.close()
     finally:
         for listener in listeners:
             listener.close()
 
 
 def _check_link(link: str) -> None:
-    """The symlink can be made, before the robot is connected (else a raw errno once it is, or an
-    existing link, perhaps another serve's, silently taken over)."""
+    """The symlink can be made, before the robot is connected (else a raw errno once it is, or a
+    live link, perhaps another serve's, silently taken over). A link to nothing is one left by a
+    serve that was killed: its pty went with it, and the new one takes its place."""
     import os
 
-    if os.path.lexists(link):
+    if os.path.lexists(link) and not (os.path.islink(link) and not os.path.exists(link)):
         raise BadArgument(f"--link {link}: that path exists already", "remove it, or give --link a new path")
     folder = os.path.dirname(os.path.abspath(link))
     if not os.path.isdir(folder):

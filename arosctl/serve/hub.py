@@ -65,6 +65,7 @@ class ServeHub(SelectorLoop):
         self._lock = threading.RLock()
         self._links: dict[int, TcpLink | PtyLink] = {}
         self.listeners: list[Listener] = []
+        self._closed = False
         self._remove = robot.add_listener(self._on_robot_event)
         # The handshake's CONFIG came before this listener: ask again, for the clients' CONFIG.
         self._to_robot(encode("CONFIG", 1))
@@ -105,7 +106,7 @@ class ServeHub(SelectorLoop):
                     self.core.tick(self._clock())
                 self._carry_out()
         finally:
-            self._shutdown()
+            self.close()
         if self.failure is not None:
             raise self.failure
 
@@ -207,7 +208,12 @@ class ServeHub(SelectorLoop):
             self.failure = LinkLost(f"link lost: {event.reason}", "check the cable / that the robot is powered")
             self.wake()
 
-    def _shutdown(self) -> None:
+    def close(self) -> None:
+        """Let go of every client, listener and pty (a pty's symlink too); idempotent. `serve_forever`
+        ends so; whoever made the hub calls it too, for a way out before that (a signal, an error)."""
+        if self._closed:
+            return
+        self._closed = True
         self._remove()
         with self._lock:
             for cid in list(self._links):
