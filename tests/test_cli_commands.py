@@ -150,7 +150,7 @@ def test_sonar_poll_sequence_csv(sim):
     port, _ = sim
     r = run("sonar-poll", "--port", port, "--sequence", "0,7", "--count", "4", "--csv")
     lines = r.stdout.splitlines()
-    assert lines[0] == "t,index,angle_deg,range_mm"
+    assert lines[0] == "t,index,angle_deg,range_mm,x_mm,y_mm,th_deg"
     assert {line.split(",")[1] for line in lines[1:]} == {"0", "7"}
 
 

@@ -16,7 +16,8 @@ sonar-poll --once --json
 say C5:100 --json
 send PULSE --json
 """
-EXPECTED = ["robot", "sip", "config", "motion", "sonar", "tune", "command"]
+# What `say` and `send` put on the wire is no data of a batch's (stderr, with -v): see below.
+EXPECTED = ["robot", "sip", "config", "motion", "sonar"]
 
 
 def objects(*args: str, stdin: str | None = None) -> list[dict]:
@@ -28,6 +29,11 @@ def objects(*args: str, stdin: str | None = None) -> list[dict]:
 def test_every_robot_commands_json_says_its_type():
     got = objects("run", "--port", "sim://", "-", stdin=BATCH)
     assert [o.get("type") for o in got] == EXPECTED, got
+
+
+def test_a_one_shot_say_and_send_say_their_type():
+    assert [o.get("type") for o in objects("say", "--port", "sim://", "C5:100", "--json")] == ["tune"]
+    assert [o.get("type") for o in objects("send", "--port", "sim://", "PULSE", "--json")] == ["command"]
 
 
 def test_the_offline_commands_json_says_its_type_too():

@@ -35,6 +35,7 @@ def run(
     none did). -v echoes each line to stderr as it runs.
     """
     from arosctl.cli.batch import check_lines, run_line, run_lines
+    from arosctl.cli.batch_output import batch_output
     from arosctl.cli.session import known_model, robot_session
 
     source = "<stdin>" if script == "-" else script
@@ -58,7 +59,8 @@ def run(
         code = check_lines(lines, source, robot.model)
         if code:
             raise typer.Exit(code)
-        code = run_lines(lines, lambda line: run_line(line, robot), keep_going=keep_going, echo=echo,
-                         lost=lambda: robot.lost is not None, source=source)
+        with batch_output(conn.verbose):
+            code = run_lines(lines, lambda line: run_line(line, robot), keep_going=keep_going, echo=echo,
+                             lost=lambda: robot.lost is not None, source=source)
     if code:
         raise typer.Exit(code)

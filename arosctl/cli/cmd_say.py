@@ -38,7 +38,13 @@ def say(
         conn.say("arosctl: note names are MIDI numbers as ARCOS plays them (older AROS/P2OS firmware reads the tone "
                  "byte as a half-period)")
 
-    def show(wire: bytes, seconds: float) -> None:
+    def show(wire: bytes, seconds: float, sent: bool = False) -> None:
+        if sent:
+            from arosctl.cli.batch_output import say_sent, sent_is_data
+
+            if not sent_is_data():
+                say_sent(hex_bytes(wire), conn.verbose)
+                return
         if json_out:
             emit_json({"type": "tune", "hex": hex_bytes(wire), "tones": len(wire[6:-2]) // 2, "seconds": round(seconds, 3)})
         else:
@@ -56,6 +62,6 @@ def say(
                      "simulator only logs it")
         for i, (wire, seconds) in enumerate(packets):
             robot.send_packet(wire)
-            show(wire, seconds)
+            show(wire, seconds, sent=True)
             if i + 1 < len(packets) and robot.wait_closed_or_lost(seconds):
                 break

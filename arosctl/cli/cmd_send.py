@@ -59,14 +59,15 @@ def send(
             view = describe_command(Packet(packet), handshake=False, simulator=True)
         seen = robot.sip_count
         robot.send_packet(packet)
-        print_sent(view, packet, json_out)
+        print_sent(view, packet, json_out, sent=True, verbose=conn.verbose)
         for _ in range(then_sips):
             try:
                 sip = robot.wait_for_sip(timeout=2.0, newer_than=seen)
             except TimeoutError:
                 raise BadArgument("no SIP arrived after the command") from None
             seen = robot.sip_count
-            emit_json(sip.to_json()) if json_out else emit_line(sip_line(sip, robot.pose))
+            emit_json({"t": round(robot.last_sip_time, 3), **sip.to_json()}) if json_out else emit_line(
+                sip_line(sip, robot.pose))
 
 
 def _refuse_dangerous(packet: bytes, force: bool) -> None:

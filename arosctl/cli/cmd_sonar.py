@@ -39,7 +39,8 @@ def sonar_poll(
     count: Annotated[int | None, typer.Option("--count", "-n", min=1, help="Stop after N SIPs.")] = None,
     duration: Annotated[float | None, typer.Option("--duration", min=0.1, help="Stop after S seconds.")] = None,
     once: Annotated[bool, typer.Option("--once", help="One full ring (every transducer once), then exit.")] = False,
-    csv: Annotated[bool, typer.Option("--csv", help="CSV lines: t,index,angle_deg,range_mm.")] = False,
+    csv: Annotated[bool, typer.Option("--csv", help="CSV lines: t,index,angle_deg,range_mm,x_mm,y_mm,th_deg "
+                                      "(the odometry pose of the SIP that brought the reading).")] = False,
     json_out: JsonOpt = False,
 ) -> None:
     """Sonar readings: a live table on a terminal, lines, CSV or JSON Lines otherwise."""
@@ -80,16 +81,34 @@ def sonar_poll(
                     robot.send("SONAR", 0)
 
 
+CSV_HEADER = "t,index,angle_deg,range_mm,x_mm,y_mm,th_deg"
+
+# A reading with the pose of the SIP that brought it: (range_mm, (x_mm, y_mm, th_deg)).
+Reading = tuple[int, tuple[float, float, float]]
+
+
+def _pose_of(robot: Any, sip: Any) -> tuple[float, float, float]:
+    """The odometry pose as of `sip` (unbounded, as `status` shows it; the SIP's own 15-bit
+    counters wrap). Read as soon as the SIP is seen, before the next one (every 100 ms) comes."""
+    pose = robot.pose
+    if pose is None:
+        return (sip.x_mm, sip.y_mm, sip.th_deg)
+    return (round(pose.x_mm, 1), round(pose.y_mm, 1), round(pose.th_deg, 2))
+
+
 def _stream(robot: Any, seq: list[int] | None, count: int | None, duration: float | None, once: bool, csv: bool,
             json_out: bool) -> None:
+    from arosctl.cli.batch_output import emit_csv_header
+
     model = robot.model
     wanted = set(seq if seq is not None else model.transducers) & set(model.transducers)
     t0 = time.time()
     end = None if duration is None else time.monotonic() + duration
-    ring: dict[int, int] = {}
+    ring: dict[int, Reading] = {}
     seen, sips = robot.sip_count, 0
+    latest: tuple[float, float, float] | None = None
     if csv:
-        emit_line("t,index,angle_deg,range_mm")
+        emit_csv_header(CSV_HEADER)
     while True:
         if end is not None and time.monotonic() >= end:
             break
@@ -100,29 +119,34 @@ def _stream(robot: Any, seq: list[int] | None, count: int | None, duration: floa
                                      newer_than=seen)
         except TimeoutError:
             continue
+        pose = latest = _pose_of(robot, sip)
         seen = robot.sip_count
         sips += 1
-        readings = {i: r for i, r in sip.sonar if i in wanted}
+        readings = {i: (r, pose) for i, r in sip.sonar if i in wanted}
         t = round(time.time(), 3)
         if once:
             ring.update(readings)
             if wanted <= set(ring):
-                _emit(t, ring, model, csv, json_out, t0)
+                _emit(t, ring, model, csv, json_out, t0, pose)
                 return
             continue
         if readings:
-            _emit(t, readings, model, csv, json_out, t0)
+            _emit(t, readings, model, csv, json_out, t0, pose)
     if once:
         info(f"arosctl: warning: only {len(ring)} of {len(wanted)} transducers reported")
-        _emit(round(time.time(), 3), ring, model, csv, json_out, t0)
+        _emit(round(time.time(), 3), ring, model, csv, json_out, t0, latest)
 
 
-def _emit(t: float, readings: dict[int, int], model: Any, csv: bool, json_out: bool, t0: float) -> None:
+def _emit(t: float, readings: dict[int, Reading], model: Any, csv: bool, json_out: bool, t0: float,
+          pose: tuple[float, float, float] | None) -> None:
     if json_out:
-        emit_json({"type": "sonar", "t": t, "sonar_mm": {str(i): r for i, r in sorted(readings.items())}})
+        # A ring gathered over several SIPs (--once) carries the pose of the last of them.
+        x, y, th = pose if pose is not None else (None, None, None)
+        emit_json({"type": "sonar", "t": t, "x_mm": x, "y_mm": y, "th_deg": th,
+                   "sonar_mm": {str(i): r for i, (r, _pose) in sorted(readings.items())}})
     elif csv:
-        for i, r in sorted(readings.items()):
+        for i, (r, (x, y, th)) in sorted(readings.items()):
             pose = model.sonar_pose(i)
-            emit_line(f"{t},{i},{pose.heading_deg:g},{r}")
+            emit_line(f"{t},{i},{pose.heading_deg:g},{r},{x},{y},{th}")
     else:
-        emit_line(f"{t - t0:7.2f} " + " ".join(f"{i}:{r}" for i, r in sorted(readings.items())))
+        emit_line(f"{t - t0:7.2f} " + " ".join(f"{i}:{r}" for i, (r, _pose) in sorted(readings.items())))

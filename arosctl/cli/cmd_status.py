@@ -12,8 +12,9 @@ from arosctl.cli.output import emit_json, emit_line, stdout_is_terminal
 
 
 def status_json(robot: Any, sip: Any) -> dict[str, Any]:
-    """The object `status --json` prints: the SIP as `decode --json` has it, plus pose and link."""
-    out: dict[str, Any] = sip.to_json()
+    """The object `status --json` prints: the SIP as `decode --json` has it, plus when it came (`t`,
+    the wall clock's seconds, as every streaming record has it), pose and link."""
+    out: dict[str, Any] = {"t": round(robot.last_sip_time, 3), **sip.to_json()}
     pose = robot.pose
     if pose is not None:
         out["pose"] = {"x_mm": round(pose.x_mm, 1), "y_mm": round(pose.y_mm, 1), "th_deg": round(pose.th_deg, 2),

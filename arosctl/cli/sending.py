@@ -32,9 +32,17 @@ def build_packet(command: str | None, args: list[str], *, raw_hex: str | None, f
     return encode_text(command, args, form)
 
 
-def print_sent(view: Any, packet: bytes, json_out: bool) -> None:
+def print_sent(view: Any, packet: bytes, json_out: bool, *, sent: bool = False, verbose: int = 0) -> None:
+    """The packet built (a dry run's output) or `sent`: in a batch, a message shown with -v (`verbose`:
+    the line's own), since the batch's stdout is data only (`batch_output`)."""
     from arosctl.protocol.packet import hex_bytes
 
+    if sent:
+        from arosctl.cli.batch_output import say_sent, sent_is_data
+
+        if not sent_is_data():
+            say_sent(hex_bytes(packet), verbose)
+            return
     if json_out:
         emit_json({**view.to_json(), "hex": hex_bytes(packet)})
     else:

@@ -357,6 +357,7 @@ class Shell:
         """Lines without a terminal: as `arosctl run -` (stop at the first failing line, unless
         --keep-going), with the shell's own words too; read as they come, so not checked first."""
         from arosctl.cli.batch import run_lines
+        from arosctl.cli.batch_output import batch_output
 
         def execute(line: str) -> int:
             code = self.execute(line)
@@ -364,7 +365,8 @@ class Shell:
             return code
 
         echo = (lambda line: self.conn.say(f"arosctl> {line}")) if self.conn.verbose else None
-        return run_lines(lines, execute, echo=echo, keep_going=self.keep_going, source=source)
+        with batch_output(self.conn.verbose):
+            return run_lines(lines, execute, echo=echo, keep_going=self.keep_going, source=source)
 
     def run_interactive(self, initial: list[str]) -> int:
         from prompt_toolkit import PromptSession
