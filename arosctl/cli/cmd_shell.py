@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 
 from arosctl.cli.main import app, standalone
 from arosctl.cli.options import Connection, connection_options
 from arosctl.cli.output import stdin_is_terminal
+
+if TYPE_CHECKING:
+    from arosctl.cli.shell import Shell
 
 
 @standalone
@@ -68,8 +71,8 @@ def shell(
     code = 0
     with terminate_on_signals():
         try:
-            if not offline:
-                sh.connect()
+            if not offline and not (interactive and _connect_or_stay(sh)):
+                sh.connect()  # piped: a port that cannot be opened fails the run (exit 3), as `run` does
             if interactive:
                 code = sh.run_interactive(initial)
             else:
@@ -84,3 +87,18 @@ def shell(
             sh.disconnect()
     if code:
         raise typer.Exit(code)
+
+
+def _connect_or_stay(sh: Shell) -> bool:
+    """An interactive shell whose robot is not there (no device, nothing answering) starts
+    disconnected, as after `disconnect`, and says why and what to type. True once handled."""
+    from arosctl.cli.boundary import report
+    from arosctl.cli.output import info
+    from arosctl.errors import CannotOpen, NoSync
+
+    try:
+        sh.connect()
+    except (CannotOpen, NoSync) as exc:
+        report(exc)
+        info("arosctl: the shell starts disconnected; type 'connect [PORT]' once the robot is there")
+    return True

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import errno
+import os
 import re
 import socket
 from typing import NamedTuple
@@ -151,7 +152,9 @@ def _serial_error(device: str, exc: Exception) -> CannotOpen:
     code = getattr(exc, "errno", None)
     text = str(exc)
     if code == errno.ENOENT or "No such file" in text:
+        in_dev = dev_path(device)
         return CannotOpen(f"no such device {device}",
+                          f"did you mean --port {in_dev}?" if in_dev else
                           "check the cable and the name; 'arosctl ports' lists the serial ports")
     if code == errno.EACCES or "Permission denied" in text:
         return CannotOpen(f"permission denied opening {device}",
@@ -161,6 +164,19 @@ def _serial_error(device: str, exc: Exception) -> CannotOpen:
     if code in (errno.ENOTTY, errno.EINVAL) or "Not a typewriter" in text or "Inappropriate ioctl" in text:
         return CannotOpen(f"{device} is not a serial port", "give a serial device, HOST:PORT or sim://")
     return CannotOpen(f"cannot open {device}: {text}", "check --port; 'arosctl ports' lists the serial ports")
+
+
+# Names a serial device has under /dev on Linux and macOS (ttyUSB0, ttyACM0, ttyS1, cu.usbserial…).
+_SERIAL_NAME = re.compile(r"^(tty|cu\.|rfcomm)[A-Za-z0-9._-]+$")
+
+
+def dev_path(device: str) -> str | None:
+    """`/dev/NAME` for a bare device name (`ttyUSB0`) when that exists, or when the name looks like
+    a serial device's; None for a path, or a name that is neither."""
+    if "/" in device or os.sep in device:
+        return None
+    candidate = "/dev/" + device
+    return candidate if os.path.exists(candidate) or _SERIAL_NAME.match(device) else None
 
 
 def usb_serial_ports() -> list[tuple[str, str]]:

@@ -40,18 +40,22 @@ def open_port(settings: ConnectSettings, say: Callable[[str], None], *, passive:
     spec = parse_port(settings.port)
     baud = parse_baud(settings.baud)
     link = open_link(spec, baud or 9600)
-    say(f"arosctl: link {link.description}" + (f" {AUTO_DETECTED}" if spec.auto else ""))
+    detected = f" {AUTO_DETECTED}" if spec.auto else ""  # last: -q still says it (Connection.say)
+    if baud is None and link.baud_matters:
+        # Its rate is not known yet: the link's own description would name the first one tried.
+        where = link.description.split(" @ ")[0]
+        say(f"arosctl: link {where}: searching for the baud rate ({', '.join(map(str, BAUD_RATES))}){detected}")
+        rate = hear_baud(link) if passive else find_baud(link)
+        if rate is None:
+            link.close()
+            if passive:
+                raise NoSync("heard no packets at any baud rate", "is the robot on? is the tap wired right?")
+            raise NoSync("no robot echoed SYNC0 at any baud rate", "is the robot on? is the cable right?")
+        say(f"arosctl: robot {'heard' if passive else 'answers'} at {rate} baud: link {link.description}")
+        return link, spec
+    say(f"arosctl: link {link.description}{detected}")
     if baud is None:
-        if link.baud_matters:
-            rate = hear_baud(link) if passive else find_baud(link)
-            if rate is None:
-                link.close()
-                if passive:
-                    raise NoSync("heard no packets at any baud rate", "is the robot on? is the tap wired right?")
-                raise NoSync("no robot echoed SYNC0 at any baud rate", "is the robot on? is the cable right?")
-            say(f"arosctl: robot {'heard' if passive else 'answers'} at {rate} baud")
-        else:
-            say("arosctl: --baud auto: not a serial line, ignored")
+        say("arosctl: --baud auto: not a serial line, ignored")
     return link, spec
 
 

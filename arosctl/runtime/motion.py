@@ -22,6 +22,7 @@ from typing import TYPE_CHECKING, Any, Literal
 from arosctl.errors import BadArgument, LinkLost, MotionIncomplete, RobotRefused
 from arosctl.protocol.odometry import Pose
 from arosctl.protocol.sip import Sip
+from arosctl.runtime.reached import already_there
 from arosctl.runtime.robot import at_rest
 
 if TYPE_CHECKING:
@@ -186,6 +187,8 @@ def perform(robot: Robot, goal: Goal, *, timeout: float | None = None,
     start = robot.pose
     assert start is not None  # a SIP has arrived, so odometry has a pose
     t0 = time.monotonic()
+    if at_rest(sip) and already_there(goal, start):
+        return Motion(start, 0.0, time.monotonic() - t0, "done", False, (), goal, 0.0, None)
     watch = _Watch(robot, goal, on_sip)
     limit: float | None = None
     try:
