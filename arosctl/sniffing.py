@@ -60,6 +60,18 @@ class SniffSummary:
         return (f"{total} packets in {span:.1f} s; " + "; ".join(sides)
                 + f"; checksum failures {self.checksum_failures}; junk bytes {self.junk_bytes}")
 
+    def add(self, other: SniffSummary) -> None:
+        """Count `other`'s traffic in too (a relay's total over its clients)."""
+        for side in ("tx", "rx"):
+            self.counts[side].update(other.counts[side])
+        self.by_dir.update(other.by_dir)
+        self.checksum_failures += other.checksum_failures
+        self.junk_bytes += other.junk_bytes
+        if other.first_t is not None:
+            self.first_t = other.first_t if self.first_t is None else min(self.first_t, other.first_t)
+        if other.last_t is not None:
+            self.last_t = other.last_t if self.last_t is None else max(self.last_t, other.last_t)
+
     def to_json(self) -> dict[str, Any]:
         return {"tx": dict(self.counts["tx"]), "rx": dict(self.counts["rx"]),
                 "checksum_failures": self.checksum_failures, "junk_bytes": self.junk_bytes}
@@ -71,7 +83,17 @@ class SniffDecoder:
         self.model: RobotModel = self.forced or get_model(DEFAULT_MODEL)
         self.names = CommandNamer()
         self.summary = SniffSummary()
+        self.total = SniffSummary()  # the clients before this one (`next_client`)
         self._json = self._text = True
+
+    def next_client(self) -> SniffSummary:
+        """One client's traffic is over (`sniff --listen --keep`): its summary, and a fresh start
+        for the next one (its own handshake, command names and model). `total` keeps the sum."""
+        done, self.summary = self.summary, SniffSummary()
+        self.total.add(done)
+        self.names = CommandNamer()
+        self.model = self.forced or get_model(DEFAULT_MODEL)
+        return done
 
     def shows(self, json_out: bool) -> None:
         """Records carry only the form that will be printed: the JSON object or the text line
@@ -107,7 +129,11 @@ class SniffDecoder:
         view = self.names.command(packet)
         self.summary.counts["tx"][view.name] += 1
         obj = {"t": ev.t, "dir": "tx", **view.to_json()} if self._json else None
-        return SniffRecord(ev.t, "tx", view.name, obj, view.line() if self._text else None, packet.wire)
+        line = view.line() if self._text else None
+        if ev.by:  # not the client's: the relay's own safe close for a client that left
+            obj = None if obj is None else {**obj, "by": ev.by}
+            line = None if line is None else f"{line}  (sent by {ev.by}, not the client)"
+        return SniffRecord(ev.t, "tx", view.name, obj, line, packet.wire)
 
     def _robot(self, ev: CaptureEvent, packet: Packet) -> SniffRecord:
         decoded = decode_packet(packet, self.model)

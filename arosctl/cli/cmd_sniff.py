@@ -36,6 +36,9 @@ def sniff(
     count: Annotated[int | None, typer.Option("--count", "-n", min=1, help="Stop after N packets shown.")] = None,
     duration: Annotated[float | None, typer.Option("--duration", min=0.0, help="Stop after S seconds.")] = None,
     junk: Annotated[bool, typer.Option("--junk/--no-junk", help="Show bytes that were not packets.")] = True,
+    keep: Annotated[bool, typer.Option("--keep", help="With --listen: relay one client after another until "
+                                       "stopped (Ctrl-C, --duration, --count), with a summary per client and "
+                                       "in total.")] = False,
     json_out: JsonOpt = False,
 ) -> None:
     """Decode every packet both ways; a summary goes to stderr at the end."""
@@ -53,6 +56,8 @@ def sniff(
     wanted = packet_names([t for spec in (types or []) for t in spec.split(",") if t.strip()])
     if listen not in (None, "pty"):
         parse_listen(listen)  # its form, before anything is opened
+    if keep and listen is None:
+        raise BadArgument("--keep goes with --listen: it relays one client after another")
     if listen is not None and conn.port is None:
         raise BadArgument("--listen needs --port: where the robot is")
     if input_file is None and listen is None and not (rx_port or tx_port or conn.port):
@@ -73,7 +78,7 @@ def sniff(
         if records is not None:
             _show(printer, records, duration)
         elif listen is not None:
-            _proxy(conn, printer, listen, duration)
+            _proxy(conn, printer, listen, duration, keep)
         else:
             _passive(conn, printer, rx_port, tx_port, direction, duration)
     except KeyboardInterrupt:
@@ -90,7 +95,11 @@ def sniff(
                 sys.stdout.flush()  # the data before the summary, where both go to one terminal
             except BrokenPipeError:
                 pass
-            info(f"arosctl: sniff: {decoder.summary.text()}")
+            if keep:
+                decoder.next_client()  # (nothing, once the last client's summary is said)
+                info(f"arosctl: sniff: total: {decoder.total.text()}")
+            else:
+                info(f"arosctl: sniff: {decoder.summary.text()}")
 
 
 def robot_packet_names() -> list[str]:
@@ -150,36 +159,66 @@ def _open_input(path: str, fmt: str | None, direction: str | None) -> Any:
     return open_records(path, fmt, direction=direction, on_problem=problem)
 
 
-def _proxy(conn: Connection, printer: Any, listen: str, duration: float | None) -> None:
-    """Relay one client to the robot. However the relay ends, a session the client left open is
+def _proxy(conn: Connection, printer: Any, listen: str, duration: float | None, keep: bool = False) -> None:
+    """Relay one client to the robot (`keep`: one after another, until stopped or --duration is
+    over, each with its own summary). However a relay ends, a session the client left open is
     closed safely here (`_leave`), since the client can no longer do it."""
-    from arosctl.links.listen import Listener
-    from arosctl.runtime.connect import open_port
-    from arosctl.runtime.signals import sigint, terminate_on_signals
-    from arosctl.runtime.traffic import proxy
+    import time
 
+    from arosctl.links.listen import Listener
+    from arosctl.runtime.signals import terminate_on_signals
+
+    end = None if duration is None else time.monotonic() + duration
     with Listener(listen) as listener:
         if listener.port_chosen_here:
             emit_line(listener.url)
-        conn.say(f"arosctl: sniff: waiting for a client on {listener.address}")
         with terminate_on_signals():
-            client = listener.accept()
-            assert client is not None
-            try:
-                upstream, _spec = open_port(conn.settings(), conn.say)
-            except BaseException:
-                client.close()
-                raise
-            conn.say(f"arosctl: sniff: relaying {listener.address} <-> {upstream.description}")
-            with proxy(client, upstream) as live:
+            clients = 0
+            while True:
+                conn.say(f"arosctl: sniff: waiting for a client on {listener.address}")
+                # One client: --duration counts its relay only. --keep: the whole run, waits included.
+                wait = None if end is None or not keep else max(0.0, end - time.monotonic())
+                client = listener.accept(wait)
+                if client is None:
+                    return
+                clients += 1
+                left = None if end is None else max(0.0, end - time.monotonic()) if keep else duration
                 try:
-                    _show(printer, live.records(duration))
-                except BaseException as exc:
-                    if _leave(printer, live, exc) and isinstance(exc, KeyboardInterrupt):
-                        # Ctrl-C ends an idle relay quietly; one that cut a session short is an interruption
-                        raise sigint() from None
-                    raise
-                _leave(printer, live, None)
+                    _relay_one(conn, printer, listener, client, left)
+                finally:
+                    if keep and not conn.quiet:
+                        info(f"arosctl: sniff: client {clients} ({relay_holder(client)}): "
+                             f"{printer.decoder.next_client().text()}")
+                if not keep or printer.done or (end is not None and time.monotonic() >= end):
+                    return
+
+
+def relay_holder(client: Any) -> str:
+    """The relay's client as the relay knows it: its own address (TCP) or the pty it opened, not the
+    relay's own temporary port towards the robot (which is all the robot sees of it)."""
+    return str(client.description).removeprefix("tcp://")
+
+
+def _relay_one(conn: Connection, printer: Any, listener: Any, client: Any, duration: float | None) -> None:
+    from arosctl.runtime.connect import open_port
+    from arosctl.runtime.signals import sigint
+    from arosctl.runtime.traffic import proxy
+
+    try:
+        upstream, _spec = open_port(conn.settings(), conn.say)
+    except BaseException:
+        client.close()
+        raise
+    conn.say(f"arosctl: sniff: relaying {relay_holder(client)} (on {listener.address}) <-> {upstream.description}")
+    with proxy(client, upstream) as live:
+        try:
+            _show(printer, live.records(duration))
+        except BaseException as exc:
+            if _leave(printer, live, exc) and isinstance(exc, KeyboardInterrupt):
+                # Ctrl-C ends an idle relay quietly; one that cut a session short is an interruption
+                raise sigint() from None
+            raise
+        _leave(printer, live, None)
     _check_ended(live, "relay")
 
 

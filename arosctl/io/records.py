@@ -20,6 +20,7 @@ class Record(NamedTuple):
     direction: str  # tx or rx, optionally with -junk / -bad (see arosctl.io.aroslog.DIRECTIONS)
     data: bytes
     line: int = 0
+    by: str = ""  # who sent it, when not the side `direction` names: "arosctl" (a relay's own safe close)
 
 
 class DamagedFile(BadFile):
@@ -34,6 +35,7 @@ class CaptureEvent(NamedTuple):
     t: float
     direction: str  # "tx" or "rx"
     item: Packet | Junk
+    by: str = ""  # as `Record.by`
 
 
 _SIDE = {"tx": "tx", "rx": "rx", "rx-junk": "rx", "rx-bad": "rx", "tx-junk": "tx", "tx-bad": "tx"}
@@ -45,18 +47,21 @@ def capture_events(records: Iterable[Record]) -> Iterator[CaptureEvent]:
     `records` may be a file's records or a live source (a queue read until its end); a tail
     that never completed a packet comes out as junk when the records end. A file damaged part-way
     ends the stream with `BadFile`, saying how many packets came before the damage."""
-    parsers = {"tx": PacketParser(), "rx": PacketParser()}
-    last_t = {"tx": 0.0, "rx": 0.0}
+    # One stream per side and sender: a relay's own packets never join a client's half-sent one.
+    parsers = {("tx", ""): PacketParser(), ("rx", ""): PacketParser()}
+    last_t = dict.fromkeys(parsers, 0.0)
     packets = 0
     try:
         for rec in records:
-            side = _SIDE.get(rec.direction) or rec.direction.split("-")[0]
-            last_t[side] = rec.t
-            for item in parsers[side].feed(rec.data):
+            key = (_SIDE.get(rec.direction) or rec.direction.split("-")[0], rec.by)
+            if key not in parsers:
+                parsers[key] = PacketParser()
+            last_t[key] = rec.t
+            for item in parsers[key].feed(rec.data):
                 packets += isinstance(item, Packet)
-                yield CaptureEvent(rec.t, side, item)
+                yield CaptureEvent(rec.t, key[0], item, rec.by)
     except DamagedFile as exc:
         raise BadFile(f"{exc} (after {packets} packets)") from None
-    for side, parser in parsers.items():
+    for key, parser in parsers.items():
         for item in parser.flush():
-            yield CaptureEvent(last_t[side], side, item)
+            yield CaptureEvent(last_t[key], key[0], item, key[1])

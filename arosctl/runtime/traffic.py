@@ -23,6 +23,8 @@ from arosctl.protocol.command_view import CommandNamer
 from arosctl.protocol.packet import Packet, PacketParser
 from arosctl.protocol.session import enables_motors, safe_close_packets
 
+RELAY = "arosctl"  # who sent the safe close `stop()` sends for a client that left (`Record.by`)
+
 
 class ObservedSession:
     """What a proxied client has done to the robot, read from the bytes both ways: whether its
@@ -105,7 +107,8 @@ class LiveTraffic:
 
     def stop(self) -> bool | None:
         """Stop relaying; then, if the client's session with the robot is open, send the safe
-        close to the robot (queued as `tx` records, like the client's). Returns `stopped_robot`."""
+        close to the robot (queued as `tx` records by `RELAY`: the client did not send them). Returns
+        `stopped_robot`."""
         self._stop.set()
         for th in self._threads:
             th.join(timeout=2)
@@ -118,7 +121,7 @@ class LiveTraffic:
                 except (OSError, LinkClosed):
                     self.stopped_robot = False
                     break
-                self._chunks.put(Record(time.time(), "tx", wire))
+                self._chunks.put(Record(time.time(), "tx", wire, by=RELAY))
             if self.stopped_robot:
                 session.open = session.enabled = False
         return self.stopped_robot
