@@ -174,12 +174,34 @@ def man_page(name: str, cmd: Any | None = None) -> str:
         if shared:
             body += [".PP", _esc("And the connection options (--port, --baud, --model, --timeout, --capture, "
                                  "--profile, -v, -q, --debug): see arosctl(1).")]
+        if name == "shell":
+            body += shell_sections()
         from arosctl.cli.main import examples_of
 
         if examples_of(cmd):
             body += [".SH EXAMPLES", ".nf", _esc("\n".join(examples_of(cmd))), ".fi"]
         body += [".SH SEE ALSO", "\\fBarosctl\\fR(1)"]
     return "\n".join(header + body) + "\n"
+
+
+def shell_sections() -> list[str]:
+    """The shell's own words, its prompt's keys and teleop's keys, from the tables `help` and `?`
+    are made from (`cli/shell_words.py`, `ui/keys.py`)."""
+    from arosctl.cli.shell_words import PROMPT_KEYS, SHELL_WORD_HELP, usage_of
+    from arosctl.ui.keys import ARROW_LAYOUT, ROS_LAYOUT, STEP_RVEL_DEG_S, STEP_VEL_MM_S, described
+
+    lines = [".SH SHELL COMMANDS", _esc("Besides every arosctl command, with the same syntax:")]
+    for word, text in SHELL_WORD_HELP.items():
+        lines += [".TP", f"\\fB{_esc(usage_of(word))}\\fR", _esc(text.split(": ", 1)[1])]
+    lines += [".PP", _esc(f"At the prompt: {PROMPT_KEYS}.")]
+    lines += [".SH TELEOP KEYS", _esc(f"Each press of an arrow changes the speed by {STEP_VEL_MM_S} mm/s or the turn "
+                                      f"rate by {STEP_RVEL_DEG_S}°/s; ? lists these keys on the screen.")]
+    for title, layout in (("The arrow layout (the default):", ARROW_LAYOUT),
+                          ("The ROS layout (--ros, or L):", ROS_LAYOUT)):
+        lines += [".PP", _esc(title)]
+        for key in layout:
+            lines += [".TP", f"\\fB{_esc(key.keys)}\\fR", _esc(described(key))]
+    return lines
 
 
 def expected_files(root: Path) -> dict[Path, str]:

@@ -119,7 +119,9 @@ def test_the_header_fits_80_and_120_columns(sim_robot):
     for width in (80, 100, 120):
         head = lines_of(board, width, 24)[0]
         assert len(head) <= width and head.endswith("link ok"), (width, head)
-        assert head.startswith("arosctl-sim") and robot.link.description in head and " Hz" in head, (width, head)
+        # The robot's state first (its motors are off: nobody turned them on), then the link.
+        assert head.startswith("MOTORS OFF  arosctl-sim") and robot.link.description in head and " Hz" in head, \
+            (width, head)
     assert "checksum errors 0  junk 0 B" in lines_of(board, 120)[0]  # where there is room: all of it
     for width in (40, 30):  # narrower than any terminal this is for: cut, never wrapped
         assert len(lines_of(board, width, 24)[0]) <= width

@@ -22,27 +22,10 @@ from prompt_toolkit.completion import Completer, Completion
 from arosctl.cli.boundary import error
 from arosctl.cli.exitcodes import ExitStatus
 from arosctl.cli.output import info
+from arosctl.cli.shell_words import PROMPT_KEYS, SHELL_WORD_HELP, SHELL_WORDS, usage_of
 
-SHELL_WORDS = ("connect", "disconnect", "teleop", "view", "get", "help", "exit", "quit", "wait")
 CTRL_C_WINDOW_S = 2.0
 
-# What `help WORD` says of each of the shell's own words (the CLI commands have their --help).
-SHELL_WORD_HELP = {
-    "connect": "connect [PORT]: talk to the robot on PORT (a serial device, HOST:PORT, sim://MODEL…); with no "
-               "PORT, the one the shell started with. The robot connected now is stopped first, and kept if the "
-               "new one cannot be reached.",
-    "disconnect": "disconnect: stop the robot and close its session; robot commands then fail until 'connect'.",
-    "teleop": "teleop [--ros] [--latched]: drive with the keys (arrows, or the ROS layout u i o j k l m , .), "
-              "the dashboard above; Space is an emergency stop, letting go of the keys stops (the deadman), "
-              "Esc leaves stopped, ? lists the keys. --latched: no deadman.",
-    "view": "view NAME [SPAN]: the dashboard's view: all, position, sonar, laser, bumpers, io, flags, config, "
-            "log, or map (with a span, e.g. 'view map 5m'); kept across 'connect'.",
-    "get": "get [FIELD…]: fields of the latest SIP (all of them without a name); Tab completes the names.",
-    "wait": "wait SECONDS: wait, with the session kept alive; fails (exit 5) if the link is lost meanwhile.",
-    "help": "help [COMMAND]: the shell's words and the commands, or one of them in full.",
-    "exit": "exit [CODE]: stop the robot, close the session and leave the shell (with CODE, default 0).",
-    "quit": "quit: the same as exit.",
-}
 
 
 def history_path() -> Path:
@@ -232,12 +215,9 @@ class Shell:
             bad = unknown_command(word, SHELL_WORDS)
             return bad if bad is not None else _run_unshared([word, "--help"])
         for head, text in (
-                ("shell words:", "connect [PORT], disconnect, teleop [--ros] [--latched], view "
-                                 "all|position|sonar|laser|bumpers|io|flags|config|log|map [5m], get FIELD, "
-                                 "wait SECONDS, help [WORD|COMMAND], exit"),
+                ("shell words:", ", ".join(usage_of(word) for word in SHELL_WORD_HELP if word != "quit")),
                 ("commands:", " ".join(cli_command_names())),
-                ("keys:", "Tab completes, Ctrl-R searches history, Ctrl-C stops the robot (twice: exit), "
-                          "Ctrl-D exits")):
+                ("keys:", PROMPT_KEYS)):
             # Broken between the items, never inside one ("view" on one line, its views on the next).
             whole = ", ".join(item.replace(" ", "\xa0") for item in text.split(", ")) if ", " in text else text
             print(textwrap.fill(whole, width, initial_indent=f"{head:<13}", subsequent_indent=" " * 13,

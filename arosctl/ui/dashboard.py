@@ -157,8 +157,21 @@ class Dashboard:
         return Text(text, style="bold reverse" if fresh else "")
 
     def _header(self, width: int) -> Text:
-        """One line, never wrapped: as the width shrinks, the labels get shorter, then the SIP's age,
-        the zero counters and the model go, and the port is elided in the middle."""
+        """One line, never wrapped, on every view: first the robot's state (MOTORS OFF, E-STOP,
+        STALL L/R, BUMPER front1…, in colour), then the link (`_link_header`) in what is left."""
+        from arosctl.ui.robot_state import state_text
+
+        state = state_text(self.sip, self.robot.model)
+        if not state.cell_len:
+            return self._link_header(width)
+        state.append(HEAD_SEP)
+        state.append_text(self._link_header(max(1, width - state.cell_len)))
+        state.truncate(max(1, width), overflow="ellipsis")
+        return state
+
+    def _link_header(self, width: int) -> Text:
+        """As the width shrinks, the labels get shorter, then the SIP's age, the zero counters and
+        the model go, and the port is elided in the middle."""
         st = self.robot.stats()
         ident = self.robot.identity
         age = self.clock() - self.sip_at if self.sip else float("nan")
@@ -196,16 +209,19 @@ class Dashboard:
     def _position(self, width: int) -> Table:
         sip = self.sip
         t = Table(show_header=True, header_style="bold", box=None, expand=False, padding=(0, 1))
+        # The pose is odometry's (the map view's is the map's): the row says which.
+        t.add_column("", justify="left")
         for col in ("x mm", "y mm", "th °", "vel mm/s", "rot °/s", "battery"):
             t.add_column(col, justify="right")
         if sip is None:
-            t.add_row(*(["-"] * 6))
+            t.add_row("odometry", *(["-"] * 6))
             return t
         pose = self.robot.pose
         x = pose.x_mm if pose else sip.x_mm
         y = pose.y_mm if pose else sip.y_mm
         battery = f"{sip.battery_real_v:.1f} V" + (f" {sip.state_of_charge_pct}%" if sip.state_of_charge_pct else "")
-        t.add_row(self._hl("x_mm", f"{x:.0f}"), self._hl("y_mm", f"{y:.0f}"), self._hl("th_deg", f"{sip.th_deg:.1f}"),
+        t.add_row("odometry", self._hl("x_mm", f"{x:.0f}"), self._hl("y_mm", f"{y:.0f}"),
+                  self._hl("th_deg", f"{sip.th_deg:.1f}"),
                   self._hl("vel_mm_s", f"{sip.vel_mm_s:.0f}"), self._hl("rotvel_deg_s", f"{sip.rotvel_deg_s:.1f}"),
                   self._hl("battery_v", battery))
         return t

@@ -166,8 +166,9 @@ class MapView:
         parts = [f"map {span}", bar]
         if self.pose is not None:
             x, y, th = self.pose
-            parts.append(f"({x / 1000:.2f}, {y / 1000:.2f}) m {math.degrees(th):.0f}°")
-        parts.append(f"sonar {len(self.sonar)}")
+            # The map's pose (odometry placed on the map), which the position view's odometry is not.
+            parts.append(f"map pose ({x / 1000:.2f}, {y / 1000:.2f}) m {math.degrees(th):.0f}°")
+        parts.append(f"{len(self.sonar)} returns")  # drawn, not a range
         if self.walls is not None:
             parts.append(self.walls.name.rsplit("/", 1)[-1])
         text = ""

@@ -7,7 +7,7 @@ the motors, E disables them, Esc leaves teleop (stopped), ? shows the keys; the 
 are on 1–9 and 0 (the laser), and in the arrow layout also on the vendor demo's letters (s sonar,
 p position, b bumpers, i I/O, o config, f flags, r packet log, a all, m map, l laser); + and -
 zoom the map. The map is the view teleop starts in when there is a map or sonar to show (unless
-a view was chosen).
+a view was chosen). The keys, as `?` lists them, are a table in `keys.py`.
 
 Space is the panic key: ESTOP (stop at maximum deceleration, PROTOCOL.md §6) and the set-points
 zeroed; leaving teleop (Esc, Ctrl-C, a lost link) stops the same way. Terminals send no
@@ -28,6 +28,7 @@ from typing import Any
 
 from arosctl.errors import LinkLost
 from arosctl.ui.dashboard import VIEWS
+from arosctl.ui.keys import GROUP_SEP, ROS_SCALE_PCT, STEP_RVEL_DEG_S, STEP_VEL_MM_S, help_text
 
 DEADMAN_S = 0.6
 DEFAULT_MAX_VEL = 400.0  # mm/s, as the vendor library's keyboard teleop
@@ -39,10 +40,7 @@ DIGIT_VIEWS = {str(n + 1): v for n, v in enumerate(("all", "position", "sonar", 
 ZOOM_KEYS = {"+": 1, "=": 1, "-": -1}
 ROS_KEYS = {"u": (1, 1), "i": (1, 0), "o": (1, -1), "j": (0, 1), "k": (0, 0), "l": (0, -1), "m": (-1, -1),
             ",": (-1, 0), ".": (-1, 1)}
-HELP = ("arrows: ↑/↓ speed ±, ←/→ turn ±   Space: E-STOP   e/E: motors on/off   L: ROS layout   "
-        "views: 1-9, 0 (s p b i o f r a m l)  +/-: zoom   Esc: leave")
-HELP_ROS = ("ROS: u i o / j k l / m , .  k: stop   q/z: speeds ±10%   Space: E-STOP   e/E: motors   L: arrows   "
-            "views: 1-9, 0 (9 map, 0 laser)  +/-: zoom   Esc: leave")
+HELP, HELP_ROS = help_text(ros=False), help_text(ros=True)  # from the table the man page is made from
 
 
 @dataclass
@@ -64,7 +62,8 @@ class Limits:
 class TeleopController:
     """What each key does. `send(name, value)` goes to the robot; `now` comes from the caller."""
 
-    def __init__(self, send: Callable[..., Any], limits: Limits, *, step_vel: float = 50.0, step_rvel: float = 10.0,
+    def __init__(self, send: Callable[..., Any], limits: Limits, *, step_vel: float = STEP_VEL_MM_S,
+                 step_rvel: float = STEP_RVEL_DEG_S,
                  deadman_s: float = DEADMAN_S, latched: bool = False, ros: bool = False) -> None:
         self.send = send
         self.limits = limits
@@ -125,7 +124,7 @@ class TeleopController:
 
     def _ros_key(self, name: str, now: float) -> None:
         if name in ("q", "z"):
-            f = 1.1 if name == "q" else 1 / 1.1
+            f = 1 + ROS_SCALE_PCT / 100 if name == "q" else 1 / (1 + ROS_SCALE_PCT / 100)
             self.ros_speed = min(self.limits.max_vel, self.ros_speed * f)
             self.ros_turn = min(self.limits.max_rvel, self.ros_turn * f)
             self.message = f"speed {self.ros_speed:.0f} mm/s, turn {self.ros_turn:.0f}°/s"
@@ -171,11 +170,16 @@ class TeleopController:
         if now - self.last_drive_key >= self.deadman_s:
             self.stop("deadman: no key, stopped")
 
-    def status_line(self, motors_off: bool = False) -> str:
-        """`motors_off`: the robot says its motors are disabled, so a speed asked for is not driven."""
+    def status_line(self, motors_off: bool = False, measured: tuple[float, float] | None = None) -> str:
+        """`motors_off`: the robot says its motors are disabled, so a speed asked for is not driven.
+        `measured`: the robot's own speed and turn rate (its SIP), shown beside what was asked for."""
         mode = "latched" if self.latched else f"deadman {self.deadman_s:.1f} s"
         layout = "ROS keys" if self.ros else "arrows"
-        base = (f"TELEOP [{layout}, {mode}]  vel {self.vel:+.0f} mm/s  rot {self.rvel:+.0f}°/s  "
+        vel, rot = f"vel {self.vel:+.0f} mm/s", f"rot {self.rvel:+.0f}°/s"
+        if measured is not None:  # a robot stalled against a wall is asked for speed it does not make
+            vel += f" (robot {measured[0]:+.0f})"
+            rot += f" (robot {measured[1]:+.0f})"
+        base = (f"TELEOP [{layout}, {mode}]  {vel}  {rot}  "
                 f"(max {self.limits.max_vel:.0f}, {self.limits.max_rvel:.0f})")
         if motors_off:
             base += "  MOTORS OFF (e: on)"
@@ -187,9 +191,9 @@ class TeleopController:
         """The keys, in lines of at most `width` columns (the narrowest terminal the screen is made
         for, by default), broken between groups of keys, never inside one."""
         lines: list[str] = []
-        for group in (HELP_ROS if self.ros else HELP).split("   "):
-            if lines and len(lines[-1]) + 3 + len(group) <= width:
-                lines[-1] += "   " + group
+        for group in (HELP_ROS if self.ros else HELP).split(GROUP_SEP):
+            if lines and len(lines[-1]) + len(GROUP_SEP) + len(group) <= width:
+                lines[-1] += GROUP_SEP + group
             else:
                 lines.append(group)
         return "\n".join(lines)
@@ -263,13 +267,16 @@ def run_teleop(robot: Any, board: Any, controller: TeleopController, *, input: A
         width, height = (size.columns, size.rows) if size else (80, 24)
         sip = robot.latest_sip
         motors_off = sip is not None and not sip.motors_enabled
-        board.teleop_line = (controller.status_line(motors_off)
+        measured = None if sip is None else (sip.vel_mm_s, sip.rotvel_deg_s)
+        board.teleop_line = (controller.status_line(motors_off, measured)
                              + ("\n" + controller.help_line() if controller.show_help else ""))
         return ANSI(render_ansi(board.render(width, height), width))
 
     body = Window(FormattedTextControl(dashboard_text), wrap_lines=False)
+    # erase_when_done: the last frame (a screenful of braille) leaves no copy in the scrollback; the
+    # shell prints one line instead, saying how teleop ended.
     app: Application[None] = Application(layout=Layout(HSplit([body])), key_bindings=kb, full_screen=False,
-                                         refresh_interval=0.1, input=input, output=output)
+                                         refresh_interval=0.1, input=input, output=output, erase_when_done=True)
     app.ttimeoutlen = 0.05  # Esc must act at once, not wait for an escape sequence
     app_ref.append(app)
 
