@@ -9,6 +9,8 @@ The Python API (`__all__` is the whole public surface; everything else is privat
         robot.enable_motors()
         motion = robot.drive(distance=1000)                  # blocks; a Motion
         print(motion.pose, motion.stopped_by)
+        robot.set_velocity(vel=200)                          # held until changed or stop()
+        robot.drive(vel=200, until=lambda _sip: robot.nearest(-20, 20).range_mm < 500, timeout=20)
 
 Leaving the `with` block in any way stops the robot and closes the session. Every error is an
 `ArosError`; the subclasses are the ones the command-line tool maps to its exit codes.
@@ -35,6 +37,7 @@ __all__ = [
     "NoSync",
     "PortError",
     "Pose",
+    "Range",
     "Robot",
     "RobotRefused",
     "Sip",
@@ -52,7 +55,7 @@ _HOMES = {
     "RobotRefused": "arosctl.errors", "UsageError": "arosctl.errors",
     "Captured": "arosctl.api", "Identity": "arosctl.api", "Robot": "arosctl.api", "connect": "arosctl.api",
     "decode": "arosctl.api", "encode": "arosctl.api", "read_capture": "arosctl.api",
-    "Goal": "arosctl.runtime.motion", "Motion": "arosctl.runtime.motion",
+    "Goal": "arosctl.runtime.motion", "Motion": "arosctl.runtime.motion", "Range": "arosctl.runtime.sonar_ring",
     "Config": "arosctl.protocol.config_packet", "Pose": "arosctl.protocol.odometry", "Sip": "arosctl.protocol.sip",
 }
 
@@ -72,6 +75,7 @@ if TYPE_CHECKING:
     from arosctl.protocol.odometry import Pose
     from arosctl.protocol.sip import Sip
     from arosctl.runtime.motion import Goal, Motion
+    from arosctl.runtime.sonar_ring import Range
 else:
 
     def __getattr__(name: str) -> Any:
@@ -85,4 +89,6 @@ else:
         return value
 
     def __dir__() -> list[str]:
-        return sorted(set(globals()) | set(__all__))
+        """The public names only: not what this module imports for itself (`Any`, `TYPE_CHECKING`,
+        `annotations`), nor the submodules loaded meanwhile."""
+        return sorted(__all__)

@@ -33,14 +33,16 @@ from arosctl.protocol.decode import Decoded
 from arosctl.protocol.models import RobotModel
 from arosctl.protocol.odometry import Pose
 from arosctl.protocol.sip import Sip
+from arosctl.runtime.held_velocity import HeldVelocity
 from arosctl.runtime.motion import Goal, Motion
+from arosctl.runtime.sonar_ring import Range, SonarRing
 
 if TYPE_CHECKING:
     from arosctl.protocol.command_view import CommandView
     from arosctl.protocol.packet import Junk
     from arosctl.runtime import robot as rt
 
-__all__ = ["Captured", "Identity", "Robot", "connect", "decode", "encode", "read_capture"]
+__all__ = ["Captured", "Identity", "Range", "Robot", "connect", "decode", "encode", "read_capture"]
 
 Baud: TypeAlias = int | Literal["auto"]
 
@@ -215,6 +217,8 @@ class Robot:
     def __init__(self, runtime: rt.Robot, restore_signals: Callable[[], None] = lambda: None) -> None:
         self._rt = runtime
         self._restore = restore_signals
+        self._ring = SonarRing(runtime)  # gathers the sonar cycle for `ranges` and `nearest`
+        self._held = HeldVelocity(runtime)  # `set_velocity`'s set-point
         _OPEN.add(self)
 
     def __enter__(self) -> Robot:
@@ -229,6 +233,8 @@ class Robot:
 
     def close(self) -> None:
         """Stop the robot and close the session (idempotent; never raises for a dead link)."""
+        self._held.release()
+        self._ring.close()
         try:
             self._rt.close()
         finally:
@@ -276,12 +282,25 @@ class Robot:
         """Send any protocol command by name or number, range-checked; returns the bytes sent.
 
         `UsageError` if the command or a value is invalid (nothing is sent); `LinkLost` if the
-        link has gone."""
+        link has gone. A command that moves the robot ends a `set_velocity` set-point."""
+        if self._held.setpoint is not None and _command_name(command) in MOTION_COMMANDS:
+            self._held.release()
         return self._rt.send(command, *args)
 
     def stop(self) -> None:
-        """Set both velocities to zero (VEL 0, RVEL 0) at the normal deceleration."""
+        """Set both velocities to zero (VEL 0, RVEL 0) at the normal deceleration; a
+        `set_velocity` set-point is no longer held."""
+        self._held.release()
         self._rt.stop()
+
+    def set_velocity(self, vel: float = 0.0, rvel: float = 0.0) -> tuple[int, int]:
+        """Drive at `vel` mm/s (+ forward) and turn at `rvel` deg/s (+ left) from now on, without
+        blocking: a held set-point, re-sent with the SIPs so that it outlives the firmware's
+        watchdog, until it is changed (another `set_velocity`), `stop()`, a motion (`drive`,
+        `turn`, `heading`), a motion command through `send`, or the end of the session (which
+        stops the robot as always). Returns the (vel, rvel) held: above the robot's CONFIG maxima,
+        limited to them (with a `RuntimeWarning`). `UsageError` for a value out of range."""
+        return self._held.hold(vel, rvel, lambda m: warnings.warn(m, RuntimeWarning, stacklevel=4))
 
     def enable_motors(self, timeout: float = 1.0) -> None:
         """Enable the motors (ENABLE 1) and wait until a SIP shows them on.
@@ -293,35 +312,48 @@ class Robot:
         self._rt.enable_motors(timeout)
 
     def drive(self, distance: float | None = None, *, vel: float | None = None, rvel: float | None = None,
-              duration: float | None = None, timeout: float | None = None, check: bool = True) -> Motion:
+              duration: float | None = None, timeout: float | None = None, check: bool = True,
+              until: Callable[[Sip], bool] | None = None) -> Motion:
         """Drive `distance` mm (+ forward), or at `vel` mm/s and `rvel` deg/s for `duration` seconds.
 
         Blocks until the motion ends, stops the robot, and returns the `Motion`. A stall, a bumper
         in the direction of travel, or (for a distance) `timeout` seconds passing first ends it
         early: `MotionIncomplete` then, or the `Motion` itself with `check=False`. Velocities
-        above the robot's CONFIG maxima are limited to them (with a `RuntimeWarning`)."""
+        above the robot's CONFIG maxima are limited to them (with a `RuntimeWarning`).
+
+        `until(sip)`, asked of every SIP, ends the motion once it holds: done, with `stopped_by`
+        `"until"` (e.g. `until=lambda _sip: robot.nearest(-20, 20).range_mm < 500`). With vel/rvel,
+        `duration` (or else `timeout`) is then the longest it may take: passing it first is a
+        `timeout`."""
+        self._held.release()
         if distance is not None:
             if vel is not None or rvel is not None or duration is not None:
                 raise UsageError("give a distance, or vel/rvel with a duration, not both")
-            return self._move(Goal.distance(distance), timeout, check)
+            return self._move(Goal.distance(distance), timeout, check, until)
         if vel is None and rvel is None:
             raise UsageError("nothing to do: give a distance, or vel and/or rvel with a duration")
+        if duration is None and until is not None:
+            duration = timeout
         if duration is None:
-            raise UsageError("vel/rvel need a duration (seconds)")
-        return self._move(Goal.velocity(vel or 0.0, rvel or 0.0, duration=duration), timeout, check)
+            raise UsageError("vel/rvel need a duration (seconds)" if until is None else
+                             "until needs a duration or a timeout (seconds): the longest the motion may take")
+        return self._move(Goal.velocity(vel or 0.0, rvel or 0.0, duration=duration), timeout, check, until)
 
     def turn(self, degrees: float, *, timeout: float | None = None, check: bool = True) -> Motion:
         """Turn by `degrees` (+ left) and stop; as `drive` for the result and errors."""
+        self._held.release()
         return self._move(Goal.turn(degrees), timeout, check)
 
     def heading(self, degrees: float, *, timeout: float | None = None, check: bool = True) -> Motion:
         """Turn to the absolute heading `degrees` (odometry frame) and stop; as `drive`."""
+        self._held.release()
         return self._move(Goal.heading(degrees), timeout, check)
 
-    def _move(self, goal: Goal, timeout: float | None, check: bool) -> Motion:
+    def _move(self, goal: Goal, timeout: float | None, check: bool,
+              until: Callable[[Sip], bool] | None = None) -> Motion:
         from arosctl.runtime.motion import perform
 
-        motion = perform(self._rt, goal, timeout=timeout,
+        motion = perform(self._rt, goal, timeout=timeout, until=until,
                          warn=lambda m: warnings.warn(m, RuntimeWarning, stacklevel=5))
         return motion.check() if check else motion
 
@@ -384,10 +416,38 @@ class Robot:
                 break
         return dict(sorted(readings.items()))
 
+    def ranges(self, timeout: float = 1.0) -> list[Range]:
+        """The latest reading of every transducer (number, bearing, range, age), gathered over the
+        sonar cycle, since each SIP carries only the transducers fired since the last; waits up to
+        `timeout` seconds for those that have not reported yet. The bearings are the model's
+        (`robot.model.sonar_pose(i)`)."""
+        return self._ring.ranges(timeout)
+
+    def nearest(self, lo_deg: float, hi_deg: float, timeout: float = 1.0) -> Range | None:
+        """The nearest latest return among the transducers whose bearing is in [`lo_deg`, `hi_deg`]
+        (degrees, + left; `nearest(-20, 20)`: ahead, `nearest(160, -160)`: behind), or None if
+        none there has reported (within `timeout` seconds, as `ranges`)."""
+        return self._ring.nearest(lo_deg, hi_deg, timeout)
+
     def __repr__(self) -> str:
         ident = self._rt.identity
         who = f"{ident.name!r} ({ident.subclass})" if ident else "?"
         return f"<arosctl.Robot {who} on {self._rt.link.description}>"
+
+
+# What ends a `set_velocity` set-point when sent through `Robot.send`.
+MOTION_COMMANDS = frozenset({"VEL", "RVEL", "VEL2", "ROTATE", "MOVE", "HEAD", "DHEAD", "DCHEAD", "ESTOP", "STOP",
+                             "ENABLE"})
+
+
+def _command_name(command: str | int) -> str | None:
+    from arosctl.protocol.command_table import lookup_name, lookup_number
+    from arosctl.protocol.errors import UnknownCommand
+
+    try:
+        return (lookup_name(command) if isinstance(command, str) else lookup_number(command)).name
+    except UnknownCommand:
+        return None  # `send` says what is wrong with it
 
 
 # ---- safety nets -----------------------------------------------------------------------------

@@ -3,7 +3,10 @@
     python examples/wall_follower.py [PORT] [SECONDS]     # default: sim:// and 20 s
 
 A proportional controller on the nearest right-hand range; a wall ahead turns the robot left.
-The set-points go out with every SIP, which also keeps the firmware's watchdog fed.
+`robot.nearest(lo, hi)` gives the nearest return in a sector of bearings (from the sonar ring
+`robot.ranges()` gathers over the sonar cycle; the bearings are `robot.model.sonar_pose(i)`'s),
+and `robot.set_velocity()` holds the set-point (arosctl keeps it alive past the watchdog), so the
+loop sets a new one only when a new SIP has brought new ranges.
 """
 
 from __future__ import annotations
@@ -17,35 +20,29 @@ AHEAD_MM = 700.0  # closer than this straight ahead: turn away
 SPEED_MM_S = 250
 GAIN_DEG_S_PER_MM = 0.1
 MAX_TURN_DEG_S = 25.0
+RIGHT = (-100.0, -40.0)  # bearings of the right-hand transducers, degrees (+ left)
+AHEAD = (-20.0, 20.0)
 
 
 def follow(port: str = "sim://", seconds: float = 20.0) -> tuple[float, float, float]:
     """Follow the wall; return the distance driven and the nearest and farthest wall ranges (mm)."""
     with arosctl.connect(port) as robot:
         robot.enable_motors()
-        poses = {i: robot.model.sonar_pose(i) for i in robot.model.transducers}
-        headings = {i: pose.heading_deg for i, pose in poses.items() if pose is not None}
-        right = [i for i, h in headings.items() if -100 <= h <= -40]
-        ahead = [i for i, h in headings.items() if -20 <= h <= 20]
-        ranges: dict[int, int] = {}
         seen: list[float] = []
         start = robot.pose
         assert start is not None
-        for sip in robot.sips(timeout=seconds):
-            ranges.update(sip.sonar)  # each SIP carries the transducers fired since the last
-            side = min((ranges[i] for i in right if i in ranges), default=None)
-            front = min((ranges[i] for i in ahead if i in ranges), default=None)
-            if front is not None and front < AHEAD_MM:
+        for _sip in robot.sips(timeout=seconds):
+            side, front = robot.nearest(*RIGHT, timeout=0), robot.nearest(*AHEAD, timeout=0)
+            if front is not None and front.range_mm < AHEAD_MM:
                 vel, rvel = SPEED_MM_S // 3, MAX_TURN_DEG_S
             elif side is None:
                 vel, rvel = SPEED_MM_S, 0.0
             else:
-                seen.append(side)
-                error = side - TARGET_MM  # too far: turn right (negative), towards the wall
+                seen.append(side.range_mm)
+                error = side.range_mm - TARGET_MM  # too far: turn right (negative), towards the wall
                 rvel = max(-MAX_TURN_DEG_S, min(MAX_TURN_DEG_S, -GAIN_DEG_S_PER_MM * error))
                 vel = SPEED_MM_S
-            robot.send("VEL", vel)
-            robot.send("RVEL", round(rvel))
+            robot.set_velocity(vel=vel, rvel=rvel)
         robot.stop()
         end = robot.pose
         assert end is not None

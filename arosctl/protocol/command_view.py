@@ -5,7 +5,7 @@ from __future__ import annotations
 from typing import Any, NamedTuple
 
 from arosctl.protocol.command_table import lookup_number
-from arosctl.protocol.commands import decode_argument
+from arosctl.protocol.commands import ArgValue, decode_argument
 from arosctl.protocol.errors import UnknownCommand
 from arosctl.protocol.packet import Packet
 from arosctl.protocol.packet_types import CONFIG_TYPE, SIMULATOR_ONLY_TYPES, SIP_TYPES, SYNC2_REPLY
@@ -16,7 +16,7 @@ SIM_SERIAL = "SIM"  # the serial number by which the vendor library recognises a
 class CommandView(NamedTuple):
     name: str
     number: int
-    arg: Any
+    arg: ArgValue  # decoded as the command table says (an unknown command's: its payload in hex, or None)
     known: bool
 
     def to_json(self) -> dict[str, Any]:

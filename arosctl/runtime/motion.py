@@ -32,8 +32,8 @@ if TYPE_CHECKING:
 
 __all__ = ["Goal", "Motion", "StopReason", "perform"]
 
-StopReason = Literal["done", "time", "stall", "bumper", "timeout"]
-COMPLETED: frozenset[str] = frozenset({"done", "time"})  # the goal was reached
+StopReason = Literal["done", "time", "until", "stall", "bumper", "timeout"]
+COMPLETED: frozenset[str] = frozenset({"done", "time", "until"})  # the goal was reached (until: its predicate held)
 STOP_WAIT_S = 5.0  # how long the robot may take to report standing still after the stop
 RESEND_S = 0.5  # ARIA resends motion commands at least every 500 ms
 ALREADY_THERE_SIPS = 20  # a position goal that never moves the robot is done after 2 s of SIPs
@@ -104,7 +104,8 @@ class Motion:
 
     `pose` is the odometry pose after the robot stopped; `distance_mm` the path driven during the
     motion and `turned_deg` the signed rotation (+ left); `stopped_by` one of `done` (position
-    goal reached), `time` (velocity goal held for its duration), `stall`, `bumper` or `timeout`;
+    goal reached), `time` (velocity goal held for its duration), `until` (the caller's predicate
+    held), `stall`, `bumper` or `timeout`;
     `stalled` whether a wheel stall was seen at all; `bumpers` the bumpers that were pressed
     (`front1`…, `rear1`…, numbered from bit 0)."""
 
@@ -168,11 +169,14 @@ def limited(goal: Goal, config: Config | None) -> tuple[Goal, list[str]]:
 
 
 def perform(robot: Robot, goal: Goal, *, timeout: float | None = None,
-            on_sip: Callable[[Sip], None] | None = None, warn: Callable[[str], None] | None = None) -> Motion:
+            on_sip: Callable[[Sip], None] | None = None, warn: Callable[[str], None] | None = None,
+            until: Callable[[Sip], bool] | None = None) -> Motion:
     """Run `goal` on a connected `robot`, stop it, and say how it ended.
 
     `timeout` bounds a position goal (default: estimated from its size); `on_sip` sees every SIP
-    during the motion (progress displays); `warn` receives notes (velocity limited, no stop seen).
+    during the motion (progress displays); `warn` receives notes (velocity limited, no stop seen);
+    `until(sip)`, asked of every SIP, ends the motion as done (`until`) once it holds; a velocity
+    goal's duration is then a time limit, and passing it is a `timeout`.
     Raises `RobotRefused` (motors off, e-stop) before sending anything and `LinkLost` if the link
     goes. Ctrl-C (or any exception) inside stops the robot before it propagates."""
     say = warn or (lambda _m: None)
@@ -187,9 +191,9 @@ def perform(robot: Robot, goal: Goal, *, timeout: float | None = None,
     start = robot.pose
     assert start is not None  # a SIP has arrived, so odometry has a pose
     t0 = time.monotonic()
-    if at_rest(sip) and already_there(goal, start):
+    if until is None and at_rest(sip) and already_there(goal, start):
         return Motion(start, 0.0, time.monotonic() - t0, "done", False, (), goal, 0.0, None)
-    watch = _Watch(robot, goal, on_sip)
+    watch = _Watch(robot, goal, on_sip, until)
     limit: float | None = None
     try:
         if goal.kind == "velocity":
@@ -246,8 +250,9 @@ def bumper_names(sip: Sip, model: RobotModel) -> set[str]:
 class _Watch:
     """Sends the goal's commands and reads each new SIP for the end of the motion."""
 
-    def __init__(self, robot: Robot, goal: Goal, on_sip: Callable[[Sip], None] | None) -> None:
-        self.robot, self.on_sip = robot, on_sip
+    def __init__(self, robot: Robot, goal: Goal, on_sip: Callable[[Sip], None] | None,
+                 until: Callable[[Sip], bool] | None = None) -> None:
+        self.robot, self.on_sip, self.until = robot, on_sip, until
         self.seen = self.sent_at = robot.sip_count  # SIPs counted from the start of the motion
         self.stalled = False
         self.bumpers: set[str] = set()
@@ -272,7 +277,9 @@ class _Watch:
         return sip
 
     def blocked(self, sip: Sip) -> StopReason | None:
-        """`stall` or `bumper` when this SIP shows the robot blocked."""
+        """`until` once its predicate holds; `stall` or `bumper` when this SIP shows the robot blocked."""
+        if self.until is not None and self.until(sip):
+            return "until"
         hit = bumper_names(sip, self.robot.model)
         self.bumpers |= hit
         if sip.left_stall or sip.right_stall:
@@ -294,7 +301,7 @@ class _Watch:
             sip = self.next_sip(min(end, resend))
             if sip is not None and (reason := self.blocked(sip)):
                 return reason
-        return "time"
+        return "time" if self.until is None else "timeout"
 
     def led_turn(self, degrees: int, start: Pose, deadline: float) -> StopReason:
         """A turn of more than TURN_LEAD_DEG: HEAD set-points that stay at most that far ahead of
