@@ -7,6 +7,7 @@ from __future__ import annotations
 import os
 import subprocess
 
+from test_dashboard_fit import WALL_AHEAD
 from test_shell import ESC, UP, Terminal
 from test_teleop_race import wait_gone
 
@@ -16,13 +17,6 @@ from arosctl.ui.keys import ARROW_LAYOUT, GROUP_SEP, ROS_LAYOUT, STEP_RVEL_DEG_S
 from arosctl.ui.teleop import Limits, TeleopController
 from conftest import ROOT, arosctl_exe
 
-WALL_AHEAD = """2D-Map
-LINES
-1000 -2000 1000 2000
--3000 -2000 1000 -2000
--3000 2000 1000 2000
--3000 -2000 -3000 2000
-"""
 BRAILLE = tuple(chr(c) for c in range(0x2801, 0x2900))
 
 

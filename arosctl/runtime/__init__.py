@@ -5,6 +5,8 @@ stands above both `links` and the simulator and joins them: `connect` puts the s
 handler on pyserial's search path by name (the simulator loads only when a sim:// port opens).
 Owns the I/O thread, keep-alive timing, listeners, signals during the safe close
 (`signals`), the one way to open a --port with `--baud auto` (`connect.open_port`), the config
-file's profiles (`profiles`), live traffic for sniff (`traffic`) and motions (`motion`). The
+file's profiles (`profiles`), live traffic for sniff (`traffic`), motions (`motion`, with
+`reached`: a goal already reached), a held velocity set-point (`held_velocity`) and the sonar
+ring gathered over the cycle (`sonar_ring`), the last two for the Python API. The
 protocol state it reads belongs to `ClientSession`; it reports a failed link in, never sets it.
 """
