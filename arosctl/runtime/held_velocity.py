@@ -25,7 +25,10 @@ if TYPE_CHECKING:
 class HeldVelocity:
     def __init__(self, robot: Robot, clock: Callable[[], float] = time.monotonic) -> None:
         self._robot, self._clock = robot, clock
-        self._lock = threading.Lock()
+        # Re-entrant: a send from the listener may deliver events, and so call the listener again.
+        # Held across each check-and-send, so that once `release` returns no resend can follow it
+        # (a stop sent next is the last word).
+        self._lock = threading.RLock()
         self._setpoint: tuple[tuple[str, int], ...] | None = None
         self._sent_at = 0.0
         self._remove: Callable[[], None] | None = None
@@ -46,7 +49,7 @@ class HeldVelocity:
             self._setpoint = goal.commands
             if self._remove is None:
                 self._remove = self._robot.add_listener(self._on_event)
-        self._send(goal.commands)
+            self._send(goal.commands)
         held = self.setpoint
         assert held is not None
         return held
@@ -67,10 +70,11 @@ class HeldVelocity:
     def _on_event(self, ev: RobotEvent) -> None:
         if not (isinstance(ev.event, PacketReceived) and isinstance(ev.event.decoded, Sip)):
             return
-        held = self._setpoint
-        if held is None or self._clock() - self._sent_at < RESEND_S:
-            return
-        try:
-            self._send(held)
-        except LinkLost:
-            self.release()  # nothing reaches the robot now; its watchdog stops it
+        with self._lock:
+            held = self._setpoint
+            if held is None or self._clock() - self._sent_at < RESEND_S:
+                return
+            try:
+                self._send(held)
+            except LinkLost:
+                self.release()  # nothing reaches the robot now; its watchdog stops it
