@@ -7,41 +7,32 @@ prints are kept out of it there:
   only with -v (the batch's own or the line's); a one-shot `send` keeps printing its bytes;
 * a CSV header is written only when it differs from the last one written to that stdout, so
   that three `sonar-poll --csv` lines make one table, not three.
+
+Whether a line is a batch's is its `SessionHandle`'s `batch_verbose` (None: it is not).
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterator
-from contextlib import contextmanager
-from contextvars import ContextVar
+from typing import TYPE_CHECKING
 
 from arosctl.cli.output import emit_line, info
 
-# None outside a batch; inside one, the batch's -v count.
-_BATCH_VERBOSE: ContextVar[int | None] = ContextVar("arosctl_batch_verbose", default=None)
+if TYPE_CHECKING:
+    from arosctl.cli.session_handle import SessionHandle
 
-# (the stdout it went to, the header): a header is a table's first line only on that stream.
+# (the stream, the header) last written. The stream's own state, not a session's: a table is
+# one stream's, whoever writes to it, so this is remembered per stream and for the process.
 _last_header: list[tuple[object, str]] = []
 
 
-@contextmanager
-def batch_output(verbose: int) -> Iterator[None]:
-    """Inside this block the lines run are a batch's: their stdout carries data only."""
-    token = _BATCH_VERBOSE.set(verbose)
-    try:
-        yield
-    finally:
-        _BATCH_VERBOSE.reset(token)
-
-
-def sent_is_data() -> bool:
+def sent_is_data(handle: SessionHandle) -> bool:
     """Whether what a command sent is printed on stdout (a one-shot command, the interactive shell)."""
-    return _BATCH_VERBOSE.get() is None
+    return handle.batch_verbose is None
 
 
-def say_sent(text: str, line_verbose: int) -> None:
+def say_sent(text: str, handle: SessionHandle, line_verbose: int) -> None:
     """What a batch's line sent, for the person watching: stderr, and only with -v."""
-    if (_BATCH_VERBOSE.get() or 0) or line_verbose:
+    if handle.batch_verbose or line_verbose:
         info(f"arosctl: sent {text}")
 
 

@@ -42,8 +42,8 @@ def say(
         if sent:
             from arosctl.cli.batch_output import say_sent, sent_is_data
 
-            if not sent_is_data():
-                say_sent(hex_bytes(wire), conn.verbose)
+            if not sent_is_data(conn.handle):
+                say_sent(hex_bytes(wire), conn.handle, conn.verbose)
                 return
         if json_out:
             emit_json({"type": "tune", "hex": hex_bytes(wire), "tones": len(wire[6:-2]) // 2, "seconds": round(seconds, 3)})

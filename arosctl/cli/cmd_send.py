@@ -59,7 +59,7 @@ def send(
             view = describe_command(Packet(packet), handshake=False, simulator=True)
         seen = robot.sip_count
         robot.send_packet(packet)
-        print_sent(view, packet, json_out, sent=True, verbose=conn.verbose)
+        print_sent(view, packet, json_out, sent_by=conn)
         for _ in range(then_sips):
             try:
                 sip = robot.wait_for_sip(timeout=2.0, newer_than=seen)
@@ -71,10 +71,9 @@ def send(
 
 
 def _refuse_dangerous(packet: bytes, force: bool) -> None:
-    from arosctl.protocol.command_table import COMMANDS
+    from arosctl.protocol.command_table import resets_controller
 
-    dangerous = {c.number for c in COMMANDS if c.dangerous}
-    if packet[3] in dangerous and not force:
+    if resets_controller(packet[3]) and not force:
         raise BadArgument("that command resets the robot's controller (and aborts AMRISim/MobileSim)",
                           "add --force if you really mean it")
 

@@ -14,7 +14,6 @@ import os
 import sys
 import time
 from collections.abc import Iterable, Iterator
-from pathlib import Path
 from typing import Any
 
 from prompt_toolkit.completion import Completer, Completion
@@ -22,18 +21,10 @@ from prompt_toolkit.completion import Completer, Completion
 from arosctl.cli.boundary import error
 from arosctl.cli.exitcodes import ExitStatus
 from arosctl.cli.output import info
+from arosctl.cli.session_handle import SessionHandle
 from arosctl.cli.shell_words import PROMPT_KEYS, SHELL_WORD_HELP, SHELL_WORDS, usage_of
 
 CTRL_C_WINDOW_S = 2.0
-
-
-
-def history_path() -> Path:
-    explicit = os.environ.get("AROSCTL_HISTORY")
-    if explicit:
-        return Path(explicit)
-    base = os.environ.get("XDG_STATE_HOME") or os.path.join(os.path.expanduser("~"), ".local", "state")
-    return Path(base) / "arosctl" / "history"
 
 
 class Shell:
@@ -51,6 +42,7 @@ class Shell:
         self.drop_teleop_keys = False  # teleop ended by itself: arrows are its, until something else is typed
         self._echo_attrs: list[Any] | None = None  # the terminal's modes while its echo is held off
         self.keep_going = False  # piped input: go on after a failing line (the first failure's code at the end)
+        self.batch_verbose: int | None = None  # reading piped lines: the -v count (see `batch_output`)
         self.last_code = 0  # the last command's exit status
         self.walls, self.start = walls, start  # for the map view
         self.view: str | None = None  # the dashboard view last shown or chosen: a new session keeps it
@@ -121,7 +113,7 @@ class Shell:
 
             robot, self.robot = self.robot, None
             robot.close()
-            note_closed(robot)
+            note_closed(robot, self.conn.handle)
             if robot.lost is not None:
                 say_lost(robot)
             else:
@@ -189,7 +181,7 @@ class Shell:
 
             return report(exc, debug=self.conn.debug)
         if self.robot is not None:
-            return run_line(line, self.robot)
+            return run_line(line, self.robot, self.batch_verbose)
         from arosctl.cli.main import COMMAND_MODULES, runs_in_batch
 
         if head not in COMMAND_MODULES or not runs_in_batch(head):
@@ -197,8 +189,7 @@ class Shell:
             return ExitStatus.USAGE
         from arosctl.cli.session import offline
 
-        with offline():  # decode, ports, send --dry-run… work; whatever would open a port refuses
-            return _run_unshared(words)
+        return _run_unshared(words, offline())  # decode, ports, send --dry-run… work; opening a port refuses
 
     def help(self, rest: list[str]) -> int:
         import shutil
@@ -337,7 +328,6 @@ class Shell:
         """Lines without a terminal: as `arosctl run -` (stop at the first failing line, unless
         --keep-going), with the shell's own words too; read as they come, so not checked first."""
         from arosctl.cli.batch import run_lines
-        from arosctl.cli.batch_output import batch_output
 
         def execute(line: str) -> int:
             code = self.execute(line)
@@ -345,14 +335,16 @@ class Shell:
             return code
 
         echo = (lambda line: self.conn.say(f"arosctl> {line}")) if self.conn.verbose else None
-        with batch_output(self.conn.verbose):
+        self.batch_verbose = self.conn.verbose  # piped: the lines' stdout is data only (`batch_output`)
+        try:
             return run_lines(lines, execute, echo=echo, keep_going=self.keep_going, source=source)
+        finally:
+            self.batch_verbose = None
 
     def run_interactive(self, initial: list[str]) -> int:
         from prompt_toolkit import PromptSession
         from prompt_toolkit.filters import Condition
         from prompt_toolkit.formatted_text import ANSI
-        from prompt_toolkit.history import FileHistory
         from prompt_toolkit.key_binding import KeyBindings
         from prompt_toolkit.styles import Style
 
@@ -372,9 +364,10 @@ class Shell:
         def _teleops_arrow(_event: Any) -> None:
             """An arrow still held when teleop ended by itself (a lost link) was a drive key."""
 
-        hist = history_path()
-        hist.parent.mkdir(parents=True, exist_ok=True)
-        session: PromptSession[str] = PromptSession(history=FileHistory(str(hist)), completer=ShellCompleter(self),
+        from arosctl.cli.history import open_history
+        from arosctl.cli.output import info
+
+        session: PromptSession[str] = PromptSession(history=open_history(info), completer=ShellCompleter(self),
                                                     complete_while_typing=False, refresh_interval=0.1,
                                                     key_bindings=keys,
                                                     style=Style.from_dict({"bottom-toolbar": "noreverse"}))
@@ -467,10 +460,10 @@ def _discard_typed_input() -> None:
         pass  # not a terminal: nothing is held
 
 
-def _run_unshared(words: list[str]) -> int:
+def _run_unshared(words: list[str], handle: SessionHandle | None = None) -> int:
     from arosctl.cli.main import main
 
-    return main(words)
+    return main(words, handle=handle)
 
 
 _COMMAND_CACHE: dict[str, list[str]] = {}
