@@ -88,3 +88,21 @@ def test_the_relays_own_close_is_marked_in_the_text_lines():
     marked = [line for line in out.splitlines() if line.endswith("(sent by arosctl, not the client)")]
     assert [line.split()[2] for line in marked] == ["VEL", "RVEL", "ENABLE", "CLOSE"], out
     assert " ENABLE (4) 1" in out and "ENABLE (4) 1  (sent by" not in out  # the client's own is not marked
+
+
+def test_a_second_client_is_told_the_relays_client_holds_the_robot_then_is_served_next():
+    proc, address = relay("--keep")
+    try:
+        host, port = address.rsplit(":", 1)
+        with socket.create_connection((host, int(port)), timeout=10) as held:
+            held.sendall(encode("SYNC0"))
+            held.recv(4096)  # relayed: this client holds the robot now
+            me = "{}:{}".format(*held.getsockname()[:2])
+            refused = client(address, "status")
+        served = client(address, "status", "--json")  # once the first has gone, the next is served
+    finally:
+        _out, err = stop(proc)
+    assert refused.returncode == 3, refused.stderr
+    assert f"another client holds {me}" in refused.stderr  # the relay's client, not its port to the robot
+    assert served.returncode == 0, served.stderr
+    assert "arosctl: sniff: client 2 (" in err
