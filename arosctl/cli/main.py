@@ -292,7 +292,11 @@ def _interrupted(exc: BaseException) -> int:
     signal goes on up to it, which ends (or, at the shell's prompt, survives) it and says so."""
     from arosctl.cli.session import in_shared_session, interrupted_line
 
+    from arosctl.runtime.signals import Suspended, suspend_now
+
     if in_shared_session():
         raise exc
     info(interrupted_line(exc))
+    if isinstance(exc, Suspended):
+        suspend_now()  # Ctrl-Z's own action, once the robot is stopped; on `fg` the command has ended
     return ExitStatus.INTERRUPTED

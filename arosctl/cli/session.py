@@ -81,9 +81,13 @@ def lost_outcome(robot: Robot) -> str:
 
 
 def close_outcome(robot: Robot) -> str:
-    """What closing `robot` did, said truthfully (nothing reaches a robot over a lost link)."""
+    """What closing `robot` did, built from what the session recorded (nothing reaches a robot over
+    a lost link): the stop sent and seen, and whether the CLOSE went out."""
     if robot.lost is not None:
         return lost_outcome(robot)
+    if not robot.close_sent:
+        stopped = halt_outcome(robot) if robot.stop_sent else "no stop could be sent"
+        return f"{stopped}; the session was not closed (no CLOSE sent)"
     if robot.stop_confirmed is False:
         return f"{halt_outcome(robot)} and the session closed"
     return STOPPED_AND_CLOSED
@@ -115,7 +119,11 @@ def note_outcome(done: str) -> None:
 
 def interrupted_line(exc: BaseException) -> str:
     """The one line every signal prints: which signal, and what was done about the robot."""
+    from arosctl.runtime.signals import Suspended
+
     name = "SIGINT" if isinstance(exc, KeyboardInterrupt) else (str(exc) or type(exc).__name__)
+    if isinstance(exc, Suspended):
+        name += ", suspended"  # Ctrl-Z: the command ends here, and the process stops until `fg`
     shared = _SHARED.get()
     if shared is not None:
         done = lost_outcome(shared) if shared.lost is not None else halt_outcome(shared)

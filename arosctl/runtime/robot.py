@@ -8,9 +8,26 @@ thread are written at once, under the same lock, so nothing is reordered and com
 latency stays small. What goes out is exactly the packets `ClientSession.data_to_send()` gives;
 a failed link is reported to the session (`connection_lost`), which alone changes its phase.
 
+Listeners are called from the I/O thread only (python-can's `Notifier` way): a sender records
+what it did and wakes that thread (`cancel_read`) rather than delivering itself, so a listener
+never runs in the caller's thread, and one rule covers every callback:
+
+* an `Exception` a listener raises is a warning (`CallbackFailed`, given to `on_warning` as a
+  value) and the reader goes on;
+* `SystemExit` or `KeyboardInterrupt` is the user's wish to end: it is delivered to the main
+  thread (`signals.deliver_to_main`), where the `with` block unwinds with the panic stop, and
+  the reader goes on keeping the session alive until that close;
+* the I/O thread ending for any other reason is a lost session (`LinkLost`, `lost` set).
+
+The runtime's own lifecycle is one `Life` (open, closing, closed) and one fact, whether the link
+itself is dead, beside the session's phase; both change only in `_change`, under the lock.
+
 `with Robot(...) as robot:` guarantees the safe close on every way out — normal return,
-exception, Ctrl-C, SIGTERM/SIGHUP (see `signals.py`) and a lost link: VEL 0 and RVEL 0,
-ENABLE 0 if this session enabled the motors, CLOSE, then the port is closed.
+exception, Ctrl-C, SIGTERM/SIGHUP/SIGTSTP (see `signals.py`) and a lost link: VEL 0 and RVEL 0,
+ENABLE 0 if this session enabled the motors, CLOSE, then the port is closed. After a signal the
+panic stop comes first, and the whole way out (stop, wait for rest, ENABLE 0, CLOSE) goes out
+with signals held. What was done is recorded (`stop_sent`, `stop_confirmed`, `close_sent`), for
+the line that says it.
 """
 
 from __future__ import annotations
@@ -19,6 +36,7 @@ import threading
 import time
 from collections import deque
 from collections.abc import Callable, Mapping
+from enum import Enum
 from types import MappingProxyType
 from typing import TYPE_CHECKING, NamedTuple
 
@@ -30,7 +48,8 @@ from arosctl.protocol.models import RobotModel
 from arosctl.protocol.odometry import Pose
 from arosctl.protocol.packet import Packet
 from arosctl.protocol.sip import Sip
-from arosctl.runtime.signals import Terminated, signals_blocked
+from arosctl.runtime import signals
+from arosctl.runtime.signals import signals_blocked
 
 if TYPE_CHECKING:
     from arosctl.io.aroslog import CaptureWriter  # only when --capture is given
@@ -38,6 +57,28 @@ if TYPE_CHECKING:
     from arosctl.protocol.laser_scan import LaserScan  # only when a laser scan comes
 
 Listener = Callable[["RobotEvent"], None]
+WarningSink = Callable[[Warning], None]
+
+
+class RobotWarning(RuntimeWarning):
+    """Something the session noticed and went on after (its `SessionWarning`), as a value."""
+
+
+class CallbackFailed(RobotWarning):
+    """A listener raised an `Exception`; the reader went on. `error` is what it raised."""
+
+    def __init__(self, error: Exception) -> None:
+        super().__init__(f"a listener failed: {type(error).__name__}: {error}" if str(error)
+                         else f"a listener failed: {type(error).__name__}")
+        self.error = error
+
+
+class Life(Enum):
+    """The runtime's side of a session's life (the protocol's side is `ClientSession.phase`)."""
+
+    OPEN = "open"  # connecting or connected: the session's phase says which
+    CLOSING = "closing"  # our close is going out: the robot may hang up now, and that is no loss
+    CLOSED = "closed"
 
 
 HALT_CONFIRM_S = 2.0  # how long a halt waits to see the robot at rest (ESTOP stops a Pioneer in < 1 s)
@@ -67,12 +108,13 @@ class LinkStats(NamedTuple):
 
 class Robot:
     def __init__(self, link: Link, options: s.SessionOptions | None = None, *,
-                 on_message: Callable[[str], None] | None = None,
+                 on_message: Callable[[str], None] | None = None, on_warning: WarningSink | None = None,
                  clock: Callable[[], float] = time.monotonic, wall: Callable[[], float] = time.time) -> None:
         self.link = link
         self.session = s.ClientSession(options)
         self._on_close: list[Callable[[], None]] = []
         self._say = on_message or (lambda _m: None)
+        self._warn: WarningSink = on_warning or (lambda w: self._say(f"warning: {w}"))
         self._clock, self._wall = clock, wall
         self._lock = threading.RLock()
         self._changed = threading.Condition(self._lock)
@@ -81,14 +123,16 @@ class Robot:
         self._delivering = threading.Lock()
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
+        # The lifecycle: changed only in `_change`, under the lock (a test checks).
+        self._life = Life.OPEN
+        self._link_dead = False  # the link itself closed or failed: nothing more can be written
         self._lost: str | None = None
         self._lost_at: float | None = None
-        self._closed = False
-        self._closing = False
-        self._link_dead = False  # the link itself closed or failed: nothing more can be written
-        self.stop_confirmed: bool | None = None  # `halt()`: did a SIP show the robot at rest after it
-        self.stop_sent = False  # the close sequence (stop, CLOSE) was written
         self._refused: LinkBusy | None = None
+        # What the way out did, for the line that says it.
+        self.stop_sent = False  # a stop (the panic stop, or the close's VEL 0) was written
+        self.stop_confirmed: bool | None = None  # `halt()`: did a SIP show the robot at rest after it
+        self.close_sent = False  # the close sequence, CLOSE last, was written whole
         self._sip_times: deque[float] = deque(maxlen=50)
         self._bytes_in = self._bytes_out = 0
         self.sip_count = 0
@@ -103,11 +147,14 @@ class Robot:
         self.leave(exc)
 
     def leave(self, exc: BaseException | None = None) -> None:
-        """The safe close; when `exc` is a signal (Ctrl-C, SIGTERM, SIGHUP), the panic stop first
-        (`halt`): a user who interrupts wants the robot to stand, not to coast to a stop."""
-        if isinstance(exc, KeyboardInterrupt | Terminated):
-            self.halt()
-        self.close()
+        """The safe close; when `exc` is a signal (Ctrl-C, SIGTERM, SIGHUP, Ctrl-Z) or a callback's
+        wish to end, the panic stop first (`halt`): a user who interrupts wants the robot to stand,
+        not to coast to a stop. Signals are held across the whole of it: a second one cannot land
+        between the stop and the CLOSE."""
+        with signals_blocked():
+            if signals.wish_to_end(exc):
+                self.halt()
+            self.close()
 
     def connect(self, timeout: float = 5.0) -> s.Identified:
         """Handshake (and OPEN + CONFIG unless the options say not); raises `NoSync`."""
@@ -116,7 +163,6 @@ class Robot:
             events = self.session.start(self._clock())
             self._write_events(events)
             self._record(events)
-        self._deliver()
         self._thread = threading.Thread(target=self._run, name="arosctl-io", daemon=True)
         self._thread.start()
         deadline = self._clock() + timeout
@@ -141,26 +187,27 @@ class Robot:
 
     def close(self) -> None:
         """The safe close; idempotent, never raises for a dead link."""
-        if self._closed:
-            return
-        self._closed = True
         with signals_blocked():
+            with self._lock:
+                if self._life is not Life.OPEN:
+                    return
+                self._change(life=Life.CLOSING)  # the robot may hang up once it has our CLOSE: not a loss
             try:
                 with self._lock:
-                    self._closing = True  # the robot may hang up once it has our CLOSE: not a loss
                     if not self._link_dead:
                         events = self.session.close(self._clock())
                         self._write_events(events)
-                        self.stop_sent = True
+                        self.stop_sent = self.stop_sent or any(isinstance(e, s.CommandSent) for e in events)
+                        self.close_sent = True
                         self._record(events)
-                self._deliver()
             except LinkClosed:
-                self._link_dead = True
+                self._change(link_dead=True)
             finally:
                 self._halt_thread()
                 try:
                     self.link.close()
                 finally:
+                    self._change(life=Life.CLOSED)
                     for done in self._on_close:
                         done()
 
@@ -169,12 +216,34 @@ class Robot:
         self._on_close.append(done)
 
     def _halt_thread(self) -> None:
+        """Stop the I/O thread; it hands the listeners what is left before it ends. A thread that
+        had already ended (or never started) leaves that to this one."""
         self._stop.set()
-        if self._thread is not None and self._thread is not threading.current_thread():
+        current = threading.current_thread()
+        if self._thread is not None and self._thread is not current:
             cancel = getattr(self.link, "cancel_read", None)  # a robot quiet after CLOSE: no read to wait out
             if cancel is not None:
                 cancel()
             self._thread.join(timeout=2.0)
+        if self._thread is None or not self._thread.is_alive():
+            self._deliver()
+
+    def _change(self, *, life: Life | None = None, link_dead: bool = False, lost: str | None = None,
+                refused: LinkBusy | None = None) -> None:
+        """The one place the runtime's lifecycle changes, under the lock, waking every waiter:
+        its `Life`, the link's death (for good), and why and when the session was lost."""
+        with self._changed:
+            if life is not None:
+                self._life = life
+            if link_dead:
+                self._link_dead = True
+            if refused is not None:
+                self._refused = refused
+            if lost is not None:
+                if self._lost is None:
+                    self._lost_at = self._clock()
+                self._lost = lost
+            self._changed.notify_all()
 
     # ---- commands --------------------------------------------------------------------------
 
@@ -194,12 +263,12 @@ class Robot:
                 events = self.session.send_command(wire, self._clock())
                 self._write_events(events)
             except LinkClosed as exc:
-                self._link_dead = True
+                self._change(link_dead=True)
                 lost = str(exc)
                 self._record_lost(lost)
             else:
                 self._record(events)
-        self._deliver()
+        self._wake()
         if lost is not None:
             raise LinkLost(lost)
 
@@ -212,13 +281,14 @@ class Robot:
         robot at rest: True when one came. `stop_confirmed` keeps the answer, for what is said of it.
         Signals are held meanwhile, as during the close; a lost or closed session is left alone
         (False): nothing can reach the robot."""
-        if self._lost is not None or self._closed:
+        if self._lost is not None or self._life is not Life.OPEN:
             return False
         with signals_blocked():
             seen = self.sip_count
             try:
                 for _name, wire in s.emergency_stop_packets():
                     self.send_packet(wire)
+                    self.stop_sent = True
                 self.wait_for_sip(at_rest, timeout, newer_than=seen)
             except TimeoutError:
                 self.stop_confirmed = False
@@ -296,6 +366,10 @@ class Robot:
         return None if self._lost_at is None else self._clock() - self._lost_at
 
     @property
+    def life(self) -> Life:
+        return self._life
+
+    @property
     def link_dead(self) -> bool:
         """The link itself closed or failed (not merely silent): nothing can reach the robot."""
         return self._link_dead
@@ -349,53 +423,73 @@ class Robot:
     def _check_alive(self) -> None:
         if self._lost is not None:
             raise LinkLost(f"link lost: {self._lost}", "check the cable / that the robot is powered")
-        if self._closed:
+        if self._life is not Life.OPEN:
             raise LinkLost("the session is closed")
 
     # ---- the I/O thread --------------------------------------------------------------------
 
     def _run(self) -> None:
-        while not self._stop.is_set():
-            with self._lock:
-                deadline = self.session.next_deadline()
+        """The I/O thread. Whatever ends it other than a close is a lost session, never a session
+        left alive and deaf."""
+        try:
+            while not self._stop.is_set() and self._step():
+                pass
+        except BaseException as exc:  # a bug of ours below: no keep-alive from here on
+            self._mark_lost(f"the I/O thread failed: {type(exc).__name__}: {exc}")
+        finally:
+            self._deliver()  # what the close (or the loss) recorded, before the thread ends
+
+    def _step(self) -> bool:
+        """One read, the session fed and ticked, what it queued written and the events handed on;
+        False when the link is gone."""
+        with self._lock:
+            deadline = self.session.next_deadline()
+        now = self._clock()
+        wait = 0.05 if deadline is None else min(max(deadline - now, 0.0), 0.05)
+        try:
+            data = self.link.read(4096, wait)
+        except LinkClosed as exc:
+            if isinstance(exc, LinkBusy):
+                self._change(refused=exc)
+            self._link_failed(str(exc))
+            return False
+        except Exception as exc:  # a transport bug must not leave the robot without keep-alive
+            self._link_failed(f"read failed: {exc}")
+            return False
+        if self._stop.is_set():
+            return False
+        with self._lock:
             now = self._clock()
-            wait = 0.05 if deadline is None else min(max(deadline - now, 0.0), 0.05)
+            events: list[s.SessionEvent] = []
+            if data:
+                self._bytes_in += len(data)
+                events += self.session.receive_data(data, now)
+            events += self.session.tick(now)
+            gone: LinkClosed | None = None
             try:
-                data = self.link.read(4096, wait)
+                self._write_events(events)
             except LinkClosed as exc:
-                if isinstance(exc, LinkBusy):
-                    self._refused = exc
-                if not self._stop.is_set() and not self._closing:
-                    self._link_dead = True
-                    self._mark_lost(str(exc))
-                return
-            except Exception as exc:  # a transport bug must not leave the robot without keep-alive
-                if not self._stop.is_set() and not self._closing:
-                    self._link_dead = True
-                    self._mark_lost(f"read failed: {exc}")
-                return
-            if self._stop.is_set():
-                return
-            with self._lock:
-                now = self._clock()
-                events: list[s.SessionEvent] = []
-                if data:
-                    self._bytes_in += len(data)
-                    events += self.session.receive_data(data, now)
-                events += self.session.tick(now)
-                gone: LinkClosed | None = None
-                try:
-                    self._write_events(events)
-                except LinkClosed as exc:
-                    gone = exc
-                    events = [e for e in events if not isinstance(e, s.CommandSent)]  # (not all of it went out)
-                self._record(events)
-                if gone is not None:
-                    self._link_dead = True
-                    self._record_lost(str(gone))
-            self._deliver()
+                gone = exc
+                events = [e for e in events if not isinstance(e, s.CommandSent)]  # (not all of it went out)
+            self._record(events)
             if gone is not None:
-                return
+                self._change(link_dead=True)
+                self._record_lost(str(gone))
+        self._deliver()
+        return gone is None
+
+    def _link_failed(self, reason: str) -> None:
+        if not self._stop.is_set() and self._life is Life.OPEN:
+            self._change(link_dead=True)
+            self._mark_lost(reason)
+
+    def _wake(self) -> None:
+        """A sender recorded events: the I/O thread hands them on, now rather than at its next read."""
+        if self._thread is None or not self._thread.is_alive():
+            return
+        cancel = getattr(self.link, "cancel_read", None)
+        if cancel is not None:
+            cancel()
 
     def _write_events(self, events: list[s.SessionEvent]) -> None:
         """Write what the session queued, packet by packet (a serial link paces them itself)."""
@@ -406,7 +500,7 @@ class Robot:
     def _record(self, events: list[s.SessionEvent]) -> None:
         """Take in what the session just said, in the same hold of the lock that made it happen, so
         that the queue for the listeners is in the order of the wire: a command another thread
-        sends on seeing this state comes after it. `_deliver` hands the queue out."""
+        sends on seeing this state comes after it. The I/O thread hands the queue out (`_deliver`)."""
         if not events:
             return
         t = self._wall()
@@ -418,45 +512,46 @@ class Robot:
                         self.last_sip_time = t
                         self._sip_times.append(self._clock())
                 elif isinstance(e, s.ConnectionLost):
-                    if self._lost is None:
-                        self._lost_at = self._clock()
-                    self._lost = e.reason
+                    self._change(lost=e.reason)
                 elif isinstance(e, s.SessionWarning):
-                    self._say(f"warning: {e.message}")
+                    self._warn(RobotWarning(e.message))
             self._undelivered.extend(RobotEvent(t, e) for e in events)
             self._changed.notify_all()
 
     def _deliver(self) -> None:
         """Hand the queued events to the listeners, in order and one thread at a time (a capture
-        then shows the CONFIG that came in before the command it let through). Never under the
-        robot's lock, so that a slow listener cannot hold up the keep-alive; a thread that finds
-        another delivering leaves its events to that one, which delivers until the queue is empty."""
-        while self._undelivered:
-            if not self._delivering.acquire(blocking=False):
-                return
-            try:
-                while self._undelivered:
-                    ev = self._undelivered.popleft()
-                    for listener in list(self._listeners):
-                        try:
-                            listener(ev)
-                        except Exception as exc:  # a broken printer must not stop the session
-                            self._say(f"warning: a listener failed: {exc}")
-            finally:
-                self._delivering.release()
+        then shows the CONFIG that came in before the command it let through). Called by the I/O
+        thread (and by the close once that thread has ended), never under the robot's lock, so
+        that a slow listener cannot hold up the keep-alive. See the module docstring for what a
+        listener's exception does."""
+        if not self._delivering.acquire(blocking=False):
+            return  # (a listener closing the robot: the close's events are left to the thread)
+        try:
+            while self._undelivered:
+                ev = self._undelivered.popleft()
+                for listener in list(self._listeners):
+                    self._call(listener, ev)
+        finally:
+            self._delivering.release()
+
+    def _call(self, listener: Listener, ev: RobotEvent) -> None:
+        try:
+            listener(ev)
+        except Exception as exc:  # a broken printer must not stop the session
+            self._warn(CallbackFailed(exc))
+        except (SystemExit, KeyboardInterrupt) as exc:
+            if threading.current_thread() is threading.main_thread():
+                raise
+            signals.deliver_to_main(exc)
 
     def _mark_lost(self, reason: str) -> None:
-        with self._changed:
-            self._record_lost(reason)
+        self._record_lost(reason)
         self._deliver()
 
     def _record_lost(self, reason: str) -> None:
         with self._changed:
-            if self._lost is None:
-                self._lost = reason
-                self._lost_at = self._clock()
+            self._change(lost=reason)
             self._record(self.session.connection_lost(reason, self._clock()))
-            self._changed.notify_all()
 
 
 def at_rest(sip: Sip) -> bool:

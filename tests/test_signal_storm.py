@@ -1,0 +1,90 @@
+"""However many signals come, the way out is whole: the panic stop, the wait for rest, ENABLE 0
+and CLOSE, with the capture (the robot's side) as the witness, and a final line that says what
+the session recorded."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import signal
+import subprocess
+import time
+
+import pytest
+
+from arosctl.protocol.commands import encode
+from conftest import arosctl_exe
+from peers import ScriptedRobot
+
+VEL_100 = encode("VEL", 100)
+CLOSE = encode("CLOSE", 1)
+PULSE = encode("PULSE")
+WAY_OUT = [encode("VEL", 0), encode("RVEL", 0), encode("ENABLE", 0), CLOSE]
+STOPS = {encode("ESTOP"), encode("VEL", 0), encode("RVEL", 0)}
+
+
+def drive(peer: ScriptedRobot, *prefix: str) -> subprocess.Popen[str]:
+    cmd = [*prefix, *arosctl_exe(), "drive", "--port", peer.port, "--enable", "--vel", "100", "--for", "20", "-q"]
+    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def driving(peer: ScriptedRobot, since: int = 0) -> bool:
+    return peer.wait_until(lambda p: VEL_100 in [s.wire for s in p.received[since:]], timeout=30)
+
+
+def way_out_of(peer: ScriptedRobot, since: int) -> list[bytes]:
+    """What the robot received after the last VEL 100 of the run that began at `since`."""
+    wires = [s.wire for s in peer.received[since:]]
+    last = max(i for i, w in enumerate(wires) if w == VEL_100)
+    return [w for w in wires[last + 1:] if w != PULSE]
+
+
+def assert_whole(tail: list[bytes], err: str) -> None:
+    assert tail[-4:] == WAY_OUT, (tail, err)
+    assert set(tail[:-4]) <= STOPS and encode("ESTOP") in tail[:-4], (tail, err)
+
+
+PAIRS = [(signal.SIGTERM, signal.SIGTERM), (signal.SIGINT, signal.SIGINT), (signal.SIGTERM, signal.SIGINT),
+         (signal.SIGINT, signal.SIGTERM)]
+
+
+@pytest.mark.parametrize("gap_ms", [0, 10, 50, 200])
+@pytest.mark.parametrize("pair", PAIRS, ids=lambda p: f"{p[0].name}+{p[1].name}")
+def test_two_signals_leave_the_robot_stopped_and_the_session_closed(pair, gap_ms):
+    with ScriptedRobot() as peer:
+        proc = drive(peer)
+        try:
+            assert driving(peer), proc.stderr
+            os.kill(proc.pid, pair[0])
+            if gap_ms:
+                time.sleep(gap_ms / 1000)  # the gap between the two signals is what is under test
+            os.kill(proc.pid, pair[1])
+            _out, err = proc.communicate(timeout=30)
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+        assert peer.wait_until(lambda p: p.received[-1].wire == CLOSE, timeout=10), err
+        assert_whole(way_out_of(peer, 0), err)
+        assert proc.returncode == 130, err
+        assert "Traceback" not in err
+        said = [line for line in err.splitlines() if "interrupted" in line]
+        first = {pair[0].name} if gap_ms else {sig.name for sig in pair}  # (two at once: either is first)
+        assert said in [[f"arosctl: interrupted ({name}); the robot was stopped and the session closed"]
+                        for name in first], err
+
+
+@pytest.mark.skipif(shutil.which("timeout") is None, reason="needs GNU timeout")
+def test_timeout_ends_a_drive_with_close_as_the_last_packet_every_time():
+    # GNU timeout sends SIGTERM to the command, then again to its process group.
+    with ScriptedRobot() as peer:
+        for run in range(10):
+            since = len(peer.received)
+            proc = drive(peer, "timeout", "1.5")
+            _out, err = proc.communicate(timeout=60)
+            assert peer.wait_until(lambda p: len(p.received) > since and p.received[-1].wire == CLOSE,
+                                   timeout=10), (run, err)
+            if any(s.wire == VEL_100 for s in peer.received[since:]):  # (a slow start may end before driving)
+                assert_whole(way_out_of(peer, since), err)
+            assert proc.returncode == 124, (run, err)  # timeout's own code for "the command timed out"
+            said = [line for line in err.splitlines() if "interrupted" in line]
+            assert said in ([], ["arosctl: interrupted (SIGTERM); the robot was stopped and the session closed"]), err
