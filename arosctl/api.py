@@ -15,15 +15,13 @@ flavour can be written over the same runtime and motion code later.
 from __future__ import annotations
 
 import atexit
-import signal
-import threading
 import time
 import warnings
 import weakref
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from types import FrameType, TracebackType
+from types import TracebackType
 from typing import TYPE_CHECKING, Any, Literal, TypeAlias
 
 from arosctl.errors import LinkLost, RobotRefused, UsageError
@@ -166,19 +164,17 @@ def connect(port: str | None = None, *, timeout: float = 5.0, baud: Baud | None 
 
     restore = _raise_on_termination()
     try:
-        runtime = start_robot(settings, _warn_only)
+        runtime = start_robot(settings, lambda _m: None, _warn)
     except BaseException:
         restore()
         raise
     return Robot(runtime, restore)
 
 
-def _warn_only(message: str) -> None:
-    """The runtime's messages: its warnings (a listener failed, a session oddity) as
-    `RuntimeWarning`s; what the CLI says on stderr as a matter of course (which link) is dropped."""
-    _, sep, rest = message.partition("warning: ")
-    if sep:
-        warnings.warn(rest, RuntimeWarning, stacklevel=2)
+def _warn(warning: Warning) -> None:
+    """The runtime's warnings (a callback failed, a session oddity), given as values: issued as
+    they are (a `RuntimeWarning`; a failed callback's `.error` is what it raised)."""
+    warnings.warn(warning, stacklevel=2)
 
 
 def _settings(port: str | None, timeout: float, baud: Baud | None, model: str | None, profile: str | None,
@@ -222,10 +218,14 @@ class Robot:
 
     def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
                  tb: TracebackType | None) -> None:
+        from arosctl.runtime.signals import Suspended, suspend_now
+
         try:
-            self._rt.leave(exc)  # a signal: the panic stop first
+            self._rt.leave(exc)  # a signal or a callback's wish to end: the panic stop first
         finally:
             self.close()
+        if isinstance(exc, Suspended):
+            suspend_now()  # Ctrl-Z: stopped and closed, now suspended; on `fg` the exception goes on
 
     def close(self) -> None:
         """Stop the robot and close the session (idempotent; never raises for a dead link)."""
@@ -360,10 +360,19 @@ class Robot:
     def on_sip(self, callback: Callable[[Sip], None]) -> Callable[[], None]:
         """Call `callback(sip)` for every SIP from now on; returns a function that unsubscribes.
 
-        Callbacks get the SIPs in the order they came, one at a time, from the thread that hands the
-        session's events on: the session's I/O thread, or a thread whose `send` found events waiting.
-        Keep them short, and do not block in them (an exception one raises is reported as a warning
-        and does not stop the session)."""
+        Callbacks get the SIPs in the order they came, one at a time, always from the session's I/O
+        thread (never from the thread that calls `send` or `drive`). Keep them short, and do not
+        block in them: while one runs, no SIP is read. What a callback raises:
+
+        * an `Exception`: issued as a `RuntimeWarning` (`arosctl.runtime.robot.CallbackFailed`,
+          whose `.error` is the exception); the session goes on;
+        * `SystemExit` (`sys.exit()`) or `KeyboardInterrupt`: taken as the wish to end the script.
+          It is raised in the main thread, as a Ctrl-C would be, so the `with` block unwinds with
+          the panic stop (ESTOP, VEL 0, RVEL 0) and the safe close. The session keeps reading
+          until then.
+
+        If the I/O thread itself fails, the session is lost: `link_lost` says why, and every call
+        raises `LinkLost`."""
         from arosctl.protocol.session import PacketReceived
 
         def listener(ev: rt.RobotEvent) -> None:
@@ -403,25 +412,12 @@ def _close_all() -> None:
 
 
 def _raise_on_termination() -> Callable[[], None]:
-    """While a session is open, SIGTERM and SIGHUP unwind like Ctrl-C (so `with` stops the robot).
+    """While a session is open, SIGTERM, SIGHUP and Ctrl-Z unwind like Ctrl-C (so `with` stops the
+    robot), and Ctrl-C's handler is the runtime's, which also carries a callback's wish to end.
 
     Only signals still at their default action are taken (a script's own handler is left alone),
     and only from the main thread; the returned function puts the old handlers back."""
-    if threading.current_thread() is not threading.main_thread():
-        return lambda: None
-    from arosctl.runtime.signals import Terminated
+    from arosctl.runtime.signals import give_back, take_signals
 
-    def handler(signum: int, _frame: FrameType | None) -> None:
-        raise Terminated(signum)
-
-    taken = [sig for sig in (signal.SIGTERM, signal.SIGHUP) if signal.getsignal(sig) is signal.SIG_DFL]
-    for sig in taken:
-        signal.signal(sig, handler)
-
-    def restore() -> None:
-        if threading.current_thread() is threading.main_thread():
-            for sig in taken:
-                if signal.getsignal(sig) is handler:
-                    signal.signal(sig, signal.SIG_DFL)
-
-    return restore
+    taken = take_signals()
+    return lambda: give_back(taken)

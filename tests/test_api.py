@@ -12,6 +12,7 @@ import pytest
 
 import arosctl
 from arosctl.protocol.commands import encode as protocol_encode
+from arosctl.runtime.robot import CallbackFailed
 from arosctl.sim.world import World
 from conftest import CAPTURES
 from peers import ScriptedRobot
@@ -140,7 +141,9 @@ def test_a_failing_sip_callback_is_a_warning_and_the_session_goes_on():
         off = robot.on_sip(bad)
         assert len(list(robot.sips(count=3, timeout=5))) == 3
         off()
-    assert any("a listener failed: bug in the callback" in str(w.message) for w in caught)
+    failed = [w.message for w in caught if isinstance(w.message, CallbackFailed)]
+    assert failed and isinstance(failed[0].error, ValueError)  # the error itself, not text about it
+    assert "a listener failed: ValueError: bug in the callback" in str(failed[0])
 
 
 def test_importing_arosctl_loads_no_api_module():

@@ -81,7 +81,7 @@ def test_timeout_ends_a_drive_with_close_as_the_last_packet_every_time():
             since = len(peer.received)
             proc = drive(peer, "timeout", "1.5")
             _out, err = proc.communicate(timeout=60)
-            assert peer.wait_until(lambda p: len(p.received) > since and p.received[-1].wire == CLOSE,
+            assert peer.wait_until(lambda p, since=since: len(p.received) > since and p.received[-1].wire == CLOSE,
                                    timeout=10), (run, err)
             if any(s.wire == VEL_100 for s in peer.received[since:]):  # (a slow start may end before driving)
                 assert_whole(way_out_of(peer, since), err)

@@ -291,7 +291,6 @@ def _interrupted(exc: BaseException) -> int:
     """Print the signal's one line — unless a batch or the shell runs this command: then the
     signal goes on up to it, which ends (or, at the shell's prompt, survives) it and says so."""
     from arosctl.cli.session import in_shared_session, interrupted_line
-
     from arosctl.runtime.signals import Suspended, suspend_now
 
     if in_shared_session():

@@ -383,6 +383,12 @@ class Shell:
             """An Esc at the prompt before anything is typed after teleop is teleop's (a second press on
             the way out, read by the prompt): dropped, not the start of an Alt-key with the next key."""
 
+        @keys.add("c-z")
+        def _suspend(event: Any) -> None:
+            """Ctrl-Z at the prompt (a key: the terminal is raw): the robot stopped, then suspended;
+            on `fg` the prompt is drawn again whole, and nothing moves by itself."""
+            event.app.run_in_terminal(self.suspend)
+
         @keys.add("up", eager=True, filter=Condition(lambda: self.drop_teleop_keys))
         @keys.add("down", eager=True, filter=Condition(lambda: self.drop_teleop_keys))
         @keys.add("left", eager=True, filter=Condition(lambda: self.drop_teleop_keys))
@@ -451,23 +457,38 @@ class Shell:
             except ExitRequested as req:
                 return req.code
 
+    def suspend(self) -> None:
+        """Ctrl-Z as a key (the prompt, teleop): the panic stop, then the process suspended for real."""
+        from arosctl.cli.session import halt_on_interrupt
+        from arosctl.runtime.signals import suspend_now
+
+        done = "nothing was connected" if self.robot is None else halt_on_interrupt(self.robot)
+        info(f"arosctl: suspended (Ctrl-Z); {done}")
+        suspend_now()
+
     def execute_interruptible(self, line: str) -> int:
         """At the prompt, Ctrl-C ends the command (the robot stopped), not the shell."""
-        from arosctl.runtime.signals import Terminated
+        from arosctl.runtime.signals import Suspended, Terminated, release, suspend_now
 
         try:
-            return self.execute(line)
+            code = self.execute(line)
         except (KeyboardInterrupt, Terminated) as exc:
             import signal
 
             from arosctl.cli.session import halt_on_interrupt
 
-            if isinstance(exc, Terminated) and exc.signum != signal.SIGINT:
+            if isinstance(exc, Terminated) and exc.signum not in (signal.SIGINT, signal.SIGTSTP):
                 raise  # SIGTERM, SIGHUP: the shell ends
 
             done = "nothing was connected" if self.robot is None else halt_on_interrupt(self.robot)
-            info(f"arosctl: interrupted (SIGINT); {done}")
-            return ExitStatus.INTERRUPTED
+            if isinstance(exc, Suspended):
+                info(f"arosctl: interrupted (SIGTSTP, suspended); {done}")
+                suspend_now()  # on `fg`: back at the prompt, the robot standing
+            else:
+                info(f"arosctl: interrupted (SIGINT); {done}")
+            code = ExitStatus.INTERRUPTED
+        release()  # survived: at the prompt the next signal counts again
+        return code
 
 
 def _discard_typed_input() -> None:

@@ -89,12 +89,15 @@ def _scan_baud(link: Link, per_rate: float, send: bytes | None, wanted: Callable
     return None
 
 
-def start_robot(settings: ConnectSettings, say: Callable[[str], None]) -> Robot:
-    """Open, handshake, OPEN and CONFIG; the caller owns the returned Robot (use it in `with`)."""
+def start_robot(settings: ConnectSettings, say: Callable[[str], None],
+                on_warning: Callable[[Warning], None] | None = None) -> Robot:
+    """Open, handshake, OPEN and CONFIG; the caller owns the returned Robot (use it in `with`).
+    `say` takes the progress lines; `on_warning` the session's warnings, as values (by default
+    they are said, as `arosctl: warning: …`)."""
     link, _spec = open_port(settings, say)
     options = SessionOptions(open_session=settings.open_session, model=settings.model,
                              link_timeout=settings.link_timeout, keepalive=settings.keepalive)
-    robot = Robot(link, options, on_message=lambda m: say(f"arosctl: {m}"))
+    robot = Robot(link, options, on_message=lambda m: say(f"arosctl: {m}"), on_warning=on_warning)
     if settings.capture:
         from arosctl.io.aroslog import CaptureWriter  # only when --capture is given
 

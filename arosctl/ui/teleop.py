@@ -10,7 +10,9 @@ zoom the map. The map is the view teleop starts in when there is a map or sonar 
 a view was chosen).
 
 Space is the panic key: ESTOP (stop at maximum deceleration, PROTOCOL.md §6) and the set-points
-zeroed; leaving teleop (Esc, Ctrl-C, a lost link) stops the same way. Terminals send no
+zeroed; leaving teleop (Esc, Ctrl-C, a lost link) stops the same way. Ctrl-Z (a key here: the
+terminal is raw) makes the same panic stop at once, then suspends the process as Ctrl-Z at the
+shell's prompt does; on `fg` teleop is back at zero speed, latched or not. Terminals send no
 key-release, so unless `latched` the robot is stopped when no drive key has arrived for
 `deadman_s` (default 0.6 s: longer than the keyboard's auto-repeat delay, so holding a key keeps
 it going) — at the normal deceleration, since it fires every time the user lets go.
@@ -40,9 +42,9 @@ ZOOM_KEYS = {"+": 1, "=": 1, "-": -1}
 ROS_KEYS = {"u": (1, 1), "i": (1, 0), "o": (1, -1), "j": (0, 1), "k": (0, 0), "l": (0, -1), "m": (-1, -1),
             ",": (-1, 0), ".": (-1, 1)}
 HELP = ("arrows: ↑/↓ speed ±, ←/→ turn ±   Space: E-STOP   e/E: motors on/off   L: ROS layout   "
-        "views: 1-9, 0 (s p b i o f r a m l)  +/-: zoom   Esc: leave")
+        "views: 1-9, 0 (s p b i o f r a m l)  +/-: zoom   Ctrl-Z: E-STOP, suspend (fg: back at 0)   Esc: leave")
 HELP_ROS = ("ROS: u i o / j k l / m , .  k: stop   q/z: speeds ±10%   Space: E-STOP   e/E: motors   L: arrows   "
-            "views: 1-9, 0 (9 map, 0 laser)  +/-: zoom   Esc: leave")
+            "views: 1-9, 0 (9 map, 0 laser)  +/-: zoom   Ctrl-Z: E-STOP, suspend (fg: back at 0)   Esc: leave")
 
 
 @dataclass
@@ -78,6 +80,7 @@ class TeleopController:
         self.view: str | None = None
         self.show_help = False
         self.leave = False
+        self.suspend = False  # Ctrl-Z: the robot stopped, the process to be suspended
         self.message = ""
 
     def key(self, name: str, now: float) -> None:
@@ -88,6 +91,10 @@ class TeleopController:
         if name == "escape":
             self.emergency_stop("left teleop")
             self.leave = True
+            return
+        if name == "c-z":
+            self.emergency_stop("suspended (Ctrl-Z): stopped, back at zero speed")
+            self.suspend = True
             return
         if name == "e":
             self.send("ENABLE", 1)
@@ -245,6 +252,11 @@ def run_teleop(robot: Any, board: Any, controller: TeleopController, *, input: A
             board.map.zoom(ZOOM_KEYS[name])
         if controller.view:
             board.view = controller.view
+        if controller.suspend:
+            from arosctl.runtime.signals import suspend_now
+
+            controller.suspend = False
+            app_ref[0].run_in_terminal(suspend_now)  # the screen is given back first, and redrawn on `fg`
         if controller.leave:
             leave()
 
@@ -257,6 +269,10 @@ def run_teleop(robot: Any, board: Any, controller: TeleopController, *, input: A
     @kb.add("c-c")
     def _ctrl_c(_e: Any) -> None:
         handle("escape")
+
+    @kb.add("c-z")
+    def _ctrl_z(_e: Any) -> None:
+        handle("c-z")
 
     def dashboard_text() -> Any:
         size = app_ref[0].output.get_size() if app_ref else None

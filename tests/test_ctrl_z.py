@@ -1,0 +1,94 @@
+"""Ctrl-Z (SIGTSTP) stops the robot with the panic stop, then suspends for real; on `fg`
+(SIGCONT) nothing moves by itself. The robot's side (a scripted robot) is the witness."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+from arosctl.protocol.commands import encode
+from arosctl.sim.world import World
+from conftest import arosctl_exe
+from peers import ScriptedRobot
+
+VEL_100 = encode("VEL", 100)
+CLOSE = encode("CLOSE", 1)
+PULSE = encode("PULSE")
+STOPS = {encode("ESTOP"), encode("VEL", 0), encode("RVEL", 0)}
+WAY_OUT = [encode("VEL", 0), encode("RVEL", 0), encode("ENABLE", 0), CLOSE]
+
+
+def state_of(pid: int) -> str:
+    with open(f"/proc/{pid}/stat") as f:
+        return f.read().rsplit(")", 1)[1].split()[0]
+
+
+def wait_for_state(pid: int, wanted: str, timeout: float = 20.0) -> bool:
+    """The kernel's word on the process (T: stopped). Polled: no event tells a parent this except
+    waitpid(WUNTRACED), which would take the exit status from `communicate` too."""
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if state_of(pid) == wanted:
+            return True
+        time.sleep(0.02)
+    return False
+
+
+def suspended_then_resumed(peer: ScriptedRobot, proc: subprocess.Popen[str]) -> tuple[str, str]:
+    """Ctrl-Z mid-drive, then `fg`: returns stdout and stderr; checks the robot was stopped and closed before
+    the process stopped, and that nothing went out after `fg`."""
+    try:
+        assert peer.wait_until(lambda p: VEL_100 in [s.wire for s in p.received], timeout=30), proc.stderr
+        assert peer.wait_until(lambda p: p.firmware.drive.v > 50, timeout=10)
+        os.kill(proc.pid, signal.SIGTSTP)
+        assert wait_for_state(proc.pid, "T"), "not suspended"
+        assert peer.wait_until(lambda p: p.received[-1].wire == CLOSE, timeout=10)
+        wires = [s.wire for s in peer.received if s.wire != PULSE]
+        tail = wires[max(i for i, w in enumerate(wires) if w == VEL_100) + 1:]
+        assert tail[-4:] == WAY_OUT, tail
+        assert set(tail[:-4]) <= STOPS and encode("ESTOP") in tail[:-4], tail  # the panic stop, then the close
+        assert peer.firmware.drive.v == 0  # standing before it was suspended
+        seen = len(peer.received)
+        os.kill(proc.pid, signal.SIGCONT)
+        out, err = proc.communicate(timeout=30)
+        assert len(peer.received) == seen  # on `fg` nothing was sent: nothing moves by itself
+        return out, err
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+
+
+def test_ctrl_z_in_a_one_shot_drive_stops_closes_suspends_and_ends_interrupted():
+    with ScriptedRobot(world=World(name="open floor")) as peer:
+        proc = subprocess.Popen([*arosctl_exe(), "drive", "--port", peer.port, "--enable", "--vel", "100", "--for",
+                                 "60", "-q"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        _out, err = suspended_then_resumed(peer, proc)
+        assert proc.returncode == 130, err
+        assert "Traceback" not in err
+        assert [line for line in err.splitlines() if "interrupted" in line] == [
+            "arosctl: interrupted (SIGTSTP, suspended); the robot was stopped and the session closed"], err
+
+
+SCRIPT = """
+import sys
+import arosctl
+
+with arosctl.connect(sys.argv[1]) as robot:
+    robot.enable_motors()
+    robot.drive(vel=100, duration=60)
+print("not reached")
+"""
+
+
+def test_ctrl_z_in_a_library_script_blocked_in_drive_stops_the_robot_before_it_is_suspended(tmp_path):
+    script = tmp_path / "script.py"
+    script.write_text(SCRIPT)
+    with ScriptedRobot(world=World(name="open floor")) as peer:
+        proc = subprocess.Popen([sys.executable, str(script), peer.port], stdout=subprocess.PIPE,
+                                stderr=subprocess.PIPE, text=True)
+        out, err = suspended_then_resumed(peer, proc)
+        assert proc.returncode == 130, err  # the drive ended as interrupted, and the script with it
+        assert "not reached" not in out
