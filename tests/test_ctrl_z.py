@@ -92,3 +92,75 @@ def test_ctrl_z_in_a_library_script_blocked_in_drive_stops_the_robot_before_it_i
         out, err = suspended_then_resumed(peer, proc)
         assert proc.returncode == 130, err  # the drive ended as interrupted, and the script with it
         assert "not reached" not in out
+
+
+# ---- where Ctrl-Z is a key (the shell's prompt, teleop) or a signal under a shell command --------
+# On a test's pty the shell leads its own session, an orphaned process group: the kernel discards
+# the stop there, so these see everything up to the suspension and the prompt that follows it.
+
+
+def test_ctrl_z_under_a_shell_drive_stops_the_robot_and_comes_back_at_the_prompt(tmp_path):
+    from test_halt import wait_for_speed
+    from test_shell import shell_at_prompt
+
+    term = shell_at_prompt(tmp_path)
+    try:
+        term.type("drive --enable --distance 4000\r")
+        assert wait_for_speed(term, 300), term.text()
+        term.type("\x1a")  # the line discipline makes it SIGTSTP
+        assert term.wait_for("arosctl: interrupted (SIGTSTP, suspended); the robot was stopped", timeout=15), \
+            term.text()
+        term.type("get vel_mm_s\r")
+        assert term.wait_for("vel_mm_s = ", timeout=15), term.text()
+        assert "vel_mm_s = 0.0" in term.text() or "vel_mm_s = 0\n" in term.text() + "\n", term.text()
+        term.type("exit\r")
+    finally:
+        code = term.close()
+    assert code == 0
+
+
+def test_ctrl_z_at_the_shell_prompt_stops_the_robot_and_draws_the_prompt_again(tmp_path):
+    from test_shell import shell_at_prompt
+
+    with ScriptedRobot() as peer:
+        term = shell_at_prompt(tmp_path, peer.port)
+        try:
+            term.type("\x1a")
+            assert peer.wait_until(lambda p: encode("ESTOP") in [s.wire for s in p.received], timeout=15), \
+                term.text()
+            assert term.wait_for("arosctl: suspended (Ctrl-Z); the robot was stopped", timeout=15), term.text()
+            term.type("get battery_v\r")
+            assert term.wait_for("battery_v = ", timeout=15), term.text()  # the prompt took the next line
+            term.type("exit\r")
+        finally:
+            code = term.close()
+        assert code == 0
+
+
+def test_ctrl_z_in_latched_teleop_stops_the_robot_at_once_and_teleop_is_back_at_zero_speed(tmp_path):
+    from test_shell import UP, Terminal, vel_packets
+
+    os.environ["AROSCTL_TEST_HISTORY"] = str(tmp_path / "history")
+    with ScriptedRobot() as peer:
+        term = Terminal("shell", "--port", peer.port, "--latched")
+        try:
+            assert term.wait_for(f"aros[p3dx-sh@{peer.port}]>"), term.text()
+            term.type("teleop\r")
+            assert term.wait_for("TELEOP"), term.text()
+            term.type("e")
+            term.type(UP)
+            term.type(UP)
+            assert peer.wait_until(lambda p: encode("VEL", 100) in vel_packets(p), timeout=10)
+            term.type("\x1a")
+            assert peer.wait_until(lambda p: encode("ESTOP") in [s.wire for s in p.received], timeout=10)
+            assert term.wait_for("suspended (Ctrl-Z)", timeout=10), term.text()
+            assert term.wait_for("vel +0 mm/s", timeout=10), term.text()  # back in teleop, at zero
+            assert vel_packets(peer)[-2:] == [encode("VEL", 0), encode("RVEL", 0)]
+            term.type("?")
+            assert term.wait_for("Ctrl-Z: E-STOP, suspend", timeout=10), term.text()  # `?` says what it does
+            term.type("\x1b")
+            assert term.wait_for("]>", timeout=10), term.text()
+            term.type("exit\r")
+        finally:
+            term.close()
+        assert peer.firmware.drive.v_set == 0

@@ -387,7 +387,9 @@ class Shell:
         def _suspend(event: Any) -> None:
             """Ctrl-Z at the prompt (a key: the terminal is raw): the robot stopped, then suspended;
             on `fg` the prompt is drawn again whole, and nothing moves by itself."""
-            event.app.run_in_terminal(self.suspend)
+            from prompt_toolkit.application import run_in_terminal
+
+            run_in_terminal(self.suspend)
 
         @keys.add("up", eager=True, filter=Condition(lambda: self.drop_teleop_keys))
         @keys.add("down", eager=True, filter=Condition(lambda: self.drop_teleop_keys))

@@ -253,10 +253,12 @@ def run_teleop(robot: Any, board: Any, controller: TeleopController, *, input: A
         if controller.view:
             board.view = controller.view
         if controller.suspend:
+            from prompt_toolkit.application import run_in_terminal
+
             from arosctl.runtime.signals import suspend_now
 
             controller.suspend = False
-            app_ref[0].run_in_terminal(suspend_now)  # the screen is given back first, and redrawn on `fg`
+            run_in_terminal(suspend_now)  # the screen is given back first, and redrawn on `fg`
         if controller.leave:
             leave()
 
