@@ -2,7 +2,10 @@
 
 Offline and pure: `encode`, `decode`, `read_capture`. Live: `connect(port)` returns a `Robot`,
 which is a context manager: leaving the `with` block in any way (return, exception, Ctrl-C,
-SIGTERM, SIGHUP) stops the robot and closes the session. The motions (`drive`, `turn`,
+SIGTERM, SIGHUP, Ctrl-Z) stops the robot and closes the session. Ctrl-Z (SIGTSTP) ends the
+motion under way with the panic stop and closes the session before the process is suspended;
+on `fg` the `with` block goes on unwinding (`arosctl.runtime.signals.Suspended`, exit 130).
+What a callback's exception does is told at `Robot.on_sip`. The motions (`drive`, `turn`,
 `heading`) are the library's own (`arosctl.runtime.motion`), the same code `arosctl drive`,
 `run` and the shell call, so a script and the CLI cannot disagree about what a stall is.
 

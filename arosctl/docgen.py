@@ -32,9 +32,11 @@ EXIT_CODES = [(0, "success"), (1, "other error"),
               (7, "bad file: a capture, map or config file could not be read, or the output could not be written"),
               (8, "the motion did not complete: a stall, a bumper, or a timeout before the goal (drive; its JSON "
                   "says which in stopped_by, stalled, bumpers) — the robot was stopped"),
-              (130, "interrupted (Ctrl-C, SIGTERM, SIGHUP) — the robot was given the emergency stop (ESTOP) "
-                    "and the session closed; the signal's line says whether the robot reported standing still "
-                    "within 2 s"),
+              (130, "interrupted (Ctrl-C, SIGTERM, SIGHUP, Ctrl-Z) — the robot was given the emergency stop "
+                    "(ESTOP) and the session closed; the signal's line says what the session recorded: whether "
+                    "the robot reported standing still within 2 s, and whether the CLOSE went out. Ctrl-Z "
+                    "(SIGTSTP) ends a one-shot command the same way and then suspends it for real; on fg "
+                    "nothing moves and it exits 130 (interrupted (SIGTSTP, suspended))"),
               (141, "the reader of stdout left early (arosctl status --watch --json | head -2) — arosctl stops "
                     "quietly, as SIGPIPE ends coreutils; the robot was stopped and the session closed")]
 ENVIRONMENT = [("AROSCTL_PORT", "default for --port"), ("AROSCTL_BAUD", "default for --baud"),
@@ -124,7 +126,7 @@ def man_page(name: str, cmd: Any | None = None) -> str:
                 ".SH SYNOPSIS", "\\fBarosctl\\fR [\\fB\\-\\-version\\fR] \\fICOMMAND\\fR [\\fIOPTIONS\\fR] "
                 "[\\fIARGS\\fR...]", ".SH DESCRIPTION", _esc(group.help or ""), ".PP",
                 _esc("Every command that talks to a robot takes the same connection options, and every way out of "
-                     "every command (normal end, error, Ctrl-C, SIGTERM, SIGHUP, lost link) stops the robot and "
+                     "every command (normal end, error, Ctrl-C, SIGTERM, SIGHUP, Ctrl-Z, lost link) stops the robot and "
                      "closes the session."), ".SH COMMANDS"]
         for sub, c in commands.items():
             body += [".TP", f"\\fBarosctl\\-{_esc(sub)}\\fR(1)", _esc((c.help or "").splitlines()[0])]

@@ -77,5 +77,5 @@ class BadFile(ArosError):
 
 
 class Interrupted(ArosError):
-    """Ctrl-C, SIGTERM or SIGHUP arrived; the robot was given the emergency stop and the session
+    """Ctrl-C, SIGTERM, SIGHUP or Ctrl-Z arrived; the robot was given the emergency stop and the session
     closed."""

@@ -15,5 +15,5 @@ class ExitStatus(IntEnum):
     ROBOT_REFUSED = 6  # motors disabled, e-stop pressed
     BAD_FILE = 7  # a capture, map or config file could not be read, or the output could not be written
     MOTION_INCOMPLETE = 8  # the motion did not complete (stall, bumper, timeout); the robot was stopped
-    INTERRUPTED = 130  # Ctrl-C, SIGTERM, SIGHUP
+    INTERRUPTED = 130  # Ctrl-C, SIGTERM, SIGHUP, Ctrl-Z (suspended once the robot is stopped)
     PIPE_CLOSED = 141  # stdout's reader left early (`| head -1`), as SIGPIPE ends coreutils: 128 + 13

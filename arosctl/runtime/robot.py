@@ -197,7 +197,8 @@ class Robot:
                     if not self._link_dead:
                         events = self.session.close(self._clock())
                         self._write_events(events)
-                        self.stop_sent = self.stop_sent or any(isinstance(e, s.CommandSent) for e in events)
+                        stops = [e for e in events if isinstance(e, s.CommandSent) and e.name == "VEL"]
+                        self.stop_sent = self.stop_sent or bool(stops)
                         self.close_sent = True
                         self._record(events)
             except LinkClosed:
