@@ -164,3 +164,21 @@ def test_ctrl_z_in_latched_teleop_stops_the_robot_at_once_and_teleop_is_back_at_
         finally:
             term.close()
         assert peer.firmware.drive.v_set == 0
+
+
+def test_sigtstp_from_outside_at_the_shell_prompt_keeps_the_shell(tmp_path):
+    from test_shell import shell_at_prompt
+
+    with ScriptedRobot() as peer:
+        term = shell_at_prompt(tmp_path, peer.port)
+        try:
+            os.kill(term.pid, signal.SIGTSTP)  # `kill -TSTP`: a signal, not the key
+            assert peer.wait_until(lambda p: encode("ESTOP") in [s.wire for s in p.received], timeout=15), \
+                term.text()
+            assert term.wait_for("the robot was stopped", timeout=15), term.text()
+            term.type("get battery_v\r")
+            assert term.wait_for("battery_v = ", timeout=15), term.text()
+            term.type("exit\r")
+        finally:
+            code = term.close()
+        assert code == 0

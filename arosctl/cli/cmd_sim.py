@@ -86,7 +86,7 @@ def sim(
     served = False
     try:
         # From before the first address is printed: whoever reads it may signal at once.
-        with terminate_on_signals():
+        with terminate_on_signals(ctrl_z=False):
             for k in range(robots):
                 _add_robot(server, spec, world, k, pty=pty, link=link, listen=listen, log=log)
             served = True

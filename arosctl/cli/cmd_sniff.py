@@ -162,7 +162,7 @@ def _proxy(conn: Connection, printer: Any, listen: str, duration: float | None) 
         if listener.port_chosen_here:
             emit_line(listener.url)
         conn.say(f"arosctl: sniff: waiting for a client on {listener.address}")
-        with terminate_on_signals():
+        with terminate_on_signals(ctrl_z=False):
             client = listener.accept()
             assert client is not None
             try:
@@ -250,7 +250,7 @@ def _passive(conn: Connection, printer: Any, rx_port: str | None, tx_port: str |
         raise
     for side, link in links:
         conn.say(f"arosctl: sniff: listening ({side}) on {link.description}")
-    with tap(links) as live, terminate_on_signals():
+    with tap(links) as live, terminate_on_signals(ctrl_z=False):
         _show(printer, live.records(duration))
     if not printer.done:
         _check_ended(live, "tap")

@@ -427,6 +427,7 @@ class Shell:
 
     def _read_lines(self, session: Any, toolbar: Any, initial: list[str]) -> int:
         from arosctl.cli.batch import ExitRequested
+        from arosctl.runtime.signals import Suspended, release
 
         try:
             for line in initial:
@@ -452,6 +453,10 @@ class Shell:
                 continue
             except EOFError:
                 return ExitStatus.OK
+            except Suspended:  # `kill -TSTP` from outside (typed, Ctrl-Z is a key here: `_suspend`)
+                self.suspend()
+                release()
+                continue
             finally:
                 self.echo_again()  # the prompt has the keys again: the command's own output and typing echo
             try:

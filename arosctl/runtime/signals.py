@@ -120,14 +120,14 @@ def leaving() -> int | None:
     return _State.leaving
 
 
-def take_signals(*, sigint_too: bool = True) -> dict[int, Any]:
+def take_signals(*, ctrl_z: bool = True) -> dict[int, Any]:
     """Install the handler for the signals still at their default action (a script's own handler is
-    left alone), from the main thread only; returns the old handlers, for `give_back`."""
+    left alone), from the main thread only; returns the old handlers, for `give_back`. `ctrl_z`
+    False leaves Ctrl-Z its default action (a simulator or a traffic tap, which drive no robot)."""
     if threading.current_thread() is not threading.main_thread():
         return {}
-    wanted: dict[int, Any] = {sig: signal.SIG_DFL for sig in TAKEN}
-    if sigint_too:
-        wanted[signal.SIGINT] = signal.default_int_handler
+    wanted: dict[int, Any] = {sig: signal.SIG_DFL for sig in TAKEN if ctrl_z or sig != signal.SIGTSTP}
+    wanted[signal.SIGINT] = signal.default_int_handler
     taken: dict[int, Any] = {sig: signal.getsignal(sig) for sig, default in wanted.items()
                              if signal.getsignal(sig) is default}
     for sig in taken:
@@ -146,10 +146,10 @@ def give_back(taken: dict[int, Any]) -> None:
 
 
 @contextmanager
-def terminate_on_signals() -> Iterator[None]:
+def terminate_on_signals(*, ctrl_z: bool = True) -> Iterator[None]:
     """A command's signals: the first one latches (the rest are held until the process ends or
     `release`), so the way out of a command line is never cut short."""
-    taken, was = take_signals(), _State.latching
+    taken, was = take_signals(ctrl_z=ctrl_z), _State.latching
     _State.latching = True
     try:
         yield
