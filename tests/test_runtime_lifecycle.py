@@ -9,8 +9,11 @@ from pathlib import Path
 
 import pytest
 
+from arosctl.cli.session import close_outcome
 from arosctl.errors import LinkLost
+from arosctl.links.base import LinkClosed
 from arosctl.links.resolve import open_link, parse_port
+from arosctl.protocol.commands import encode
 from arosctl.runtime.robot import Life, Robot
 from peers import ScriptedRobot
 
@@ -75,3 +78,28 @@ def test_a_closed_robot_refuses_everything_and_a_second_close_does_nothing():
             robot.send("VEL", 100)
         assert robot.halt() is False
         assert len(peer.received) == sent
+
+
+class CloseRefused:
+    """A link that fails at the CLOSE packet (a cable pulled at that moment): what came before went."""
+
+    def __init__(self, inner) -> None:
+        self.inner = inner
+
+    def __getattr__(self, name: str):
+        return getattr(self.inner, name)
+
+    def write(self, data: bytes) -> None:
+        if data == encode("CLOSE", 1):
+            raise LinkClosed("the cable was pulled")
+        self.inner.write(data)
+
+
+def test_the_close_line_says_what_was_recorded_not_what_was_meant():
+    with ScriptedRobot() as peer:
+        robot = Robot(CloseRefused(open_link(parse_port(peer.port))))  # type: ignore[arg-type]
+        robot.connect(timeout=5)
+        robot.close()
+        assert robot.life is Life.CLOSED and robot.stop_sent and not robot.close_sent
+        assert close_outcome(robot) == "the robot was stopped; the session was not closed (no CLOSE sent)"
+        assert encode("CLOSE", 1) not in [x.wire for x in peer.received]

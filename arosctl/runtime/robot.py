@@ -134,7 +134,7 @@ class Robot:
         self.stop_confirmed: bool | None = None  # `halt()`: did a SIP show the robot at rest after it
         self.close_sent = False  # the close sequence, CLOSE last, was written whole
         self._sip_times: deque[float] = deque(maxlen=50)
-        self._bytes_in = self._bytes_out = 0
+        self._bytes_in = self._bytes_out = self._packets_out = 0
         self.sip_count = 0
         self.last_sip_time = 0.0
 
@@ -195,14 +195,7 @@ class Robot:
             try:
                 with self._lock:
                     if not self._link_dead:
-                        events = self.session.close(self._clock())
-                        self._write_events(events)
-                        stops = [e for e in events if isinstance(e, s.CommandSent) and e.name == "VEL"]
-                        self.stop_sent = self.stop_sent or bool(stops)
-                        self.close_sent = True
-                        self._record(events)
-            except LinkClosed:
-                self._change(link_dead=True)
+                        self._write_close()
             finally:
                 self._halt_thread()
                 try:
@@ -211,6 +204,20 @@ class Robot:
                     self._change(life=Life.CLOSED)
                     for done in self._on_close:
                         done()
+
+    def _write_close(self) -> None:
+        """The safe-close packets, noting which of them went out whole (a link can fail midway)."""
+        events = self.session.close(self._clock())
+        before = self._packets_out
+        try:
+            self._write_events(events)
+        except LinkClosed:
+            self._change(link_dead=True)
+        commands = [e for e in events if isinstance(e, s.CommandSent)]
+        sent = commands[:self._packets_out - before]
+        self.stop_sent = self.stop_sent or any(e.name == "VEL" for e in sent)
+        self.close_sent = any(e.name == "CLOSE" for e in sent)
+        self._record([e for e in events if not isinstance(e, s.CommandSent) or e in sent])
 
     def on_close(self, done: Callable[[], None]) -> None:
         """Call `done` once the session is closed and the port with it (a capture file closes so)."""
@@ -497,6 +504,7 @@ class Robot:
         for wire in self.session.data_to_send():
             self.link.write(wire)
             self._bytes_out += len(wire)
+            self._packets_out += 1
 
     def _record(self, events: list[s.SessionEvent]) -> None:
         """Take in what the session just said, in the same hold of the lock that made it happen, so
