@@ -9,6 +9,8 @@ import subprocess
 import sys
 import time
 
+import pytest
+
 from arosctl.protocol.commands import encode
 from arosctl.sim.world import World
 from conftest import arosctl_exe
@@ -119,13 +121,17 @@ def test_ctrl_z_under_a_shell_drive_stops_the_robot_and_comes_back_at_the_prompt
     assert code == 0
 
 
-def test_ctrl_z_at_the_shell_prompt_stops_the_robot_and_draws_the_prompt_again(tmp_path):
+@pytest.mark.parametrize("how", ["key", "kill -TSTP"])
+def test_ctrl_z_at_the_shell_prompt_stops_the_robot_and_draws_the_prompt_again(how, tmp_path):
     from test_shell import shell_at_prompt
 
     with ScriptedRobot() as peer:
         term = shell_at_prompt(tmp_path, peer.port)
         try:
-            term.type("\x1a")
+            if how == "key":
+                term.type("\x1a")  # the prompt's terminal is raw: a key
+            else:
+                os.kill(term.pid, signal.SIGTSTP)  # a signal from outside
             assert peer.wait_until(lambda p: encode("ESTOP") in [s.wire for s in p.received], timeout=15), \
                 term.text()
             assert term.wait_for("arosctl: suspended (Ctrl-Z); the robot was stopped", timeout=15), term.text()
@@ -165,20 +171,3 @@ def test_ctrl_z_in_latched_teleop_stops_the_robot_at_once_and_teleop_is_back_at_
             term.close()
         assert peer.firmware.drive.v_set == 0
 
-
-def test_sigtstp_from_outside_at_the_shell_prompt_keeps_the_shell(tmp_path):
-    from test_shell import shell_at_prompt
-
-    with ScriptedRobot() as peer:
-        term = shell_at_prompt(tmp_path, peer.port)
-        try:
-            os.kill(term.pid, signal.SIGTSTP)  # `kill -TSTP`: a signal, not the key
-            assert peer.wait_until(lambda p: encode("ESTOP") in [s.wire for s in p.received], timeout=15), \
-                term.text()
-            assert term.wait_for("the robot was stopped", timeout=15), term.text()
-            term.type("get battery_v\r")
-            assert term.wait_for("battery_v = ", timeout=15), term.text()
-            term.type("exit\r")
-        finally:
-            code = term.close()
-        assert code == 0
