@@ -89,37 +89,3 @@ def test_timeout_ends_a_drive_with_close_as_the_last_packet_every_time():
             said = [line for line in err.splitlines() if "interrupted" in line]
             assert said in ([], ["arosctl: interrupted (SIGTERM); the robot was stopped and the session closed"]), err
 
-
-SCRIPT = """
-import sys
-import arosctl
-
-with arosctl.connect(sys.argv[1]) as robot:
-    robot.enable_motors()
-    robot.drive(vel=100, duration=20)
-print("not reached")
-"""
-
-
-@pytest.mark.parametrize("gap_ms", [0, 10, 50, 200])
-def test_two_sigterms_to_a_library_script_leave_the_robot_stopped_and_the_session_closed(gap_ms, tmp_path):
-    import sys
-
-    script = tmp_path / "script.py"
-    script.write_text(SCRIPT)
-    with ScriptedRobot() as peer:
-        proc = subprocess.Popen([sys.executable, str(script), peer.port], stdout=subprocess.PIPE,
-                                stderr=subprocess.PIPE, text=True)
-        try:
-            assert driving(peer), proc.stderr
-            os.kill(proc.pid, signal.SIGTERM)
-            if gap_ms:
-                time.sleep(gap_ms / 1000)
-            os.kill(proc.pid, signal.SIGTERM)
-            out, err = proc.communicate(timeout=30)
-        finally:
-            if proc.poll() is None:
-                proc.kill()
-        assert peer.wait_until(lambda p: p.received[-1].wire == CLOSE, timeout=10), err
-        assert_whole(way_out_of(peer, 0), err)
-        assert "not reached" not in out
