@@ -39,6 +39,10 @@ def wait_for_state(pid: int, wanted: str, timeout: float = 20.0) -> bool:
     return False
 
 
+# Each program runs in a process group of its own, as a shell's job does: a group whose parent
+# has gone (a suite run in the background) is orphaned, and the kernel discards its stops.
+
+
 def suspended_then_resumed(peer: ScriptedRobot, proc: subprocess.Popen[str]) -> tuple[str, str]:
     """Ctrl-Z mid-drive, then `fg`: returns stdout and stderr; checks the robot was stopped and closed before
     the process stopped, and that nothing went out after `fg`."""
@@ -66,7 +70,7 @@ def suspended_then_resumed(peer: ScriptedRobot, proc: subprocess.Popen[str]) -> 
 def test_ctrl_z_in_a_one_shot_drive_stops_closes_suspends_and_ends_interrupted():
     with ScriptedRobot(world=World(name="open floor")) as peer:
         proc = subprocess.Popen([*arosctl_exe(), "drive", "--port", peer.port, "--enable", "--vel", "100", "--for",
-                                 "60", "-q"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                                 "60", "-q"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, process_group=0)
         _out, err = suspended_then_resumed(peer, proc)
         assert proc.returncode == 130, err
         assert "Traceback" not in err
@@ -90,7 +94,7 @@ def test_ctrl_z_in_a_library_script_blocked_in_drive_stops_the_robot_before_it_i
     script.write_text(SCRIPT)
     with ScriptedRobot(world=World(name="open floor")) as peer:
         proc = subprocess.Popen([sys.executable, str(script), peer.port], stdout=subprocess.PIPE,
-                                stderr=subprocess.PIPE, text=True)
+                                stderr=subprocess.PIPE, text=True, process_group=0)
         out, err = suspended_then_resumed(peer, proc)
         assert proc.returncode == 130, err  # the drive ended as interrupted, and the script with it
         assert "not reached" not in out
