@@ -89,3 +89,21 @@ def test_timeout_ends_a_drive_with_close_as_the_last_packet_every_time():
             said = [line for line in err.splitlines() if "interrupted" in line]
             assert said in ([], ["arosctl: interrupted (SIGTERM); the robot was stopped and the session closed"]), err
 
+
+
+def test_a_sigterm_while_the_shell_survives_a_ctrl_c_still_ends_the_shell_with_the_close(tmp_path):
+    from test_shell import shell_at_prompt
+
+    with ScriptedRobot() as peer:
+        term = shell_at_prompt(tmp_path, peer.port)
+        try:
+            term.type("drive --enable --vel 100 --for 60\r")
+            assert driving(peer), term.text()
+            os.kill(term.pid, signal.SIGINT)  # survived: the shell stops the robot and goes on…
+            time.sleep(0.05)  # (the gap under test)
+            os.kill(term.pid, signal.SIGTERM)  # …but not this one, which came while it did
+            assert peer.wait_until(lambda p: p.received[-1].wire == CLOSE, timeout=20), term.text()
+        finally:
+            code = term.close()
+        assert_whole(way_out_of(peer, 0), term.text())
+        assert code == 130, term.text()

@@ -112,9 +112,13 @@ def is_ours(handler: Any) -> bool:
 
 
 def release() -> None:
-    """The interruption was survived (the shell goes on at its prompt): the next signal counts again."""
+    """The interruption was survived (the shell goes on at its prompt): the next signal counts again.
+    A SIGTERM or SIGHUP that came meanwhile is not survived: it is raised now, as it would have been."""
+    ending = [sig for sig in _State.noted if sig in (signal.SIGTERM, signal.SIGHUP)]
     _State.leaving = None
     _State.noted.clear()
+    if ending and threading.current_thread() is threading.main_thread():
+        signal.raise_signal(ending[0])
 
 
 def leaving() -> int | None:
