@@ -9,9 +9,11 @@ import shutil
 import signal
 import subprocess
 import time
+from pathlib import Path
 
 import pytest
 
+import arosctl
 from arosctl.protocol.commands import encode
 from conftest import arosctl_exe
 from peers import ScriptedRobot
@@ -23,8 +25,10 @@ WAY_OUT = [encode("VEL", 0), encode("RVEL", 0), encode("ENABLE", 0), CLOSE]
 STOPS = {encode("ESTOP"), encode("VEL", 0), encode("RVEL", 0)}
 
 
-def drive(peer: ScriptedRobot, *prefix: str) -> subprocess.Popen[str]:
+def drive(peer: ScriptedRobot, *prefix: str, capture: Path | None = None) -> subprocess.Popen[str]:
     cmd = [*prefix, *arosctl_exe(), "drive", "--port", peer.port, "--enable", "--vel", "100", "--for", "20", "-q"]
+    if capture is not None:
+        cmd += ["--capture", str(capture)]
     return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
@@ -74,12 +78,13 @@ def test_two_signals_leave_the_robot_stopped_and_the_session_closed(pair, gap_ms
 
 
 @pytest.mark.skipif(shutil.which("timeout") is None, reason="needs GNU timeout")
-def test_timeout_ends_a_drive_with_close_as_the_last_packet_every_time():
+def test_timeout_ends_a_drive_with_close_as_the_last_packet_every_time(tmp_path):
     # GNU timeout sends SIGTERM to the command, then again to its process group.
     with ScriptedRobot() as peer:
         for run in range(10):
             since = len(peer.received)
-            proc = drive(peer, "timeout", "1.5")
+            capture = tmp_path / f"run{run}.aroslog"
+            proc = drive(peer, "timeout", "1.5", capture=capture)
             _out, err = proc.communicate(timeout=60)
             assert peer.wait_until(lambda p, since=since: len(p.received) > since and p.received[-1].wire == CLOSE,
                                    timeout=10), (run, err)
@@ -88,6 +93,8 @@ def test_timeout_ends_a_drive_with_close_as_the_last_packet_every_time():
             assert proc.returncode == 124, (run, err)  # timeout's own code for "the command timed out"
             said = [line for line in err.splitlines() if "interrupted" in line]
             assert said in ([], ["arosctl: interrupted (SIGTERM); the robot was stopped and the session closed"]), err
+            sent = [c.packet.name for c in arosctl.read_capture(capture) if c.direction == "tx"]
+            assert sent[-1] == "CLOSE", (run, sent[-8:])  # its own capture ends with the CLOSE too
 
 
 
