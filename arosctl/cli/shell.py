@@ -237,7 +237,7 @@ class Shell:
                                  "wait SECONDS, help [WORD|COMMAND], exit"),
                 ("commands:", " ".join(cli_command_names())),
                 ("keys:", "Tab completes, Ctrl-R searches history, Ctrl-C stops the robot (twice: exit), "
-                          "Ctrl-D exits")):
+                          "Ctrl-Z stops it and suspends (fg: back here), Ctrl-D exits")):
             # Broken between the items, never inside one ("view" on one line, its views on the next).
             whole = ", ".join(item.replace(" ", "\xa0") for item in text.split(", ")) if ", " in text else text
             print(textwrap.fill(whole, width, initial_indent=f"{head:<13}", subsequent_indent=" " * 13,
