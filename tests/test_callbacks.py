@@ -23,7 +23,7 @@ CLOSE_TAIL = [encode("VEL", 0), encode("RVEL", 0), encode("ENABLE", 0), encode("
 STOPS = {encode("ESTOP"), encode("VEL", 0), encode("RVEL", 0)}
 
 SCRIPT = """
-import sys
+import sys, time
 import arosctl
 
 with arosctl.connect(sys.argv[1]) as robot:
@@ -32,18 +32,21 @@ with arosctl.connect(sys.argv[1]) as robot:
         if sip.vel_mm_s > 50:
             {action}
     robot.on_sip(end)
-    robot.drive(vel=100, duration=60)
+    {main}
 print("not reached")
 """
+IN_DRIVE = "robot.drive(vel=100, duration=60)"
+ASLEEP = "robot.send('VEL', 100); time.sleep(60)"  # the main thread in a long sleep, not in the library
 
 
+@pytest.mark.parametrize("main", [IN_DRIVE, ASLEEP], ids=["in drive", "asleep"])
 @pytest.mark.parametrize("action, code", [("sys.exit(0)", 0), ("raise KeyboardInterrupt", 1)],
                          ids=["sys.exit", "KeyboardInterrupt"])
-def test_a_callback_that_ends_the_script_unwinds_its_with_block_with_the_panic_stop(action, code, tmp_path):
+def test_a_callback_that_ends_the_script_unwinds_its_with_block_with_the_panic_stop(action, code, main, tmp_path):
     script = tmp_path / "script.py"
-    script.write_text(SCRIPT.replace("{action}", action))
+    script.write_text(SCRIPT.replace("{action}", action).replace("{main}", main))
     with ScriptedRobot(world=World(name="open floor")) as peer:
-        r = subprocess.run([sys.executable, str(script), peer.port], capture_output=True, text=True, timeout=60)
+        r = subprocess.run([sys.executable, str(script), peer.port], capture_output=True, text=True, timeout=45)
         assert peer.wait_until(lambda p: p.received and p.received[-1].wire == CLOSE_TAIL[-1], timeout=10), r.stderr
         wires = [x.wire for x in peer.received if x.wire != encode("PULSE")]
         tail = wires[max(i for i, w in enumerate(wires) if w == encode("VEL", 100)) + 1:]

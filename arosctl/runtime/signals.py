@@ -92,11 +92,11 @@ def deliver_to_main(exc: BaseException) -> None:
     main thread instead, as a Ctrl-C would be (it interrupts a wait there), so that the `with`
     block unwinds with the panic stop. (Through our SIGINT handler, `exc` itself; through Python's
     default one, a KeyboardInterrupt.)"""
-    import _thread
-
     _State.ended_by_callback[:] = [exc]
     _State.delivered = exc
-    _thread.interrupt_main(signal.SIGINT)
+    if callable(signal.getsignal(signal.SIGINT)):  # (a SIGINT at SIG_DFL or SIG_IGN: nothing to deliver to)
+        # A real signal, not `_thread.interrupt_main`: it also cuts short a `time.sleep` there.
+        signal.pthread_kill(threading.main_thread().ident or 0, signal.SIGINT)
 
 
 def wish_to_end(exc: BaseException | None) -> bool:
