@@ -14,7 +14,6 @@ import os
 import sys
 import time
 from collections.abc import Iterable, Iterator
-from pathlib import Path
 from typing import Any
 
 from prompt_toolkit.completion import Completer, Completion
@@ -22,6 +21,7 @@ from prompt_toolkit.completion import Completer, Completion
 from arosctl.cli.boundary import error
 from arosctl.cli.exitcodes import ExitStatus
 from arosctl.cli.output import info
+from arosctl.cli.session_handle import SessionHandle
 
 SHELL_WORDS = ("connect", "disconnect", "teleop", "view", "get", "help", "exit", "quit", "wait")
 CTRL_C_WINDOW_S = 2.0
@@ -43,14 +43,6 @@ SHELL_WORD_HELP = {
     "exit": "exit [CODE]: stop the robot, close the session and leave the shell (with CODE, default 0).",
     "quit": "quit: the same as exit.",
 }
-
-
-def history_path() -> Path:
-    explicit = os.environ.get("AROSCTL_HISTORY")
-    if explicit:
-        return Path(explicit)
-    base = os.environ.get("XDG_STATE_HOME") or os.path.join(os.path.expanduser("~"), ".local", "state")
-    return Path(base) / "arosctl" / "history"
 
 
 class Shell:
@@ -138,7 +130,7 @@ class Shell:
 
             robot, self.robot = self.robot, None
             robot.close()
-            note_closed(robot)
+            note_closed(robot, self.conn.handle)
             if robot.lost is not None:
                 say_lost(robot)
             else:
@@ -214,8 +206,7 @@ class Shell:
             return ExitStatus.USAGE
         from arosctl.cli.session import offline
 
-        with offline():  # decode, ports, send --dry-run… work; whatever would open a port refuses
-            return _run_unshared(words)
+        return _run_unshared(words, offline())  # decode, ports, send --dry-run… work; opening a port refuses
 
     def help(self, rest: list[str]) -> int:
         import shutil
@@ -370,7 +361,6 @@ class Shell:
         from prompt_toolkit import PromptSession
         from prompt_toolkit.filters import Condition
         from prompt_toolkit.formatted_text import ANSI
-        from prompt_toolkit.history import FileHistory
         from prompt_toolkit.key_binding import KeyBindings
         from prompt_toolkit.styles import Style
 
@@ -398,9 +388,10 @@ class Shell:
         def _teleops_arrow(_event: Any) -> None:
             """An arrow still held when teleop ended by itself (a lost link) was a drive key."""
 
-        hist = history_path()
-        hist.parent.mkdir(parents=True, exist_ok=True)
-        session: PromptSession[str] = PromptSession(history=FileHistory(str(hist)), completer=ShellCompleter(self),
+        from arosctl.cli.history import open_history
+        from arosctl.cli.output import info
+
+        session: PromptSession[str] = PromptSession(history=open_history(info), completer=ShellCompleter(self),
                                                     complete_while_typing=False, refresh_interval=0.1,
                                                     key_bindings=keys,
                                                     style=Style.from_dict({"bottom-toolbar": "noreverse"}))
@@ -513,10 +504,10 @@ def _discard_typed_input() -> None:
         pass  # not a terminal: nothing is held
 
 
-def _run_unshared(words: list[str]) -> int:
+def _run_unshared(words: list[str], handle: SessionHandle | None = None) -> int:
     from arosctl.cli.main import main
 
-    return main(words)
+    return main(words, handle=handle)
 
 
 _COMMAND_CACHE: dict[str, list[str]] = {}
