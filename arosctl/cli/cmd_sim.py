@@ -51,7 +51,9 @@ def sim(
     """Simulate robots that behave like the real firmware (the watchdog included).
 
     One client per robot: while one holds it, the next is refused at once (it reads
-    'AROS-BUSY another client holds HOST:PORT' and arosctl exits 3: robot busy).
+    'AROS-BUSY another client holds HOST:PORT' and arosctl exits 3: robot busy). A client keeps
+    its robot while it has a session, as on a serial port; one that has not completed the
+    handshake 5 s after connecting is hung up on.
 
     Ctrl-C, SIGTERM and SIGHUP are its normal end: it exits 0 (a robot's SIM_EXIT sets the code)."""
     from arosctl.links.resolve import parse_listen
@@ -86,7 +88,7 @@ def sim(
     served = False
     try:
         # From before the first address is printed: whoever reads it may signal at once.
-        with terminate_on_signals():
+        with terminate_on_signals(ctrl_z=False):
             for k in range(robots):
                 _add_robot(server, spec, world, k, pty=pty, link=link, listen=listen, log=log)
             served = True

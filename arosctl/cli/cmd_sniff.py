@@ -172,7 +172,7 @@ def _proxy(conn: Connection, printer: Any, listen: str, duration: float | None, 
     with Listener(listen) as listener:
         if listener.port_chosen_here:
             emit_line(listener.url)
-        with terminate_on_signals():
+        with terminate_on_signals(ctrl_z=False):
             clients = 0
             while True:
                 conn.say(f"arosctl: sniff: waiting for a client on {listener.address}")
@@ -289,7 +289,7 @@ def _passive(conn: Connection, printer: Any, rx_port: str | None, tx_port: str |
         raise
     for side, link in links:
         conn.say(f"arosctl: sniff: listening ({side}) on {link.description}")
-    with tap(links) as live, terminate_on_signals():
+    with tap(links) as live, terminate_on_signals(ctrl_z=False):
         _show(printer, live.records(duration))
     if not printer.done:
         _check_ended(live, "tap")

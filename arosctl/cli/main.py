@@ -57,7 +57,7 @@ COMMAND_MODULES = {
     "sync": "cmd_sync", "status": "cmd_status", "config": "cmd_status", "ports": "cmd_status",
     "drive": "cmd_drive", "send": "cmd_send", "sonar-poll": "cmd_sonar", "say": "cmd_say", "sniff": "cmd_sniff",
     "decode": "cmd_decode", "replay": "cmd_replay", "run": "cmd_run", "shell": "cmd_shell", "sim": "cmd_sim",
-    "plot": "cmd_plot",
+    "plot": "cmd_plot", "serve": "cmd_serve",
 }
 _built: dict[int, Any] = {}
 
@@ -79,6 +79,7 @@ COMMAND_SUMMARIES = {
     "run": "Run a script of commands over one session.",
     "shell": "An interactive shell with a live dashboard and teleop.",
     "sim": "Simulate robots that behave like the real firmware.",
+    "serve": "Share one robot with many programs: one session, many clients.",
     "ports": "List serial ports (USB adapters with VID:PID).",
 }
 
@@ -91,7 +92,7 @@ METAVARS = {
     "--model": "MODEL", "--capture": "FILE", "--input": "FILE", "--map": "FILE", "--output": "FILE",
     "--profile": "NAME", "--name": "NAME", "--tune": "NAME", "--count": "N", "--robots": "N", "--seed": "N",
     "--listen": "HOST:PORT", "--serve": "HOST:PORT", "--format": "FORMAT", "--type": "NAMES", "--dir": "tx|rx",
-    "--speed": "FACTOR", "--cmd": "COMMANDS", "--link": "PATH", "--start": "X,Y,TH", "--sequence": "LIST",
+    "--speed": "FACTOR", "--allow": "CIDR", "--cmd": "COMMANDS", "--link": "PATH", "--start": "X,Y,TH", "--sequence": "LIST",
     "--hex": "HEX", "--title": "TEXT", "--then-sips": "N", "--width": "PIXELS", "--height": "PIXELS",
     "--from": "SECONDS", "plot --to": "SECONDS",  # `COMMAND --option`: where a command means something else
 }
@@ -298,8 +299,11 @@ def _interrupted(exc: BaseException, handle: SessionHandle) -> int:
     """Print the signal's one line — unless a batch or the shell runs this command: then the
     signal goes on up to it, which ends (or, at the shell's prompt, survives) it and says so."""
     from arosctl.cli.session import interrupted_line
+    from arosctl.runtime.signals import Suspended, suspend_now
 
     if handle.shared is not None:
         raise exc
     info(interrupted_line(exc, handle))
+    if isinstance(exc, Suspended):
+        suspend_now()  # Ctrl-Z's own action, once the robot is stopped; on `fg` the command has ended
     return ExitStatus.INTERRUPTED

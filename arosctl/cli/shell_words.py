@@ -26,7 +26,8 @@ SHELL_WORD_HELP = {
 }
 
 # The prompt's own keys (prompt-toolkit's line editing aside).
-PROMPT_KEYS = "Tab completes, Ctrl-R searches history, Ctrl-C stops the robot (twice: exit), Ctrl-D exits"
+PROMPT_KEYS = ("Tab completes, Ctrl-R searches history, Ctrl-C stops the robot (twice: exit), "
+               "Ctrl-Z stops it and suspends (fg: back here), Ctrl-D exits")
 
 
 def usage_of(word: str) -> str:

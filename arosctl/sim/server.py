@@ -5,21 +5,25 @@ firmware, advances every robot to the current simulation time (`--speed` scales 
 writes what the firmware produced. Clients are accepted through `links.listen`: one robot per TCP
 port (8101, 8102, … for `--robots N`), one client per robot at a time; a second client is turned
 away at once with a `listen.busy_line` naming the first. A client that disconnects without CLOSE leaves
-the robot stopped and ready for the next one. Listeners bind 127.0.0.1 unless told otherwise.
+the robot stopped and ready for the next one. A TCP client that has not completed the handshake
+within 5 s of connecting is hung up on (one that connects and says nothing, or a byte a second,
+would hold the robot for good); a client that has a session keeps the robot as long as it stays,
+as on a real serial port, where the robot has one end. Listeners bind 127.0.0.1 unless told
+otherwise.
 """
 
 from __future__ import annotations
 
 import os
-import selectors
-import socket
-import threading
+import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from arosctl.links.base import HungUp, LinkClosed
 from arosctl.links.listen import Listener, PtyLink
+from arosctl.links.loop import SelectorLoop
 from arosctl.links.tcp import TcpLink
+from arosctl.protocol.server_session import HANDSHAKE_TIMEOUT_S, Closed
 from arosctl.sim.clock import SimClock
 from arosctl.sim.firmware import SimFirmware
 
@@ -40,19 +44,17 @@ class Endpoint:
     link_path: str | None = None
     log_seen: int = field(default=0)
     client_addr: str = ""
+    arrived_at: float = 0.0  # (wall clock) when the client connected, for the handshake's time limit
 
 
-class SimServer:
+class SimServer(SelectorLoop):
+    thread_name = "arosctl-sim-server"
+
     def __init__(self, clock: SimClock | None = None, log: Log | None = None) -> None:
+        super().__init__()
         self.clock = clock or SimClock()
         self.log = log or (lambda _m: None)
         self.endpoints: list[Endpoint] = []
-        self._sel = selectors.DefaultSelector()
-        self._wake_r, self._wake_w = socket.socketpair()
-        self._wake_r.setblocking(False)
-        self._sel.register(self._wake_r, selectors.EVENT_READ, ("wake", None))
-        self._stop = threading.Event()
-        self._thread: threading.Thread | None = None
         self.exit_code: int | None = None
 
     # ---- endpoints ---------------------------------------------------------------------------------
@@ -62,7 +64,7 @@ class SimServer:
         # One loop serves every robot: a client that reads nothing is dropped, not waited for.
         listener = Listener.tcp(host, port, backlog=4, send_timeout=0.0)
         ep = Endpoint(robot, f"{host}:{listener.port}", listener=listener)
-        self._sel.register(listener.fileno(), selectors.EVENT_READ, ("accept", ep))
+        self.register(listener.fileno(), ("accept", ep))
         self._add(ep)
         return ep
 
@@ -71,7 +73,7 @@ class SimServer:
         pty = PtyLink(link)
         os.set_blocking(pty.fileno(), False)  # bytes nobody reads are dropped, as on a serial line
         ep = Endpoint(robot, pty.path, client=pty, serial_line=True, pty_path=pty.path, link_path=pty.symlink)
-        self._sel.register(pty.fileno(), selectors.EVENT_READ, ("client", ep))
+        self.register(pty.fileno(), ("client", ep))
         self._add(ep)
         return ep
 
@@ -88,48 +90,21 @@ class SimServer:
 
     # ---- running -----------------------------------------------------------------------------------
 
-    def start(self) -> SimServer:
-        """Run the loop in a background thread (tests, in-process use)."""
-        self._thread = threading.Thread(target=self.serve_forever, name="arosctl-sim-server", daemon=True)
-        self._thread.start()
-        return self
-
-    def stop(self) -> None:
-        self._stop.set()
-        try:
-            self._wake_w.send(b"x")
-        except OSError:
-            pass
-        if self._thread is not None and self._thread is not threading.current_thread():
-            self._thread.join(timeout=5.0)
-        self._shutdown()
-
-    def __enter__(self) -> SimServer:
-        return self.start()
-
-    def __exit__(self, *exc: object) -> None:
-        self.stop()
-
     def serve_forever(self) -> None:
         try:
-            while not self._stop.is_set():
+            while not self.stopping:
                 now = self.clock.now()
                 deadlines = [d for d in (ep.robot.next_deadline() for ep in self.endpoints) if d is not None]
                 timeout = 0.5 if not deadlines else min(0.5, self.clock.wall_delay(min(deadlines) - now))
+                timeout = min([timeout, *self._handshake_waits()])
                 # Clients before listeners: a client's leaving and the next one's arrival can be
                 # seen in one round, and the robot must be free before the newcomer is judged.
-                ready = sorted(self._sel.select(timeout), key=lambda event: event[0].data[0] == "accept")
-                for key, _mask in ready:
-                    kind, ep = key.data
-                    if kind == "wake":
-                        try:
-                            self._wake_r.recv(64)
-                        except OSError:
-                            pass
-                    elif kind == "accept":
+                for kind, ep in sorted(self.ready(timeout), key=lambda data: data[0] == "accept"):
+                    if kind == "accept":
                         self._accept(ep)
                     elif kind == "client":
                         self._read_client(ep)
+                self._drop_stalled_handshakes()
                 if self.endpoints:
                     self.clock.advance([ep.robot for ep in self.endpoints])
                 for ep in self.endpoints:
@@ -143,6 +118,18 @@ class SimServer:
         self.log("sim: SIM_EXIT received, shutting down")
         self.exit_code = code
         self._stop.set()
+
+    def _handshake_waits(self) -> list[float]:
+        """Wall seconds until each TCP client still in its handshake runs out of time."""
+        now = time.monotonic()
+        return [max(0.0, ep.arrived_at + HANDSHAKE_TIMEOUT_S - now) for ep in self.endpoints
+                if ep.client is not None and not ep.serial_line and not ep.robot.session.handshake_done]
+
+    def _drop_stalled_handshakes(self) -> None:
+        now = time.monotonic()
+        for ep in self.endpoints:
+            if ep.client is not None and not ep.serial_line and ep.robot.session.handshake_overdue(ep.arrived_at, now):
+                self._drop_client(ep, f"no handshake within {HANDSHAKE_TIMEOUT_S:g} s")
 
     # ---- I/O -----------------------------------------------------------------------------------
 
@@ -158,7 +145,8 @@ class SimServer:
             return
         ep.client = client
         ep.client_addr = client.description.removeprefix("tcp://")
-        self._sel.register(client.fileno(), selectors.EVENT_READ, ("client", ep))
+        ep.arrived_at = time.monotonic()
+        self.register(client.fileno(), ("client", ep))
         self.log(f"sim: {ep.label}: client connected from {ep.client_addr}")
 
     def _refuse(self, ep: Endpoint) -> None:
@@ -173,7 +161,7 @@ class SimServer:
     def _drop_client(self, ep: Endpoint, why: str) -> None:
         if ep.client is None:
             return
-        self._sel.unregister(ep.client.fileno())
+        self.unregister(ep.client.fileno())
         try:
             ep.client.close()
         except OSError:
@@ -196,14 +184,12 @@ class SimServer:
         if not data:
             return  # nothing after all, or (a pty) no client has the device open right now
         self.clock.advance([ep.robot])
-        ep.robot.receive_data(data, ep.robot.time)
+        events = ep.robot.receive_data(data, ep.robot.time)
         self._flush(ep)
-        if ep.serial_line:
-            ep.robot.closed_by_client = False  # a serial line stays up after CLOSE
-        elif ep.robot.closed_by_client:
-            ep.robot.closed_by_client = False
-            if ep.robot.options.close_link_on_close:
-                self._drop_client(ep, "CLOSE")
+        # A serial line stays up after CLOSE; AMRISim hangs up a TCP client that sent it.
+        closed = any(isinstance(e, Closed) and e.by_client for e in events)
+        if closed and not ep.serial_line and ep.robot.options.close_link_on_close:
+            self._drop_client(ep, "CLOSE")
 
     def _flush(self, ep: Endpoint) -> None:
         data = ep.robot.data_to_send()
@@ -233,12 +219,4 @@ class SimServer:
                         pass
             ep.client = ep.listener = None
             ep.link_path = None
-        for s in (self._wake_r, self._wake_w):
-            try:
-                s.close()
-            except OSError:
-                pass
-        try:
-            self._sel.close()
-        except Exception:
-            pass
+        self.close_selector()

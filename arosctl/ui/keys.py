@@ -32,6 +32,8 @@ ARROW_LAYOUT: tuple[Key, ...] = (
         "or the vendor demo's letters"),
     Key("+/-", "zoom", "the map view in or out"),
     Key("?", "keys", "show or hide this list"),
+    Key("Ctrl-Z", "E-STOP, suspend (fg: back at 0)", "the panic stop at once, then suspend as at the prompt; "
+                                                     "fg: back in teleop at zero speed, latched or not"),
     Key("Esc", "leave", "with the same panic stop (as Ctrl-C and a lost link)"),
 )
 
@@ -45,6 +47,7 @@ ROS_LAYOUT: tuple[Key, ...] = (
     Key("L", "arrows", "back to the arrow layout"),
     Key("views", "1-9, 0 (9 map, 0 laser)"),
     Key("+/-", "zoom"),
+    Key("Ctrl-Z", "E-STOP, suspend (fg: back at 0)"),
     Key("Esc", "leave"),
 )
 
