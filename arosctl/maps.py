@@ -17,6 +17,8 @@ shell and `plot` can read a map cheaply.
 from __future__ import annotations
 
 import math
+from array import array
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import NamedTuple
@@ -25,6 +27,7 @@ from arosctl.errors import BadArgument, BadFile
 
 Pose = tuple[float, float, float]  # x mm, y mm, heading degrees
 BOX_OBSTACLE = "Sim.BoxObstacle"  # a cairn the simulator makes a solid box
+QUOTE_LIMIT = 200  # characters of a rejected line an error message quotes
 
 
 class Placed(NamedTuple):
@@ -48,6 +51,7 @@ class MapFile:
     dock: Pose | None = None  # the first Dock cairn
     name: str = "<map>"
     boxes: list[list[tuple[float, float]]] = field(default_factory=list)  # Sim.BoxObstacle corners (mm)
+    line_numbers: array[int] = field(default_factory=lambda: array("l"), repr=False)  # the file's, per line
 
     @property
     def start(self) -> Pose | None:
@@ -90,13 +94,13 @@ class Frame:
 
 
 def load_map(path: str | Path) -> MapFile:
-    """Read a `.map` file; raises `BadFile` naming the line on malformed content."""
-    p = Path(path)
+    """Read a `.map` file; raises `BadFile` naming the line on malformed content. The file is read
+    line by line, so a large map costs what its lines hold, not their text as well."""
     try:
-        text = p.read_text(encoding="latin-1")
+        with open(path, encoding="latin-1") as f:
+            return parse_map(f, str(path))
     except OSError as exc:
         raise _unreadable(path, exc) from None
-    return parse_map(text.splitlines(), str(path))
 
 
 def check_readable(path: str | Path) -> None:
@@ -111,39 +115,83 @@ def _unreadable(path: str | Path, exc: OSError) -> BadFile:
     return BadFile(f"cannot read map {path}: {exc.strerror or exc}")
 
 
-def parse_map(lines: list[str], name: str = "<map>") -> MapFile:
-    if not lines or not lines[0].strip().startswith("2D-Map"):
+def quoted(text: str, limit: int = QUOTE_LIMIT) -> str:
+    """`text` as an error message quotes it: its repr, cut to about `limit` characters."""
+    return repr(text) if len(text) <= limit else repr(text[:limit]) + f"… ({len(text):,} characters)"
+
+
+def parse_map(lines: Iterable[str], name: str = "<map>") -> MapFile:
+    """The map in `lines` (a file's lines, or a list of them). A bad file is refused naming its line:
+    a number that is not finite, a negative resolution, numbers before any LINES or DATA header, a
+    file that ends inside its header although the header counts lines or points."""
+    it = iter(lines)
+    first = next(it, "")
+    if not first.strip().startswith("2D-Map"):
         raise BadFile(f"{name}: line 1: not a map file (expected '2D-Map')")
     out = MapFile(name=name)
     section = "header"
-    for number, raw in enumerate(lines[1:], 2):
+    counted: tuple[int, str] | None = None  # (line, key) of a header count of lines or points above 0
+    number = 1
+    for number, raw in enumerate(it, 2):
         line = raw.strip()
         if not line or line.startswith(";"):
             continue
-        if line == "LINES":
-            section = "lines"
+        if line == "LINES" or line == "DATA":
+            section = line.lower()
             continue
-        if line == "DATA":
-            section = "data"
+        head = line.split(None, 1)[0]
+        if ":" in head:
+            counted = _header_line(out, line, head, name, number) or counted
             continue
-        if section == "header" or ":" in line.split(" ", 1)[0]:
-            if line.startswith("Cairn:"):
-                _cairn(out, line, name, number)
-            continue
-        try:
-            values = [float(v) for v in line.split()]
-        except ValueError:
-            raise BadFile(f"{name}: line {number}: expected numbers in the {section.upper()} section, "
-                          f"got {line[:60]!r}") from None
+        if section == "header":
+            raise BadFile(f"{name}: line {number}: numbers before any LINES or DATA header: {quoted(line)}",
+                          "wall segments follow a line that says LINES, points one that says DATA")
+        values = _numbers(line, section, name, number)
         if section == "lines":
             if len(values) != 4:
-                raise BadFile(f"{name}: line {number}: a LINES entry needs 4 numbers (X1 Y1 X2 Y2)")
+                raise BadFile(f"{name}: line {number}: a LINES entry needs 4 numbers (X1 Y1 X2 Y2), "
+                              f"got {quoted(line)}")
             out.lines.append((values[0], values[1], values[2], values[3]))
+            out.line_numbers.append(number)
         else:
             if len(values) != 2:
-                raise BadFile(f"{name}: line {number}: a DATA entry needs 2 numbers (X Y)")
+                raise BadFile(f"{name}: line {number}: a DATA entry needs 2 numbers (X Y), got {quoted(line)}")
             out.points.append((values[0], values[1]))
+    if section == "header" and counted is not None:
+        raise BadFile(f"{name}: line {number}: the file ends inside its header (line {counted[0]} gives "
+                      f"{counted[1]}, but no LINES or DATA section follows)", "is the file cut short?")
     return out
+
+
+def _numbers(line: str, section: str, name: str, number: int) -> tuple[float, ...]:
+    try:
+        values = tuple(map(float, line.split()))
+    except ValueError:
+        raise BadFile(f"{name}: line {number}: expected numbers in the {section.upper()} section, "
+                      f"got {quoted(line)}") from None
+    if not all(map(math.isfinite, values)):
+        raise BadFile(f"{name}: line {number}: a coordinate is not a finite number: {quoted(line)}")
+    return values
+
+
+def _header_line(out: MapFile, line: str, head: str, name: str, number: int) -> tuple[int, str] | None:
+    """Read what a header line says that matters; a count of lines or points above 0 is returned
+    (with the line's number), so a file that ends before its sections can be told apart."""
+    if head == "Cairn:":
+        _cairn(out, line, name, number)
+    elif head in ("NumLines:", "NumPoints:"):
+        parts = line.split()
+        if len(parts) > 1 and parts[1].isdigit() and int(parts[1]) > 0:
+            return (number, f"{head} {parts[1]}")
+    elif head == "Resolution:":
+        parts = line.split()
+        try:
+            resolution = float(parts[1]) if len(parts) > 1 else math.nan
+        except ValueError:
+            resolution = math.nan
+        if not (math.isfinite(resolution) and resolution >= 0):
+            raise BadFile(f"{name}: line {number}: Resolution must be a number of mm, 0 or more: {quoted(line)}")
+    return None
 
 
 def _cairn(out: MapFile, line: str, name: str, number: int) -> None:
@@ -151,8 +199,8 @@ def _cairn(out: MapFile, line: str, name: str, number: int) -> None:
     if len(parts) >= 5 and parts[1] == BOX_OBSTACLE:
         box = _box(parts)
         if box is None:
-            raise BadFile(f"{name}: line {number}: a {BOX_OBSTACLE} needs a pose and its extent X1 Y1 X2 Y2: "
-                          f"{line[:60]}")
+            raise BadFile(f"{name}: line {number}: a {BOX_OBSTACLE} needs a pose and its extent X1 Y1 X2 Y2, "
+                          f"finite numbers: {quoted(line)}")
         out.boxes.append(box)
         return
     if len(parts) < 5 or parts[1] not in ("RobotHome", "Dock"):
@@ -162,7 +210,11 @@ def _cairn(out: MapFile, line: str, name: str, number: int) -> None:
     except ValueError:
         if parts[1] == "Dock":  # only the start pose must be readable
             return
-        raise BadFile(f"{name}: line {number}: bad {parts[1]} pose: {line[:60]}") from None
+        raise BadFile(f"{name}: line {number}: bad {parts[1]} pose: {quoted(line)}") from None
+    if not all(map(math.isfinite, pose)):
+        if parts[1] == "Dock":
+            return
+        raise BadFile(f"{name}: line {number}: bad {parts[1]} pose, not finite: {quoted(line)}")
     if parts[1] == "RobotHome" and out.home is None:
         out.home = pose
     elif parts[1] == "Dock" and out.dock is None:
@@ -188,6 +240,8 @@ def _box(parts: list[str]) -> list[tuple[float, float]] | None:
         x, y, th = (float(v) for v in parts[2:5])
         x1, y1, x2, y2 = (float(v) for v in parts[-4:])
     except ValueError:
+        return None
+    if not all(map(math.isfinite, (x, y, th, x1, y1, x2, y2))):
         return None
     cairn = Placed(x, y, math.radians(th))
     return [cairn.to_world(px, py) for px, py in ((x1, y1), (x2, y1), (x2, y2), (x1, y2))]

@@ -72,11 +72,12 @@ def sim(
         if first_port and first_port + robots - 1 > 65535:
             raise BadArgument(f"--robots {robots} from port {first_port} needs ports up to {first_port + robots - 1}, "
                               "past 65535", "choose a lower --listen port, or fewer robots")
-    world = load_world(map_file)
 
     def log(message: str) -> None:
         if not quiet:
             info(message)
+
+    world = load_world(map_file, log)
 
     if speed > WATCHDOG_SAFE_SPEED:
         log(f"sim: warning: at --speed {speed:g} the robot's watchdog (2 s of simulated time) is shorter than a "

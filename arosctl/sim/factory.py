@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 import random
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from arosctl.errors import BadArgument
@@ -84,8 +85,10 @@ def parse_start(text: str | None) -> Pose | str | None:
     return (values[0], values[1], values[2])
 
 
-def load_world(map_file: str | None) -> World:
-    return load_map(map_file) if map_file else builtin_world()
+def load_world(map_file: str | None, progress: Callable[[str], None] | None = None) -> World:
+    """The map's world, indexed (`progress` hears of an index that takes more than a second), or
+    the built-in room."""
+    return load_map(map_file, progress) if map_file else builtin_world()
 
 
 def robot_name(spec: SimSpec, index: int) -> str:

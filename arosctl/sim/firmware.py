@@ -100,6 +100,7 @@ class SimFirmware:
         self.drive.odometry_error = self.options.odometry_error
         world.bodies.append(self.drive)
         self._neighbours: list[Body] = []
+        self._echoes: dict[int, tuple[tuple[float, ...], float | None]] = {}  # per transducer: (pose, range)
         self._neighbours_at = -math.inf
         self.laser = SimLaser(laser_mount(model.subclass))
         self.log: list[str] = []
@@ -298,10 +299,17 @@ class SimFirmware:
         x = d.x + pose.x_mm * c - pose.y_mm * s
         y = d.y + pose.x_mm * s + pose.y_mm * c
         heading = d.th + math.radians(pose.heading_deg)
-        if self._amrisim:  # a single ray, as AMRISim casts it
+        # Nothing moved since this transducer's last ping (the robot, the robots near): the same
+        # echo, so a robot standing still costs no casts (the noise is drawn all the same).
+        key = (d.x, d.y, d.th, *(v for b in self._neighbours for v in (b.x, b.y)))
+        cached = self._echoes.get(index)
+        if cached is not None and cached[0] == key:
+            found = cached[1]
+        elif self._amrisim:  # a single ray, as AMRISim casts it
             found = self.world.rays(x, y, (heading,), SONAR_MAX_MM, d)[0]
         else:
             found = self.world.sonar_range(x, y, heading, SONAR_MAX_MM, ignore=d, bodies=self._neighbours)
+        self._echoes[index] = (key, found)
         mm = SONAR_MAX_MM if found is None else found + self.rng.gauss(0.0, self.options.sonar_noise_mm)
         mm = max(SONAR_MIN_MM, min(SONAR_MAX_MM, mm))
         return round(mm / self.model.range_conv)

@@ -6,6 +6,12 @@ walks the grid cell by cell (Amanatides & Woo) and stops at the first cell that 
 farther than the cell's far side. For rays a map point is a disc of `POINT_RADIUS_MM`: maps put
 points on a 20 mm grid, and discs that wide leave no gap between diagonal neighbours.
 
+The index is built when the world is made (a map's load), so no query waits for it, and its cost
+follows the number of lines, not their length: a wall longer than `LONG_MM` is not filed in cells
+but kept on a short list every query also tests, and a map whose index would pass
+`MAX_FILED` cells, or that has more than `MAX_LONG` such walls, is refused (`BadFile`, naming the
+line). A build that takes over a second says so through `progress`.
+
 Bodies (the other robots of one simulator) move, so they are not in the grid: `bodies` lists
 them and every query also tests the few that are near.
 """
@@ -13,21 +19,27 @@ them and every query also tests the few that are near.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Iterator, Sequence
+import time
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Protocol
+from typing import NamedTuple, Protocol
 
 from arosctl import maps
+from arosctl.errors import BadFile
 
 CELL_MM = 400.0
 SONAR_HALF_CONE = math.radians(15.0)
 POINT_RADIUS_MM = 15.0
 RAY_CELL_MM = 200.0  # rays: finer than the sonar's cells, so a cell holds fewer of a wall's points
+LONG_MM = 100_000.0  # a wall longer than this is tested by every query instead of being filed in cells
+MAX_LONG = 200  # walls that long a map may have
+MAX_FILED = 12_000_000  # cell entries (both grids) a map's walls may take: about 300 MB at most
+PROGRESS_AFTER_S = 1.0  # an index build taking longer says what it is doing
+PROGRESS_EVERY = 20_000  # lines indexed between two looks at the clock
 
 
-@dataclass(frozen=True, slots=True)
-class Segment:
+class Segment(NamedTuple):
     x1: float
     y1: float
     x2: float
@@ -53,8 +65,11 @@ class World:
     home: tuple[float, float, float] | None = None  # where the map starts a robot (x mm, y mm, th deg)
     name: str = "built-in room"
     bodies: list[Body] = field(default_factory=list)
+    progress: Callable[[str], None] | None = field(default=None, repr=False, compare=False)
+    line_numbers: Sequence[int] | None = field(default=None, repr=False, compare=False)  # a map's, for errors
     _grid: dict[Cell, tuple[list[int], list[int]]] = field(default_factory=dict, repr=False)
-    _ray_grid: dict[Cell, RayCell] | None = field(default=None, repr=False)
+    _ray_grid: dict[Cell, RayCell] = field(default_factory=dict, repr=False)
+    _long: list[int] = field(default_factory=list, repr=False)  # walls longer than LONG_MM (indices)
 
     def __post_init__(self) -> None:
         self.build_index()
@@ -62,31 +77,60 @@ class World:
     # ---- index ---------------------------------------------------------------------------------
 
     def build_index(self) -> None:
-        grid: dict[tuple[int, int], tuple[list[int], list[int]]] = {}
-        for i, seg in enumerate(self.segments):
-            for cell in _cells_of_segment(seg):
+        """Both grids (sonar and collisions; rays), from scratch: segments in every cell they
+        cross (rays: as (x1, y1, dx, dy)), points in their cell (rays: every cell their disc
+        touches), walls longer than `LONG_MM` on the list every query tests."""
+        started = time.monotonic()
+        said = False
+        grid: dict[Cell, tuple[list[int], list[int]]] = {}
+        ray_grid: dict[Cell, RayCell] = {}
+        self._long = []
+        filed = 0
+        for i, s in enumerate(self.segments):
+            if i % PROGRESS_EVERY == 0 and i:
+                said = self._say_progress(started, said, f"{i:,} of {len(self.segments):,} lines")
+            if math.hypot(s.x2 - s.x1, s.y2 - s.y1) > LONG_MM:
+                self._long.append(i)
+                if len(self._long) > MAX_LONG:
+                    raise self._refused(i, f"more than {MAX_LONG} walls longer than {LONG_MM / 1000:g} m")
+                continue
+            cells = _cells_of_segment(s)
+            for cell in cells:
                 grid.setdefault(cell, ([], []))[0].append(i)
+            item = (s.x1, s.y1, s.x2 - s.x1, s.y2 - s.y1)
+            crossed = _cells_crossed(s)
+            for cell in crossed:
+                ray_grid.setdefault(cell, ([], []))[0].append(item)
+            filed += len(cells) + len(crossed)
+            if filed > MAX_FILED:
+                raise self._refused(i, f"its walls would fill more than {MAX_FILED:,} cells of the simulator's index")
+        r = POINT_RADIUS_MM
         for j, (x, y) in enumerate(self.points):
             grid.setdefault(_cell(x, y), ([], []))[1].append(j)
-        self._grid = grid
-        self._ray_grid = None
-
-    def _build_ray_index(self) -> dict[Cell, RayCell]:
-        """Segments as (x1, y1, dx, dy) in every cell they cross, points in every cell their disc
-        touches: a ray walking the grid then meets each primitive in the cells where it hits it."""
-        grid: dict[Cell, RayCell] = {}
-        for s in self.segments:
-            item = (s.x1, s.y1, s.x2 - s.x1, s.y2 - s.y1)
-            for cell in _cells_crossed(s):
-                grid.setdefault(cell, ([], []))[0].append(item)
-        r = POINT_RADIUS_MM
-        for x, y in self.points:
             (i0, j0), (i1, j1) = _ray_cell(x - r, y - r), _ray_cell(x + r, y + r)
-            for i in range(i0, i1 + 1):
-                for j in range(j0, j1 + 1):
-                    grid.setdefault((i, j), ([], []))[1].append((x, y))
-        self._ray_grid = grid
-        return grid
+            for ci in range(i0, i1 + 1):
+                for cj in range(j0, j1 + 1):
+                    ray_grid.setdefault((ci, cj), ([], []))[1].append((x, y))
+        self._grid, self._ray_grid = grid, ray_grid
+        if said:
+            self._say(f"sim: {self.name}: indexed in {time.monotonic() - started:.1f} s")
+
+    def _say_progress(self, started: float, said: bool, where: str) -> bool:
+        if not said and time.monotonic() - started > PROGRESS_AFTER_S:
+            self._say(f"sim: {self.name}: indexing {len(self.segments):,} lines and {len(self.points):,} points "
+                      f"for sonar and laser ({where} done)…")
+            return True
+        return said
+
+    def _say(self, message: str) -> None:
+        if self.progress is not None:
+            self.progress(message)
+
+    def _refused(self, i: int, why: str) -> BadFile:
+        where = f"line {self.line_numbers[i]}" if self.line_numbers is not None and i < len(self.line_numbers) \
+            else f"wall {i + 1}"
+        return BadFile(f"{self.name}: {where}: refused: {why}",
+                       "is a coordinate mistyped? walls of a building are metres long, not kilometres")
 
     def _items_near(self, cells: Iterable[tuple[int, int]]) -> tuple[set[int], set[int]]:
         segs: set[int] = set()
@@ -106,6 +150,7 @@ class World:
         c0, c1 = _cell(x - radius, y - radius), _cell(x + radius, y + radius)
         cells = ((i, j) for i in range(c0[0], c1[0] + 1) for j in range(c0[1], c1[1] + 1))
         segs, pts = self._items_near(cells)
+        segs.update(self._long)
         for i in segs:
             s = self.segments[i]
             if _dist2_point_segment(x, y, s) <= r2:
@@ -135,13 +180,16 @@ class World:
              ignore: object = None) -> list[float | None]:
         """Single rays from (x, y): the distance to the first wall, map point or body along each
         heading (radians), or None when nothing is within `max_range`."""
-        grid = self._ray_grid if self._ray_grid is not None else self._build_ray_index()
+        grid = self._ray_grid
+        long = [(s.x1, s.y1, s.x2 - s.x1, s.y2 - s.y1) for s in (self.segments[i] for i in self._long)]
         near = [(b.x, b.y, b.radius) for b in self.bodies
                 if b is not ignore and math.hypot(b.x - x, b.y - y) - b.radius < max_range]
         out: list[float | None] = []
         for heading in headings:
             c, s = math.cos(heading), math.sin(heading)
             best = _ray_static(grid, x, y, c, s, max_range)
+            if long:
+                best = _ray_segments(long, x, y, c, s, best)
             for bx, by, br in near:
                 wx, wy = bx - x, by - y
                 along = wx * c + wy * s
@@ -169,20 +217,25 @@ class World:
             off = abs((math.atan2(by, bx) - heading + math.pi) % (2 * math.pi) - math.pi)
             if off <= half_cone + math.asin(b.radius / centre):
                 best, found = centre - b.radius, True
-        for cell_dist, cell in self._cone_cells(x, y, heading, max_range, half_cone):
+        for i in self._long:
+            d = _segment_in_cone(self.segments[i], x, y, heading, half_cone)
+            if d is not None and d <= best:
+                best, found = d, True
+        grid, points = self._grid, self.points
+        cos_h, sin_h = math.cos(heading), math.sin(heading)
+        tan_half = math.tan(half_cone)
+        for cell_dist, cell in _cone_cells(x, y, heading, max_range, half_cone):
             if cell_dist > best:
                 break
-            entry = self._grid.get(cell)
+            entry = grid.get(cell)
             if not entry:
                 continue
             for i in entry[0]:
                 d = _segment_in_cone(self.segments[i], x, y, heading, half_cone)
                 if d is not None and d <= best:
                     best, found = d, True
-            cos_h, sin_h = math.cos(heading), math.sin(heading)
-            tan_half = math.tan(half_cone)
             for j in entry[1]:
-                px, py = self.points[j]
+                px, py = points[j]
                 dx, dy = px - x, py - y
                 along = dx * cos_h + dy * sin_h
                 if along <= 0:
@@ -194,23 +247,6 @@ class World:
                         best, found = d, True
         return best if found else None
 
-    def _cone_cells(self, x: float, y: float, heading: float, max_range: float,
-                    half_cone: float) -> Iterator[tuple[float, tuple[int, int]]]:
-        """Grid cells a cone crosses, nearest first (with each cell's distance lower bound)."""
-        n_rays = max(3, math.ceil(2 * half_cone * max_range / (CELL_MM * 0.7)) + 1)
-        cells: dict[tuple[int, int], float] = {}
-        step = CELL_MM * 0.5
-        for k in range(n_rays):
-            a = heading - half_cone + 2 * half_cone * k / (n_rays - 1)
-            ca, sa = math.cos(a), math.sin(a)
-            dist = 0.0
-            while dist <= max_range + step:
-                c = _cell(x + ca * dist, y + sa * dist)
-                if c not in cells:
-                    cells[c] = max(0.0, dist - CELL_MM * 1.5)
-                dist += step
-        yield from sorted(((d, c) for c, d in cells.items()), key=lambda item: item[0])
-
     @property
     def bounds(self) -> tuple[float, float, float, float]:
         xs = [s.x1 for s in self.segments] + [s.x2 for s in self.segments] + [p[0] for p in self.points]
@@ -218,6 +254,51 @@ class World:
         if not xs:
             return (0.0, 0.0, 0.0, 0.0)
         return (min(xs), min(ys), max(xs), max(ys))
+
+
+def _cone_cells(x: float, y: float, heading: float, max_range: float,
+                half_cone: float) -> Iterator[tuple[float, Cell]]:
+    """Grid cells a cone crosses, nearest first, each with a lower bound of its distance: the cone
+    is sampled along rays spread so that their ends are at most 0.7 cell apart, every half cell
+    outwards; a caller stops taking cells once the bound passes its nearest hit, so a ping that
+    finds a wall near looks at no cell beyond it."""
+    n_rays = max(3, math.ceil(2 * half_cone * max_range / (CELL_MM * 0.7)) + 1)
+    step = CELL_MM * 0.5
+    inv = 1.0 / CELL_MM
+    first = heading - half_cone
+    spread = 2 * half_cone / (n_rays - 1)
+    dirs = [(math.cos(first + spread * k) * inv, math.sin(first + spread * k) * inv) for k in range(n_rays)]
+    gx, gy = x * inv, y * inv
+    seen: set[Cell] = set()
+    floor = math.floor
+    dist = 0.0
+    limit = max_range + step
+    while dist <= limit:
+        bound = dist - CELL_MM * 1.5
+        if bound < 0.0:
+            bound = 0.0
+        for ca, sa in dirs:
+            c = (floor(gx + ca * dist), floor(gy + sa * dist))
+            if c not in seen:
+                seen.add(c)
+                yield bound, c
+        dist += step
+
+
+def _ray_segments(segments: Sequence[tuple[float, float, float, float]], x: float, y: float, c: float, s: float,
+                  best: float) -> float:
+    """`best`, or the distance along (c, s) to the nearest of `segments` (x1, y1, dx, dy) if nearer."""
+    for x1, y1, dx, dy in segments:
+        den = c * dy - s * dx
+        if -1e-12 < den < 1e-12:
+            continue
+        wx, wy = x1 - x, y1 - y
+        t = (wx * dy - wy * dx) / den
+        if 0.0 <= t < best:
+            u = (wx * s - wy * c) / den
+            if 0.0 <= u <= 1.0:
+                best = t
+    return best
 
 
 def _cell(x: float, y: float) -> tuple[int, int]:
@@ -369,17 +450,18 @@ def builtin_world() -> World:
     return _world(maps.builtin_room())
 
 
-def load_map(path: str | Path) -> World:
-    """Read a `.map` file; raises `BadFile` naming the line on malformed content."""
-    return _world(maps.load_map(path))
+def load_map(path: str | Path, progress: Callable[[str], None] | None = None) -> World:
+    """Read a `.map` file and index it; raises `BadFile` naming the line on malformed content or
+    on walls the index refuses. `progress` hears of an index that takes more than a second."""
+    return _world(maps.load_map(path), progress)
 
 
 def parse_map(lines: list[str], name: str = "<map>") -> World:
     return _world(maps.parse_map(lines, name))
 
 
-def _world(m: maps.MapFile) -> World:
+def _world(m: maps.MapFile, progress: Callable[[str], None] | None = None) -> World:
     segments = [Segment(*ln) for ln in m.lines]
     for corners in m.boxes:  # Sim.BoxObstacle: solid, so its four sides are walls
         segments += [Segment(*a, *b) for a, b in zip(corners, corners[1:] + corners[:1], strict=True)]
-    return World(segments, m.points, m.start, m.name)  # RobotHome, else Dock
+    return World(segments, m.points, m.start, m.name, progress=progress, line_numbers=m.line_numbers)
