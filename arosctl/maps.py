@@ -18,15 +18,16 @@ from __future__ import annotations
 
 import math
 from array import array
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import NamedTuple
+from typing import NamedTuple, overload
 
 from arosctl.errors import BadArgument, BadFile
 
 Pose = tuple[float, float, float]  # x mm, y mm, heading degrees
 BOX_OBSTACLE = "Sim.BoxObstacle"  # a cairn the simulator makes a solid box
+ROWS_PIECE = 1 << 20  # characters of a section read at a time
 QUOTE_LIMIT = 200  # characters of a rejected line an error message quotes
 
 
@@ -43,15 +44,64 @@ class Placed(NamedTuple):
         return (self.x + c * fx - s * fy, self.y + s * fx + c * fy)
 
 
+class Line(NamedTuple):
+    """A wall segment (mm)."""
+
+    x1: float
+    y1: float
+    x2: float
+    y2: float
+
+
+class LineTable(Sequence[Line]):
+    """A map's wall segments, four doubles each in one array: a million lines take 32 MB, where a
+    list of tuples of floats takes 180. Reads as a sequence of `Line`s; `coords` is the flat array."""
+
+    def __init__(self, coords: Iterable[float] = ()) -> None:
+        self.coords = coords if isinstance(coords, array) else array("d", coords)
+
+    def append(self, line: tuple[float, float, float, float]) -> None:
+        self.coords.extend(line)
+
+    def __len__(self) -> int:
+        return len(self.coords) // 4
+
+    @overload
+    def __getitem__(self, i: int) -> Line: ...
+    @overload
+    def __getitem__(self, i: slice) -> list[Line]: ...
+    def __getitem__(self, i: int | slice) -> Line | list[Line]:
+        if isinstance(i, slice):
+            return [self[k] for k in range(*i.indices(len(self)))]
+        if i < 0:
+            i += len(self)
+        if not 0 <= i < len(self):
+            raise IndexError("line index out of range")
+        c = self.coords
+        return Line(c[4 * i], c[4 * i + 1], c[4 * i + 2], c[4 * i + 3])
+
+    def __iter__(self) -> Iterator[Line]:
+        it = iter(self.coords)
+        return map(Line, it, it, it, it)
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, Sequence) and list(self) == list(other)
+
+    __hash__ = None  # type: ignore[assignment]
+
+    def __repr__(self) -> str:
+        return f"LineTable({len(self)} lines)"
+
+
 @dataclass
 class MapFile:
-    lines: list[tuple[float, float, float, float]] = field(default_factory=list)  # x1, y1, x2, y2 (mm)
+    lines: LineTable = field(default_factory=LineTable)  # x1, y1, x2, y2 (mm)
     points: list[tuple[float, float]] = field(default_factory=list)
     home: Pose | None = None  # the first RobotHome cairn
     dock: Pose | None = None  # the first Dock cairn
     name: str = "<map>"
     boxes: list[list[tuple[float, float]]] = field(default_factory=list)  # Sim.BoxObstacle corners (mm)
-    line_numbers: array[int] = field(default_factory=lambda: array("l"), repr=False)  # the file's, per line
+    line_numbers: Sequence[int] = field(default_factory=lambda: array("l"), repr=False)  # the file's, per line
 
     @property
     def start(self) -> Pose | None:
@@ -60,8 +110,10 @@ class MapFile:
 
     @property
     def bounds(self) -> tuple[float, float, float, float]:
-        xs = [v for ln in self.lines for v in (ln[0], ln[2])] + [p[0] for p in self.points]
-        ys = [v for ln in self.lines for v in (ln[1], ln[3])] + [p[1] for p in self.points]
+        c = self.lines.coords
+        xs, ys = [*c[0::4], *c[2::4]], [*c[1::4], *c[3::4]]
+        xs += [p[0] for p in self.points]
+        ys += [p[1] for p in self.points]
         if not xs:
             return (0.0, 0.0, 0.0, 0.0)
         return (min(xs), min(ys), max(xs), max(ys))
@@ -94,13 +146,64 @@ class Frame:
 
 
 def load_map(path: str | Path) -> MapFile:
-    """Read a `.map` file; raises `BadFile` naming the line on malformed content. The file is read
-    line by line, so a large map costs what its lines hold, not their text as well."""
+    """Read a `.map` file; raises `BadFile` naming the line on malformed content.
+
+    A well-formed file's LINES and DATA sections are read whole, each number by one C loop
+    (a million lines in a second or two); anything unusual in them (a comment, a blank line, a
+    bad or missing number) sends the file through the line-by-line reader, which names the line."""
     try:
         with open(path, encoding="latin-1") as f:
-            return parse_map(f, str(path))
+            text = f.read()
     except OSError as exc:
         raise _unreadable(path, exc) from None
+    name = str(path)
+    return _parse_whole(text, name) or parse_map(text.splitlines(), name)
+
+
+def _parse_whole(text: str, name: str) -> MapFile | None:
+    """The map in `text` if its sections are plain rows of numbers (None: read it line by line)."""
+    lines_at, data_at = text.find("\nLINES\n"), text.find("\nDATA\n")
+    if "\r" in text or lines_at < 0 or (0 <= data_at < lines_at) or text.find("\nLINES\n", lines_at + 1) >= 0:
+        return None
+    header = text[:lines_at].split("\n")
+    out = parse_map(header, name, header_only=True)
+    end = data_at if data_at >= 0 else len(text)
+    first = len(header) + 2  # the line number of the first LINES entry
+    coords = _rows(text[lines_at + 7:end], 4)
+    if coords is None:
+        return None
+    out.lines = LineTable(coords)
+    out.line_numbers = range(first, first + len(out.lines))
+    if data_at >= 0:
+        values = _rows(text[data_at + 6:], 2)
+        if values is None:
+            return None
+        out.points = list(zip(values[0::2], values[1::2], strict=True))
+    return out
+
+
+def _rows(block: str, width: int) -> array[float] | None:
+    """Rows of `width` finite numbers, flat; None if any row is anything else. Read a piece of
+    about `ROWS_PIECE` characters at a time, so the text's words never all exist at once."""
+    values = array("d")
+    start = 0
+    while start < len(block):
+        end = block.find("\n", start + ROWS_PIECE)
+        end = len(block) if end < 0 else end + 1
+        piece = block[start:end]
+        start = end
+        rows = piece.split("\n")
+        if rows and not rows[-1]:
+            rows.pop()
+        try:
+            numbers = array("d", map(float, piece.split()))
+        except ValueError:
+            return None
+        if len(numbers) != width * len(rows) or not math.isfinite(sum(numbers)) \
+                or any(len(r.split()) != width for r in rows):
+            return None
+        values.extend(numbers)
+    return values
 
 
 def check_readable(path: str | Path) -> None:
@@ -120,10 +223,11 @@ def quoted(text: str, limit: int = QUOTE_LIMIT) -> str:
     return repr(text) if len(text) <= limit else repr(text[:limit]) + f"… ({len(text):,} characters)"
 
 
-def parse_map(lines: Iterable[str], name: str = "<map>") -> MapFile:
+def parse_map(lines: Iterable[str], name: str = "<map>", *, header_only: bool = False) -> MapFile:
     """The map in `lines` (a file's lines, or a list of them). A bad file is refused naming its line:
     a number that is not finite, a negative resolution, numbers before any LINES or DATA header, a
-    file that ends inside its header although the header counts lines or points."""
+    file that ends inside its header although the header counts lines or points (`header_only`:
+    `lines` are a header, the sections are read apart)."""
     it = iter(lines)
     first = next(it, "")
     if not first.strip().startswith("2D-Map"):
@@ -131,6 +235,7 @@ def parse_map(lines: Iterable[str], name: str = "<map>") -> MapFile:
     out = MapFile(name=name)
     section = "header"
     counted: tuple[int, str] | None = None  # (line, key) of a header count of lines or points above 0
+    numbers = array("l")
     number = 1
     for number, raw in enumerate(it, 2):
         line = raw.strip()
@@ -152,12 +257,13 @@ def parse_map(lines: Iterable[str], name: str = "<map>") -> MapFile:
                 raise BadFile(f"{name}: line {number}: a LINES entry needs 4 numbers (X1 Y1 X2 Y2), "
                               f"got {quoted(line)}")
             out.lines.append((values[0], values[1], values[2], values[3]))
-            out.line_numbers.append(number)
+            numbers.append(number)
         else:
             if len(values) != 2:
                 raise BadFile(f"{name}: line {number}: a DATA entry needs 2 numbers (X Y), got {quoted(line)}")
             out.points.append((values[0], values[1]))
-    if section == "header" and counted is not None:
+    out.line_numbers = numbers
+    if section == "header" and counted is not None and not header_only:
         raise BadFile(f"{name}: line {number}: the file ends inside its header (line {counted[0]} gives "
                       f"{counted[1]}, but no LINES or DATA section follows)", "is the file cut short?")
     return out
@@ -227,7 +333,7 @@ def builtin_room() -> MapFile:
              (5000.0, 5000.0, -5000.0, 5000.0), (-5000.0, 5000.0, -5000.0, -5000.0)]
     for (x0, y0, x1, y1) in ((2500.0, 2000.0, 3500.0, 3000.0), (-3500.0, -3000.0, -2500.0, -2000.0)):
         lines += [(x0, y0, x1, y0), (x1, y0, x1, y1), (x1, y1, x0, y1), (x0, y1, x0, y0)]
-    return MapFile(lines, [], (0.0, 0.0, 0.0), None, "built-in room")
+    return MapFile(LineTable(v for ln in lines for v in ln), [], (0.0, 0.0, 0.0), None, "built-in room")
 
 
 def _box(parts: list[str]) -> list[tuple[float, float]] | None:

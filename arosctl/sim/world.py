@@ -20,10 +20,13 @@ from __future__ import annotations
 
 import math
 import time
+from array import array
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
+from itertools import repeat
+from operator import add, mul, sub
 from pathlib import Path
-from typing import NamedTuple, Protocol
+from typing import Any, Protocol
 
 from arosctl import maps
 from arosctl.errors import BadFile
@@ -35,15 +38,14 @@ RAY_CELL_MM = 200.0  # rays: finer than the sonar's cells, so a cell holds fewer
 LONG_MM = 100_000.0  # a wall longer than this is tested by every query instead of being filed in cells
 MAX_LONG = 200  # walls that long a map may have
 MAX_FILED = 12_000_000  # cell entries (both grids) a map's walls may take: about 300 MB at most
+BIG_MAP = 200_000  # primitives above which the grids' cells grow with the map's density
+BIG_MAP_PER_CELL = 8  # primitives per ray cell a big map's cells are sized for
+BOX_CELLS = 2  # a segment whose box is at most this many cells across is filed in all of its box
 PROGRESS_AFTER_S = 1.0  # an index build taking longer says what it is doing
-PROGRESS_EVERY = 20_000  # lines indexed between two looks at the clock
+PROGRESS_EVERY = 32_768  # lines indexed between two looks at the clock
 
 
-class Segment(NamedTuple):
-    x1: float
-    y1: float
-    x2: float
-    y2: float
+Segment = maps.Line
 
 
 class Body(Protocol):
@@ -55,21 +57,22 @@ class Body(Protocol):
 
 
 Cell = tuple[int, int]
-RayCell = tuple[list[tuple[float, float, float, float]], list[tuple[float, float]]]
+RayCell = tuple[list[int], list[tuple[float, float]]]  # segments (indices), points
 
 
 @dataclass
 class World:
-    segments: list[Segment] = field(default_factory=list)
+    segments: Sequence[Segment] = field(default_factory=list)
     points: list[tuple[float, float]] = field(default_factory=list)
     home: tuple[float, float, float] | None = None  # where the map starts a robot (x mm, y mm, th deg)
     name: str = "built-in room"
     bodies: list[Body] = field(default_factory=list)
     progress: Callable[[str], None] | None = field(default=None, repr=False, compare=False)
     line_numbers: Sequence[int] | None = field(default=None, repr=False, compare=False)  # a map's, for errors
-    _grid: dict[Cell, tuple[list[int], list[int]]] = field(default_factory=dict, repr=False)
+    _grid: dict[Cell, RayCell] = field(default_factory=dict, repr=False)  # sonar's, collisions'; a big map's rays' too
     _ray_grid: dict[Cell, RayCell] = field(default_factory=dict, repr=False)
     _long: list[int] = field(default_factory=list, repr=False)  # walls longer than LONG_MM (indices)
+    _coords: array[float] = field(default_factory=lambda: array("d"), repr=False)  # segments, flat
 
     def __post_init__(self) -> None:
         self.build_index()
@@ -79,35 +82,69 @@ class World:
     def build_index(self) -> None:
         """Both grids (sonar and collisions; rays), from scratch: segments in every cell they
         cross (rays: as (x1, y1, dx, dy)), points in their cell (rays: every cell their disc
-        touches), walls longer than `LONG_MM` on the list every query tests."""
+        touches), walls longer than `LONG_MM` on the list every query tests. A big map gets cells
+        big enough that they hold several primitives each, so the index stays small."""
         started = time.monotonic()
         said = False
-        grid: dict[Cell, tuple[list[int], list[int]]] = {}
+        self.cell_mm, self.ray_cell_mm = _cell_sizes(self.segments, self.points)
+        size, ray_size = self.cell_mm, self.ray_cell_mm
         ray_grid: dict[Cell, RayCell] = {}
+        shared = size == ray_size  # a big map's one grid serves sonar, collisions and rays alike
+        grid: dict[Cell, RayCell] = ray_grid if shared else {}
+        self._coords = coords = _flat_coords(self.segments)
         self._long = []
+        n = len(coords) // 4
         filed = 0
-        for i, s in enumerate(self.segments):
-            if i % PROGRESS_EVERY == 0 and i:
-                said = self._say_progress(started, said, f"{i:,} of {len(self.segments):,} lines")
-            if math.hypot(s.x2 - s.x1, s.y2 - s.y1) > LONG_MM:
-                self._long.append(i)
-                if len(self._long) > MAX_LONG:
-                    raise self._refused(i, f"more than {MAX_LONG} walls longer than {LONG_MM / 1000:g} m")
-                continue
-            cells = _cells_of_segment(s)
-            for cell in cells:
-                grid.setdefault(cell, ([], []))[0].append(i)
-            item = (s.x1, s.y1, s.x2 - s.x1, s.y2 - s.y1)
-            crossed = _cells_crossed(s)
-            for cell in crossed:
-                ray_grid.setdefault(cell, ([], []))[0].append(item)
-            filed += len(cells) + len(crossed)
+        segments = self.segments
+
+        def sonar_cells(k: int) -> set[Cell]:
+            return _cells_of_segment(segments[k], size)
+
+        def ray_cells(k: int) -> set[Cell]:
+            return _cells_crossed(segments[k], ray_size)
+
+        get, ray_get = grid.get, ray_grid.get
+        for first in range(0, n, PROGRESS_EVERY):  # a piece at a time: its boxes are lists of ints
+            if first:
+                said = self._say_progress(started, said, f"{first:,} of {n:,} lines")
+            piece = coords[4 * first:4 * (first + PROGRESS_EVERY)]
+            reach = map(add, map(abs, map(sub, piece[2::4], piece[0::4])), map(abs, map(sub, piece[3::4], piece[1::4])))
+            boxes: Iterable[tuple[int, int, int, int]] = repeat((0, 0, 0, 0)) if shared else \
+                zip(*_boxes(piece, size, 0.0), strict=True)
+            ray_boxes = zip(*_boxes(piece, ray_size, 0.5), strict=True)
+            for i, far, box, ray_box in zip(range(first, n), reach, boxes, ray_boxes, strict=False):
+                if far > LONG_MM and math.hypot(*_delta(coords, i)) > LONG_MM:
+                    self._long.append(i)
+                    if len(self._long) > MAX_LONG:
+                        raise self._refused(i, f"more than {MAX_LONG} walls longer than {LONG_MM / 1000:g} m")
+                    continue
+                # Most of a big map's segments lie in one cell: filed here, without a call.
+                if shared:
+                    pass
+                elif box[0] == box[1] and box[2] == box[3]:
+                    entry = get((box[0], box[2]))
+                    if entry is None:
+                        entry = grid[(box[0], box[2])] = ([], [])
+                    entry[0].append(i)
+                    filed += 1
+                else:
+                    filed += _file(grid, i, box, sonar_cells)
+                if ray_box[0] == ray_box[1] and ray_box[2] == ray_box[3]:
+                    ray_entry = ray_get((ray_box[0], ray_box[2]))
+                    if ray_entry is None:
+                        ray_entry = ray_grid[(ray_box[0], ray_box[2])] = ([], [])
+                    ray_entry[0].append(i)
+                    filed += 1
+                else:
+                    filed += _file(ray_grid, i, ray_box, ray_cells)
             if filed > MAX_FILED:
-                raise self._refused(i, f"its walls would fill more than {MAX_FILED:,} cells of the simulator's index")
+                raise self._refused(min(i, n - 1), f"its walls would fill more than {MAX_FILED:,} cells of the "
+                                    "simulator's index")
         r = POINT_RADIUS_MM
-        for j, (x, y) in enumerate(self.points):
-            grid.setdefault(_cell(x, y), ([], []))[1].append(j)
-            (i0, j0), (i1, j1) = _ray_cell(x - r, y - r), _ray_cell(x + r, y + r)
+        for x, y in self.points:
+            if not shared:
+                grid.setdefault(_cell(x, y, size), ([], []))[1].append((x, y))
+            (i0, j0), (i1, j1) = _cell(x - r, y - r, ray_size), _cell(x + r, y + r, ray_size)
             for ci in range(i0, i1 + 1):
                 for cj in range(j0, j1 + 1):
                     ray_grid.setdefault((ci, cj), ([], []))[1].append((x, y))
@@ -132,9 +169,9 @@ class World:
         return BadFile(f"{self.name}: {where}: refused: {why}",
                        "is a coordinate mistyped? walls of a building are metres long, not kilometres")
 
-    def _items_near(self, cells: Iterable[tuple[int, int]]) -> tuple[set[int], set[int]]:
+    def _items_near(self, cells: Iterable[tuple[int, int]]) -> tuple[set[int], set[tuple[float, float]]]:
         segs: set[int] = set()
-        pts: set[int] = set()
+        pts: set[tuple[float, float]] = set()
         for c in cells:
             entry = self._grid.get(c)
             if entry:
@@ -147,7 +184,8 @@ class World:
     def collides(self, x: float, y: float, radius: float) -> bool:
         """Does a disc of `radius` at (x, y) touch a wall segment or a map point?"""
         r2 = radius * radius
-        c0, c1 = _cell(x - radius, y - radius), _cell(x + radius, y + radius)
+        size = self.cell_mm
+        c0, c1 = _cell(x - radius, y - radius, size), _cell(x + radius, y + radius, size)
         cells = ((i, j) for i in range(c0[0], c1[0] + 1) for j in range(c0[1], c1[1] + 1))
         segs, pts = self._items_near(cells)
         segs.update(self._long)
@@ -155,7 +193,7 @@ class World:
             s = self.segments[i]
             if _dist2_point_segment(x, y, s) <= r2:
                 return True
-        return any((px - x) ** 2 + (py - y) ** 2 <= r2 for px, py in (self.points[j] for j in pts))
+        return any((px - x) ** 2 + (py - y) ** 2 <= r2 for px, py in pts)
 
     def bodies_near(self, x: float, y: float, reach: float, me: object) -> list[Body]:
         """The other bodies whose centres are within `reach` of (x, y) (a robot refreshes this
@@ -181,13 +219,13 @@ class World:
         """Single rays from (x, y): the distance to the first wall, map point or body along each
         heading (radians), or None when nothing is within `max_range`."""
         grid = self._ray_grid
-        long = [(s.x1, s.y1, s.x2 - s.x1, s.y2 - s.y1) for s in (self.segments[i] for i in self._long)]
+        long = [(sg.x1, sg.y1, sg.x2 - sg.x1, sg.y2 - sg.y1) for sg in (self.segments[i] for i in self._long)]
         near = [(b.x, b.y, b.radius) for b in self.bodies
                 if b is not ignore and math.hypot(b.x - x, b.y - y) - b.radius < max_range]
         out: list[float | None] = []
         for heading in headings:
             c, s = math.cos(heading), math.sin(heading)
-            best = _ray_static(grid, x, y, c, s, max_range)
+            best = _ray_static(grid, self._coords, x, y, c, s, max_range, self.ray_cell_mm)
             if long:
                 best = _ray_segments(long, x, y, c, s, best)
             for bx, by, br in near:
@@ -221,10 +259,10 @@ class World:
             d = _segment_in_cone(self.segments[i], x, y, heading, half_cone)
             if d is not None and d <= best:
                 best, found = d, True
-        grid, points = self._grid, self.points
+        grid = self._grid
         cos_h, sin_h = math.cos(heading), math.sin(heading)
         tan_half = math.tan(half_cone)
-        for cell_dist, cell in _cone_cells(x, y, heading, max_range, half_cone):
+        for cell_dist, cell in _cone_cells(x, y, heading, max_range, half_cone, self.cell_mm):
             if cell_dist > best:
                 break
             entry = grid.get(cell)
@@ -234,8 +272,7 @@ class World:
                 d = _segment_in_cone(self.segments[i], x, y, heading, half_cone)
                 if d is not None and d <= best:
                     best, found = d, True
-            for j in entry[1]:
-                px, py = points[j]
+            for px, py in entry[1]:
                 dx, dy = px - x, py - y
                 along = dx * cos_h + dy * sin_h
                 if along <= 0:
@@ -256,15 +293,15 @@ class World:
         return (min(xs), min(ys), max(xs), max(ys))
 
 
-def _cone_cells(x: float, y: float, heading: float, max_range: float,
-                half_cone: float) -> Iterator[tuple[float, Cell]]:
+def _cone_cells(x: float, y: float, heading: float, max_range: float, half_cone: float,
+                size: float = CELL_MM) -> Iterator[tuple[float, Cell]]:
     """Grid cells a cone crosses, nearest first, each with a lower bound of its distance: the cone
     is sampled along rays spread so that their ends are at most 0.7 cell apart, every half cell
     outwards; a caller stops taking cells once the bound passes its nearest hit, so a ping that
     finds a wall near looks at no cell beyond it."""
-    n_rays = max(3, math.ceil(2 * half_cone * max_range / (CELL_MM * 0.7)) + 1)
-    step = CELL_MM * 0.5
-    inv = 1.0 / CELL_MM
+    n_rays = max(3, math.ceil(2 * half_cone * max_range / (size * 0.7)) + 1)
+    step = size * 0.5
+    inv = 1.0 / size
     first = heading - half_cone
     spread = 2 * half_cone / (n_rays - 1)
     dirs = [(math.cos(first + spread * k) * inv, math.sin(first + spread * k) * inv) for k in range(n_rays)]
@@ -274,7 +311,7 @@ def _cone_cells(x: float, y: float, heading: float, max_range: float,
     dist = 0.0
     limit = max_range + step
     while dist <= limit:
-        bound = dist - CELL_MM * 1.5
+        bound = dist - size * 1.5
         if bound < 0.0:
             bound = 0.0
         for ca, sa in dirs:
@@ -301,35 +338,92 @@ def _ray_segments(segments: Sequence[tuple[float, float, float, float]], x: floa
     return best
 
 
-def _cell(x: float, y: float) -> tuple[int, int]:
-    return (math.floor(x / CELL_MM), math.floor(y / CELL_MM))
+def _flat_coords(segments: Sequence[Segment]) -> array[float]:
+    """The segments' numbers in one flat array (a `LineTable`'s own)."""
+    if isinstance(segments, maps.LineTable):
+        return segments.coords
+    return array("d", (v for seg in segments for v in seg))
 
 
-def _ray_cell(x: float, y: float) -> Cell:
-    return (math.floor(x / RAY_CELL_MM), math.floor(y / RAY_CELL_MM))
+def _delta(coords: Sequence[float], i: int) -> tuple[float, float]:
+    return coords[4 * i + 2] - coords[4 * i], coords[4 * i + 3] - coords[4 * i + 1]
 
 
-def _grid_steps(g: float, d: float) -> tuple[int, float, float]:
-    """One axis of a walk through the ray grid from grid coordinate `g`, the direction's component
-    along that axis being `d`: (the cell step, the distance to the first cell border, the distance
-    from one border to the next); (0, inf, inf) when the walk runs parallel to the axis's borders."""
+def _boxes(coords: array[float], size: float, margin: float) -> tuple[list[int], list[int], list[int], list[int]]:
+    """Each segment's box in cells of `size`, widened by `margin` mm: four lists (first and last
+    column, first and last row), computed a whole map at a time by builtins, not line by line."""
+    inv = 1.0 / size
+    out = []
+    for a, b in ((coords[0::4], coords[2::4]), (coords[1::4], coords[3::4])):
+        lo = map(mul, map(sub, map(min, a, b), repeat(margin)), repeat(inv))
+        hi = map(mul, map(add, map(max, a, b), repeat(margin)), repeat(inv))
+        out += [list(map(math.floor, lo)), list(map(math.floor, hi))]
+    return out[0], out[1], out[2], out[3]
+
+
+def _file(grid: dict[Cell, tuple[list[int], list[Any]]], i: int, box: tuple[int, int, int, int],
+          crossed: Callable[[int], Iterable[Cell]]) -> int:
+    """File segment `i` in every cell of its box if that is small (most of a big map's segments
+    are), else in the cells it crosses; how many cells that took."""
+    i0, i1, j0, j1 = box
+    if i1 - i0 < BOX_CELLS and j1 - j0 < BOX_CELLS:
+        cells: Iterable[Cell] = [(ci, cj) for ci in range(i0, i1 + 1) for cj in range(j0, j1 + 1)]
+    else:
+        cells = crossed(i)
+    count = 0
+    for cell in cells:
+        entry = grid.get(cell)
+        if entry is None:
+            entry = grid[cell] = ([], [])
+        entry[0].append(i)
+        count += 1
+    return count
+
+
+def _cell_sizes(segments: Sequence[Segment], points: Sequence[tuple[float, float]]) -> tuple[float, float]:
+    """The sonar grid's and the ray grid's cell sizes: `CELL_MM` and `RAY_CELL_MM`, unless the map
+    is so big (over `BIG_MAP` primitives) that cells that small would be too many: then one grid
+    serves both, its cells holding about `BIG_MAP_PER_CELL` primitives each over the area most of
+    them cover (a few far-off strays, a mistyped coordinate, do not count)."""
+    n = len(segments) + len(points)
+    if n <= BIG_MAP:
+        return CELL_MM, RAY_CELL_MM
+    every = max(1, n // 20_000)
+    xs = sorted([s.x1 for s in segments[::every]] + [p[0] for p in points[::every]])
+    ys = sorted([s.y1 for s in segments[::every]] + [p[1] for p in points[::every]])
+    lo, hi = len(xs) // 100, len(xs) - 1 - len(xs) // 100
+    area = max(1.0, (xs[hi] - xs[lo]) * (ys[hi] - ys[lo]))
+    ray = max(CELL_MM, math.sqrt(area * BIG_MAP_PER_CELL / n))
+    return ray, ray
+
+
+def _cell(x: float, y: float, size: float = CELL_MM) -> Cell:
+    return (math.floor(x / size), math.floor(y / size))
+
+
+def _grid_steps(g: float, d: float, size: float) -> tuple[int, float, float]:
+    """One axis of a walk through a grid of `size` cells from grid coordinate `g`, the direction's
+    component along that axis being `d`: (the cell step, the distance to the first cell border, the
+    distance from one border to the next); (0, inf, inf) when the walk runs parallel to the axis's
+    borders."""
     i = math.floor(g)
     if d > 1e-12:
-        return 1, (i + 1 - g) * RAY_CELL_MM / d, RAY_CELL_MM / d
+        return 1, (i + 1 - g) * size / d, size / d
     if d < -1e-12:
-        return -1, (g - i) * RAY_CELL_MM / -d, RAY_CELL_MM / -d
+        return -1, (g - i) * size / -d, size / -d
     return 0, math.inf, math.inf
 
 
-def _ray_static(grid: dict[Cell, RayCell], x: float, y: float, c: float, s: float, max_range: float) -> float:
+def _ray_static(grid: dict[Cell, RayCell], coords: Sequence[float], x: float, y: float, c: float, s: float,
+                max_range: float, size: float = RAY_CELL_MM) -> float:
     """Distance along the unit direction (c, s) to the nearest filed primitive; > max_range if none.
 
     The grid walk visits cells in the order the ray crosses them; a hit found in a cell is final
     once it is no farther than that cell's far side (nothing in a later cell can be nearer)."""
-    gx, gy = x / RAY_CELL_MM, y / RAY_CELL_MM
+    gx, gy = x / size, y / size
     ix, iy = math.floor(gx), math.floor(gy)
-    step_x, t_x, d_x = _grid_steps(gx, c)
-    step_y, t_y, d_y = _grid_steps(gy, s)
+    step_x, t_x, d_x = _grid_steps(gx, c, size)
+    step_y, t_y, d_y = _grid_steps(gy, s, size)
     r, r2 = POINT_RADIUS_MM, POINT_RADIUS_MM * POINT_RADIUS_MM
     best = math.inf
     get = grid.get
@@ -337,7 +431,10 @@ def _ray_static(grid: dict[Cell, RayCell], x: float, y: float, c: float, s: floa
         t_exit = t_x if t_x < t_y else t_y
         entry = get((ix, iy))
         if entry is not None:
-            for x1, y1, dx, dy in entry[0]:
+            for k in entry[0]:
+                k *= 4
+                x1, y1 = coords[k], coords[k + 1]
+                dx, dy = coords[k + 2] - x1, coords[k + 3] - y1
                 den = c * dy - s * dx
                 if -1e-12 < den < 1e-12:
                     continue  # the ray runs along the wall's line: it grazes it, as a real beam does
@@ -367,23 +464,26 @@ def _ray_static(grid: dict[Cell, RayCell], x: float, y: float, c: float, s: floa
             t_y += d_y
 
 
-def _cells_crossed(s: Segment) -> set[Cell]:
+def _cells_crossed(s: Segment, size: float = RAY_CELL_MM) -> set[Cell]:
     """Every cell the segment passes through (a grid walk from one end to the other), also for
     copies shifted half a millimetre to each side, so a wall lying on a cell border is filed on
-    both sides of it."""
+    both sides of it. A segment within a few cells is simply filed in every cell of its box
+    (widened by the same half millimetre): more cells than it crosses, found at a fraction of the
+    cost, and a ray finds it all the same."""
+    small = _box_cells(s, size)
+    if small is not None:
+        return small
     dx, dy = s.x2 - s.x1, s.y2 - s.y1
     length = math.hypot(dx, dy)
-    if length == 0:
-        return {_ray_cell(s.x1, s.y1)}
     c, sn = dx / length, dy / length
     cells: set[Cell] = set()
     for off in (0.0, 0.5, -0.5):
         x0, y0 = s.x1 - sn * off, s.y1 + c * off
-        gx, gy = x0 / RAY_CELL_MM, y0 / RAY_CELL_MM
+        gx, gy = x0 / size, y0 / size
         ix, iy = math.floor(gx), math.floor(gy)
-        end = _ray_cell(x0 + dx, y0 + dy)
-        step_x, t_x, d_x = _grid_steps(gx, c)
-        step_y, t_y, d_y = _grid_steps(gy, sn)
+        end = _cell(x0 + dx, y0 + dy, size)
+        step_x, t_x, d_x = _grid_steps(gx, c, size)
+        step_y, t_y, d_y = _grid_steps(gy, sn, size)
         cells.add((ix, iy))
         while (ix, iy) != end and min(t_x, t_y) <= length:
             if t_x < t_y:
@@ -397,13 +497,27 @@ def _cells_crossed(s: Segment) -> set[Cell]:
     return cells
 
 
-def _cells_of_segment(s: Segment) -> set[tuple[int, int]]:
+def _box_cells(s: Segment, size: float) -> set[Cell] | None:
+    """The cells of the segment's box widened by half a millimetre, if that is at most
+    `BOX_CELLS` cells across each way; None for a longer segment."""
+    x1, y1, x2, y2 = s
+    i0, i1 = math.floor((min(x1, x2) - 0.5) / size), math.floor((max(x1, x2) + 0.5) / size)
+    j0, j1 = math.floor((min(y1, y2) - 0.5) / size), math.floor((max(y1, y2) + 0.5) / size)
+    if i1 - i0 >= BOX_CELLS or j1 - j0 >= BOX_CELLS:
+        return None
+    return {(i, j) for i in range(i0, i1 + 1) for j in range(j0, j1 + 1)}
+
+
+def _cells_of_segment(s: Segment, size: float = CELL_MM) -> set[Cell]:
+    small = _box_cells(s, size)
+    if small is not None:
+        return small
     length = math.hypot(s.x2 - s.x1, s.y2 - s.y1)
-    n = max(1, int(length / (CELL_MM * 0.5)) + 1)
+    n = max(1, int(length / (size * 0.5)) + 1)
     cells = set()
     for k in range(n + 1):
         t = k / n
-        cells.add(_cell(s.x1 + (s.x2 - s.x1) * t, s.y1 + (s.y2 - s.y1) * t))
+        cells.add(_cell(s.x1 + (s.x2 - s.x1) * t, s.y1 + (s.y2 - s.y1) * t, size))
     return cells
 
 
@@ -461,7 +575,10 @@ def parse_map(lines: list[str], name: str = "<map>") -> World:
 
 
 def _world(m: maps.MapFile, progress: Callable[[str], None] | None = None) -> World:
-    segments = [Segment(*ln) for ln in m.lines]
-    for corners in m.boxes:  # Sim.BoxObstacle: solid, so its four sides are walls
-        segments += [Segment(*a, *b) for a, b in zip(corners, corners[1:] + corners[:1], strict=True)]
+    segments = m.lines
+    if m.boxes:
+        segments = maps.LineTable(array("d", m.lines.coords))
+        for corners in m.boxes:  # Sim.BoxObstacle: solid, so its four sides are walls
+            for a, b in zip(corners, corners[1:] + corners[:1], strict=True):
+                segments.append((*a, *b))
     return World(segments, m.points, m.start, m.name, progress=progress, line_numbers=m.line_numbers)
