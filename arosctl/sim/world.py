@@ -23,7 +23,7 @@ import time
 from array import array
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
-from itertools import repeat
+from itertools import accumulate, repeat
 from operator import add, mul, sub
 from pathlib import Path
 from typing import Any, Protocol
@@ -37,7 +37,7 @@ POINT_RADIUS_MM = 15.0
 RAY_CELL_MM = 200.0  # rays: finer than the sonar's cells, so a cell holds fewer of a wall's points
 LONG_MM = 100_000.0  # a wall longer than this is tested by every query instead of being filed in cells
 MAX_LONG = 200  # walls that long a map may have
-MAX_FILED = 12_000_000  # cell entries (both grids) a map's walls may take: about 300 MB at most
+MAX_FILED = 6_000_000  # cell entries (both grids) a map's walls may take: some 200 MB at most
 BIG_MAP = 200_000  # primitives above which the grids' cells grow with the map's density
 BIG_MAP_PER_CELL = 8  # primitives per ray cell a big map's cells are sized for
 BOX_CELLS = 2  # a segment whose box is at most this many cells across is filed in all of its box
@@ -94,7 +94,7 @@ class World:
         self._coords = coords = _flat_coords(self.segments)
         self._long = []
         n = len(coords) // 4
-        filed = 0
+        self._check_budget(coords, size, ray_size)
         segments = self.segments
 
         def sonar_cells(k: int) -> set[Cell]:
@@ -126,20 +126,15 @@ class World:
                     if entry is None:
                         entry = grid[(box[0], box[2])] = ([], [])
                     entry[0].append(i)
-                    filed += 1
                 else:
-                    filed += _file(grid, i, box, sonar_cells)
+                    _file(grid, i, box, sonar_cells)
                 if ray_box[0] == ray_box[1] and ray_box[2] == ray_box[3]:
                     ray_entry = ray_get((ray_box[0], ray_box[2]))
                     if ray_entry is None:
                         ray_entry = ray_grid[(ray_box[0], ray_box[2])] = ([], [])
                     ray_entry[0].append(i)
-                    filed += 1
                 else:
-                    filed += _file(ray_grid, i, ray_box, ray_cells)
-            if filed > MAX_FILED:
-                raise self._refused(min(i, n - 1), f"its walls would fill more than {MAX_FILED:,} cells of the "
-                                    "simulator's index")
+                    _file(ray_grid, i, ray_box, ray_cells)
         r = POINT_RADIUS_MM
         for x, y in self.points:
             if not shared:
@@ -151,6 +146,18 @@ class World:
         self._grid, self._ray_grid = grid, ray_grid
         if said:
             self._say(f"sim: {self.name}: indexed in {time.monotonic() - started:.1f} s")
+
+    def _check_budget(self, coords: array[float], size: float, ray_size: float) -> None:
+        """Refuse, before filing anything, walls that would take more than `MAX_FILED` cells: their
+        lengths tell (about 3 ray cells and 1 sonar cell per cell length, the half-millimetre copies
+        counted); walls long enough to be kept off the grid cost nothing."""
+        per_mm = 3.0 / ray_size + (0.0 if size == ray_size else 1.0 / size)
+        spans = map(add, map(abs, map(sub, coords[2::4], coords[0::4])), map(abs, map(sub, coords[3::4], coords[1::4])))
+        total = accumulate(span * per_mm + 4.0 if span <= 2 * LONG_MM else 0.0 for span in spans)
+        for i, cells in enumerate(total):
+            if cells > MAX_FILED:
+                raise self._refused(i, f"its walls would fill more than {MAX_FILED:,} cells of the simulator's index "
+                                    f"(walls over {LONG_MM / 1000:g} m long excepted)")
 
     def _say_progress(self, started: float, said: bool, where: str) -> bool:
         if not said and time.monotonic() - started > PROGRESS_AFTER_S:
@@ -362,22 +369,19 @@ def _boxes(coords: array[float], size: float, margin: float) -> tuple[list[int],
 
 
 def _file(grid: dict[Cell, tuple[list[int], list[Any]]], i: int, box: tuple[int, int, int, int],
-          crossed: Callable[[int], Iterable[Cell]]) -> int:
+          crossed: Callable[[int], Iterable[Cell]]) -> None:
     """File segment `i` in every cell of its box if that is small (most of a big map's segments
-    are), else in the cells it crosses; how many cells that took."""
+    are), else in the cells it crosses."""
     i0, i1, j0, j1 = box
     if i1 - i0 < BOX_CELLS and j1 - j0 < BOX_CELLS:
         cells: Iterable[Cell] = [(ci, cj) for ci in range(i0, i1 + 1) for cj in range(j0, j1 + 1)]
     else:
         cells = crossed(i)
-    count = 0
     for cell in cells:
         entry = grid.get(cell)
         if entry is None:
             entry = grid[cell] = ([], [])
         entry[0].append(i)
-        count += 1
-    return count
 
 
 def _cell_sizes(segments: Sequence[Segment], points: Sequence[tuple[float, float]]) -> tuple[float, float]:

@@ -1,0 +1,80 @@
+"""Maps users make by mistake, or that come from very large buildings, fed to every command that
+reads a map: `arosctl sim --map`, `sim://?map=`, `shell --map` and `plot --map`. Each either
+serves (reads) the map, or refuses it with exit 7, one line naming the file and the line."""
+
+from __future__ import annotations
+
+import subprocess
+from pathlib import Path
+
+import pytest
+
+from conftest import arosctl_exe, data_dir
+
+ROOM = "2D-Map\nLineMinPos: 0 0\nLineMaxPos: 10000 10000\nNumLines: 4\nCairn: RobotHome 5000 5000 0 \"\" ICON \"\"\nLINES\n" \
+       "0 0 10000 0\n10000 0 10000 10000\n10000 10000 0 10000\n0 10000 0 0\n"
+LONG_GARBAGE = "x" * 200_000
+
+# (row, the file's text, the exit code, the line the message names, or None when it is served)
+ROWS = [
+    ("nan-and-inf", ROOM + "nan nan inf inf\n", 7, 11),
+    ("inf-in-data", ROOM + "DATA\n100 inf\n", 7, 12),
+    ("negative-resolution", ROOM.replace("NumLines: 4\n", "NumLines: 4\nResolution: -100\n"), 7, 5),
+    ("entries-with-no-lines-header", "2D-Map\nNumLines: 2\n0 0 1000 0\n1000 0 1000 1000\n", 7, 3),
+    ("ends-inside-its-header", "2D-Map\nMinPos: 0 0\nNumLines: 4\nMaxPos: 10000", 7, 4),
+    ("robot-home-not-finite", ROOM.replace("RobotHome 5000 5000 0", "RobotHome nan 5000 0"), 7, 5),
+    ("a-200-kB-line", ROOM + LONG_GARBAGE + "\n", 7, 11),
+    ("a-typo-of-half-a-million-km", ROOM.replace("10000 0 10000 10000", "10000 0 522000000 10000"), 0, None),
+    ("walls-of-4000-km", ROOM + "-2000000000 -2000000000 2000000000 2000000000\n"
+     "2000000000 -2000000000 -2000000000 2000000000\n", 0, None),
+    ("coordinates-of-1e20", ROOM + "1e20 1e20 -1e20 5\n" + "DATA\n1e20 -1e20\n", 0, None),
+]
+FRONT_ENDS = ["sim", "sim-url", "shell", "plot"]
+CAPTURE = data_dir("captures") / "a_simpleConnect_p3dx.aroslog"
+
+
+def run(front_end: str, map_file: Path, tmp_path: Path) -> tuple[int, str]:
+    """The front end on the map: its exit code and stderr (a served `sim` is ended once it says where)."""
+    exe = arosctl_exe()
+    if front_end == "sim":
+        proc = subprocess.Popen([*exe, "sim", "--listen", "127.0.0.1:0", "--map", str(map_file)],
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        try:
+            assert proc.stdout is not None and proc.stderr is not None
+            address = proc.stdout.readline()  # the address once it serves; "" if it refused the map
+            if address.startswith("tcp://"):
+                proc.terminate()
+            _out, err = proc.communicate(timeout=120)
+            return proc.returncode, err
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
+    if front_end == "sim-url":
+        args = ["status", "--port", f"sim://p3dx-sh?map={map_file}"]
+    elif front_end == "shell":
+        args = ["shell", "--port", "sim://", "--map", str(map_file), "--cmd", "quit"]
+    else:
+        args = ["plot", str(CAPTURE), "-o", str(tmp_path / "out.svg"), "--map", str(map_file), "-q"]
+    r = subprocess.run([*exe, *args], capture_output=True, text=True, timeout=120, stdin=subprocess.DEVNULL)
+    return r.returncode, r.stderr
+
+
+@pytest.mark.parametrize("front_end", FRONT_ENDS)
+@pytest.mark.parametrize(("row", "text", "code", "line"), ROWS, ids=[r[0] for r in ROWS])
+def test_a_hostile_map_is_served_or_refused_naming_its_line(tmp_path, front_end, row, text, code, line):
+    if front_end == "plot":
+        pytest.importorskip("matplotlib")
+    map_file = tmp_path / f"{row}.map"
+    map_file.write_text(text)
+    got, err = run(front_end, map_file, tmp_path)
+    if front_end == "sim" and code == 0:
+        assert got in (0, -15), err  # served until told to stop
+    else:
+        assert got == code, err
+    assert "Traceback" not in err and "internal error" not in err
+    if line is not None:
+        refusal = [ln for ln in err.splitlines() if "error:" in ln]
+        assert len(refusal) == 1, err
+        assert f"{map_file}: line {line}:" in refusal[0]
+        assert len(refusal[0]) < 500  # a 200 kB line is quoted in part, not whole
