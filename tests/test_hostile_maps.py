@@ -78,3 +78,37 @@ def test_a_hostile_map_is_served_or_refused_naming_its_line(tmp_path, front_end,
         assert len(refusal) == 1, err
         assert f"{map_file}: line {line}:" in refusal[0]
         assert len(refusal[0]) < 500  # a 200 kB line is quoted in part, not whole
+
+
+def million_line_map(path: Path) -> None:
+    """A million short walls (up to 30 cm) strewn over 200 m × 200 m, the robot's home clear."""
+    import random
+
+    rng = random.Random(26)
+    rows = []
+    for _ in range(1_000_000):
+        x, y = rng.uniform(-100_000, 100_000), rng.uniform(-100_000, 100_000)
+        if abs(x) < 2000 and abs(y) < 2000:
+            x += 5000
+        rows.append(f"{x:.0f} {y:.0f} {x + rng.uniform(-300, 300):.0f} {y + rng.uniform(-300, 300):.0f}\n")
+    path.write_text("2D-Map\nNumLines: 1000000\nCairn: RobotHome 0 0 0 \"\" ICON \"Home\"\nLINES\n" + "".join(rows))
+
+
+def test_a_million_line_map_serves_laser_scans_without_holding_up_the_sips(tmp_path):
+    from arosctl import read_capture
+    from arosctl.protocol.server_packets import SimLaserExtended
+    from arosctl.protocol.sip import Sip
+
+    map_file, capture = tmp_path / "million.map", tmp_path / "million.aroslog"
+    million_line_map(map_file)
+    r = subprocess.run([*arosctl_exe(), "status", "--port", f"sim://p3dx-sh?map={map_file}", "--laser", "--watch",
+                        "--count", "30", "--capture", str(capture)], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    items = [c for c in read_capture(capture) if c.direction == "rx"]
+    scans = [c for c in items if isinstance(c.packet, SimLaserExtended)]
+    sips = [c.t for c in items if isinstance(c.packet, Sip)]
+    first_scan = scans[0].t
+    after = [t for t in sips if t >= first_scan]
+    assert len(after) >= 25 and len(scans) >= 25
+    gaps = [b - a for a, b in zip(after, after[1:], strict=False)]
+    assert max(gaps) <= 0.3, f"SIPs held up while scans were computed: gaps {sorted(gaps)[-3:]}"

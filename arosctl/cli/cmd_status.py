@@ -50,7 +50,9 @@ def start_laser(robot: Any) -> None:
     except TimeoutError:
         from arosctl.errors import LinkLost
 
-        raise LinkLost("the simulator sent no laser scan", "does this robot model have a laser?") from None
+        # The model has a laser (checked above): a scan that did not come was late, not missing.
+        raise LinkLost(f"the simulator's laser sent no scan within 3 s of being started ({robot.sip_count} SIPs came)",
+                       "is the simulator's machine overloaded, or its --speed too high?") from None
 
 
 @app.command(epilog="Examples: arosctl status --port sim://   |   arosctl status --json | jq .battery_v   |   "
