@@ -322,3 +322,19 @@ def test_decode_names_the_laser_commands_when_told_the_robot_is_a_simulator():
     assert as_sim.returncode == plain.returncode == 0, as_sim.stderr + plain.stderr
     assert as_sim.stdout.strip() == "SIM_LASER_FOV_START (36) -90"
     assert plain.stdout.strip() == "GRIPPERVAL (36) -90"
+
+
+def test_send_gives_the_old_laser_numbers_their_own_ranges_on_a_simulator():
+    import json
+
+    # To firmware 37 is GRIPPERPACREQUEST and 38 GYROCALCW; to a simulator they set the laser.
+    r = run_cli("send", "--port", "sim://", "--json", "37", "-90")
+    assert r.returncode == 0, r.stderr
+    assert json.loads(r.stdout)["name"] == "SIM_LASER_FOV_END" and json.loads(r.stdout)["arg"] == -90
+    r = run_cli("send", "--port", "sim://", "--json", "38", "50")
+    assert r.returncode == 0, r.stderr
+    assert json.loads(r.stdout)["name"] == "SIM_LASER_RES"
+    r = run_cli("send", "--port", "sim://", "38", "-5")  # the laser's resolution is positive
+    assert r.returncode == 2 and "SIM_LASER_RES -5 is out of range" in r.stderr
+    r = run_cli("send", "--dry-run", "37", "-90")  # no simulator: the firmware's command and range
+    assert r.returncode == 2 and "GRIPPERPACREQUEST" in r.stderr

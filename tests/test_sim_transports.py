@@ -314,3 +314,13 @@ def test_a_client_that_reads_nothing_is_dropped_not_waited_for():
         assert time.monotonic() - t0 < 5.0
         served.close()
         stuck.close()
+
+
+def test_sim_pty_link_onto_an_existing_path_is_one_line_and_exit_2(tmp_path):
+    taken = tmp_path / "robot"
+    taken.write_text("someone's file")
+    r = subprocess.run([*arosctl_exe(), "sim", "--pty", "--link", str(taken)], capture_output=True, text=True,
+                       timeout=60)
+    assert r.returncode == 2, r.stderr
+    assert r.stderr.splitlines()[0] == f"arosctl: error: --link {taken}: that path exists already"
+    assert "Errno" not in r.stderr and taken.read_text() == "someone's file"

@@ -44,19 +44,36 @@ def send(
     if list_commands:
         _list(json_out)
         return
-    packet = build_packet(command, list(args or []), raw_hex=raw_hex, fix_checksum=fix_checksum,
-                          aria_string=aria_string)
-    view = describe_command(Packet(packet), handshake=(command or "").upper().startswith("SYNC"))
+    def built(simulator: bool) -> bytes:
+        return build_packet(command, list(args or []), raw_hex=raw_hex, fix_checksum=fix_checksum,
+                            aria_string=aria_string, simulator=simulator)
+
+    # To a simulator 35–38 are its laser commands, with ranges of their own: a sim:// port is one;
+    # another port's robot says so at connect, so a number the firmware's table refuses waits for it.
+    simulated = (conn.port or "").startswith("sim://")
+    late: BadArgument | None = None
+    try:
+        packet = built(simulated)
+    except BadArgument as exc:
+        if dry_run or simulated or raw_hex is not None or not _laser_number(command):
+            raise
+        packet, late = b"", exc
     if dry_run:
-        print_sent(view, packet, json_out)
+        print_sent(describe_command(Packet(packet), handshake=(command or "").upper().startswith("SYNC"),
+                                    simulator=simulated), packet, json_out)
         return
-    _refuse_dangerous(packet, force)
+    if late is None:
+        _refuse_dangerous(packet, force)
     from arosctl.cli.session import robot_session
     from arosctl.render import sip_line
 
     with robot_session(conn) as robot:
-        if robot.is_simulator:  # to a simulator 35–38 are its laser commands
-            view = describe_command(Packet(packet), handshake=False, simulator=True)
+        if late is not None:
+            if not robot.is_simulator:
+                raise late
+            packet = built(True)
+        view = describe_command(Packet(packet), handshake=(command or "").upper().startswith("SYNC"),
+                                simulator=robot.is_simulator)
         seen = robot.sip_count
         robot.send_packet(packet)
         print_sent(view, packet, json_out)
@@ -67,6 +84,18 @@ def send(
                 raise BadArgument("no SIP arrived after the command") from None
             seen = robot.sip_count
             emit_json(sip.to_json()) if json_out else emit_line(sip_line(sip, robot.pose))
+
+
+def _laser_number(command: str | None) -> bool:
+    """Is `command` a number a simulator reads otherwise than the firmware (its laser's, 35–38)?"""
+    from arosctl.protocol.command_table import lookup_number
+    from arosctl.protocol.errors import UnknownCommand
+
+    try:
+        number = int((command or "").strip(), 0)
+        return lookup_number(number, simulator=True) is not lookup_number(number)
+    except (ValueError, UnknownCommand):
+        return False
 
 
 def _refuse_dangerous(packet: bytes, force: bool) -> None:

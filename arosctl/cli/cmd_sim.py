@@ -67,6 +67,8 @@ def sim(
                    compat=parse_compat(compat), odometry_error=parse_odometry_error(odometry_error))
     if link and not pty:
         raise BadArgument("--link goes with --pty")
+    if link:
+        _check_links(link, robots)
     if not pty:  # every robot's address is checked before the first is served
         _host, first_port = parse_listen(listen)
         if first_port and first_port + robots - 1 > 65535:
@@ -105,6 +107,16 @@ def sim(
             log("sim: stopped")
     if server.exit_code:
         raise typer.Exit(server.exit_code)
+
+
+def _check_links(link: str, robots: int) -> None:
+    """Every symlink `--link` asks for is free, before anything is served (the pty's own error
+    would be a raw errno, after the first robot was up)."""
+    import os
+
+    for path in [link] + [f"{link}{k + 1}" for k in range(1, robots)]:
+        if os.path.lexists(path):
+            raise BadArgument(f"--link {path}: that path exists already", "remove it, or give --link a new path")
 
 
 def _add_robot(server: SimServer, spec: SimSpec, world: World, k: int, *, pty: bool, link: str | None, listen: str,

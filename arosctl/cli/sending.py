@@ -9,8 +9,9 @@ from arosctl.errors import BadArgument
 
 
 def build_packet(command: str | None, args: list[str], *, raw_hex: str | None, fix_checksum: bool,
-                 aria_string: bool) -> bytes:
-    """The exact bytes `send` would write, validated; raises BadArgument and builds nothing."""
+                 aria_string: bool, simulator: bool = False) -> bytes:
+    """The exact bytes `send` would write, validated; raises BadArgument and builds nothing.
+    `simulator`: numbers 35–38 are a simulator's laser commands."""
     from arosctl.protocol.commands import StringForm, encode_text
     from arosctl.protocol.packet import frame, parse_hex, whole_packet_problem
 
@@ -29,7 +30,7 @@ def build_packet(command: str | None, args: list[str], *, raw_hex: str | None, f
     if not command:
         raise BadArgument("no command given", "e.g. arosctl send VEL 200; see arosctl send --list")
     form = StringForm.ARIA if aria_string else StringForm.COUNTED
-    return encode_text(command, args, form)
+    return encode_text(command, args, form, simulator=simulator)
 
 
 def print_sent(view: Any, packet: bytes, json_out: bool) -> None:

@@ -366,13 +366,14 @@ def lookup_number(number: int, *, handshake: bool = False, simulator: bool = Fal
     return candidates[0]
 
 
-def lookup(command: str | int) -> CommandSpec:
-    """By name (case-insensitive, aliases), by number, or by a number written as text."""
+def lookup(command: str | int, *, simulator: bool = False) -> CommandSpec:
+    """By name (case-insensitive, aliases), by number, or by a number written as text (35–38 are
+    the old laser commands when `simulator` is)."""
     if isinstance(command, int):
-        return lookup_number(command)
+        return lookup_number(command, simulator=simulator)
     text = command.strip()
     try:
         number = int(text, 0)
     except ValueError:
         return lookup_name(text)
-    return lookup_number(number)
+    return lookup_number(number, simulator=simulator)

@@ -230,9 +230,11 @@ def args_from_text(spec: CommandSpec, tokens: Sequence[str]) -> tuple[ArgValue, 
     return tuple(parse_int_text(w) for w in words)
 
 
-def encode_text(command: str, tokens: Sequence[str], form: StringForm = StringForm.COUNTED) -> bytes:
-    """`encode` from the words a user typed: `encode_text("VEL2", ["10", "-10"])`."""
-    spec = lookup(command)
+def encode_text(command: str, tokens: Sequence[str], form: StringForm = StringForm.COUNTED, *,
+                simulator: bool = False) -> bytes:
+    """`encode` from the words a user typed: `encode_text("VEL2", ["10", "-10"])`; to a simulator
+    (`simulator`) the numbers 35–38 are its laser commands, with their own ranges."""
+    spec = lookup(command, simulator=simulator)
     return encode(spec, *args_from_text(spec, tokens), form=form)
 
 
