@@ -233,3 +233,14 @@ def test_a_capture_that_cannot_be_written_is_exit_7_naming_it():
         r = arosctl("status", "--port", peer.port, "--capture", "/dev/full")
     assert r.returncode == 7, r.stderr
     assert "arosctl: error: cannot write capture /dev/full: No space left on device" in r.stderr
+
+
+def test_an_error_quotes_at_most_about_200_characters_of_what_it_rejects(tmp_path):
+    script = tmp_path / "long.txt"
+    script.write_text("x" * 100_000 + "\n")
+    for args in (["run", str(script)], ["send", "--dry-run", "VEL", "9" * 100_000]):
+        r = subprocess.run([*arosctl_exe(), *args], capture_output=True, text=True, timeout=60)
+        assert r.returncode == 2, r.stderr
+        line = r.stderr.splitlines()[0]
+        assert "(100,000 characters)" in line or "(100,002 characters)" in line
+        assert len(line) < 400 and line.startswith("arosctl: error: ")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import re
 import sys
 import traceback
 from collections.abc import Iterator
@@ -27,6 +28,8 @@ EXIT_FOR: tuple[tuple[type[BaseException], ExitStatus], ...] = (
 )
 
 
+QUOTE_LIMIT = 200  # characters of one rejected word or line an error message quotes
+_LONG_RUN = re.compile(rf"\S{{{QUOTE_LIMIT + 1},}}")
 CLI_HELP_HINT = "see 'arosctl --help' or 'arosctl COMMAND --help'"
 SHELL_HELP_HINT = "type 'help' (or 'help COMMAND')"
 
@@ -58,8 +61,9 @@ def current_place() -> Place:
 
 
 def error(message: str, kind: str = "error") -> None:
-    """The one-line error (or warning) on stderr, prefixed with where the command came from."""
-    info(f"arosctl: {kind}: {current_place().where}{message}")
+    """The one-line error (or warning) on stderr, prefixed with where the command came from; what
+    it quotes of a long input is cut (`clip_quoted`)."""
+    info(f"arosctl: {kind}: {current_place().where}{clip_quoted(message)}")
 
 
 def exit_status_for(exc: BaseException) -> ExitStatus:
@@ -90,8 +94,17 @@ def report(exc: BaseException, *, debug: bool = False) -> ExitStatus:
     error(message, getattr(exc, "report_as", "error"))
     hint = getattr(exc, "hint", None)
     if hint:
-        info(f"  hint: {hint}")
+        info(f"  hint: {clip_quoted(hint)}")
     return status
+
+
+def clip_quoted(message: str, limit: int = QUOTE_LIMIT) -> str:
+    """`message` with every run of more than `limit` characters without a space (what a message
+    quotes of a rejected line, a word, a path) cut to `limit`, saying how long it was: an error
+    line stays a line, whatever it was given."""
+    if len(message) <= limit:
+        return message
+    return _LONG_RUN.sub(lambda m: f"{m.group(0)[:limit]}… ({len(m.group(0)):,} characters)", message)
 
 
 def stdout_closed() -> ExitStatus:
