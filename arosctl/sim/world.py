@@ -176,31 +176,29 @@ class World:
         return BadFile(f"{self.name}: {where}: refused: {why}",
                        "is a coordinate mistyped? walls of a building are metres long, not kilometres")
 
-    def _items_near(self, cells: Iterable[tuple[int, int]]) -> tuple[set[int], set[tuple[float, float]]]:
-        segs: set[int] = set()
-        pts: set[tuple[float, float]] = set()
-        for c in cells:
-            entry = self._grid.get(c)
-            if entry:
-                segs.update(entry[0])
-                pts.update(entry[1])
-        return segs, pts
-
     # ---- queries -------------------------------------------------------------------------------
 
     def collides(self, x: float, y: float, radius: float) -> bool:
         """Does a disc of `radius` at (x, y) touch a wall segment or a map point?"""
         r2 = radius * radius
         size = self.cell_mm
-        c0, c1 = _cell(x - radius, y - radius, size), _cell(x + radius, y + radius, size)
-        cells = ((i, j) for i in range(c0[0], c1[0] + 1) for j in range(c0[1], c1[1] + 1))
-        segs, pts = self._items_near(cells)
-        segs.update(self._long)
-        for i in segs:
-            s = self.segments[i]
-            if _dist2_point_segment(x, y, s) <= r2:
-                return True
-        return any((px - x) ** 2 + (py - y) ** 2 <= r2 for px, py in pts)
+        (i0, j0), (i1, j1) = _cell(x - radius, y - radius, size), _cell(x + radius, y + radius, size)
+        get, segments = self._grid.get, self.segments
+        seen: set[int] = set()
+        for i in range(i0, i1 + 1):
+            for j in range(j0, j1 + 1):
+                entry = get((i, j))
+                if entry is None:
+                    continue
+                for k in entry[0]:
+                    if k not in seen:
+                        seen.add(k)
+                        if _dist2_point_segment(x, y, segments[k]) <= r2:
+                            return True
+                for px, py in entry[1]:
+                    if (px - x) * (px - x) + (py - y) * (py - y) <= r2:
+                        return True
+        return any(_dist2_point_segment(x, y, segments[k]) <= r2 for k in self._long)
 
     def bodies_near(self, x: float, y: float, reach: float, me: object) -> list[Body]:
         """The other bodies whose centres are within `reach` of (x, y) (a robot refreshes this
@@ -269,14 +267,25 @@ class World:
         grid = self._grid
         cos_h, sin_h = math.cos(heading), math.sin(heading)
         tan_half = math.tan(half_cone)
-        for cell_dist, cell in _cone_cells(x, y, heading, max_range, half_cone, self.cell_mm):
+        size, segments = self.cell_mm, self.segments
+        tested: set[int] = set()  # a wall crosses many cells: its distance is computed once
+        for cell_dist, cell in _cone_cells(x, y, heading, max_range, half_cone, size):
             if cell_dist > best:
                 break
             entry = grid.get(cell)
             if not entry:
                 continue
+            # The cell's own nearest point: a cell wholly beyond the nearest echo so far is skipped.
+            left, bottom = cell[0] * size, cell[1] * size
+            gap_x = left - x if x < left else (x - left - size if x > left + size else 0.0)
+            gap_y = bottom - y if y < bottom else (y - bottom - size if y > bottom + size else 0.0)
+            if gap_x * gap_x + gap_y * gap_y > best * best:
+                continue
             for i in entry[0]:
-                d = _segment_in_cone(self.segments[i], x, y, heading, half_cone)
+                if i in tested:
+                    continue
+                tested.add(i)
+                d = _segment_in_cone(segments[i], x, y, heading, half_cone)
                 if d is not None and d <= best:
                     best, found = d, True
             for px, py in entry[1]:
@@ -579,10 +588,13 @@ def parse_map(lines: list[str], name: str = "<map>") -> World:
 
 
 def _world(m: maps.MapFile, progress: Callable[[str], None] | None = None) -> World:
-    segments = m.lines
+    table = m.lines
     if m.boxes:
-        segments = maps.LineTable(array("d", m.lines.coords))
+        table = maps.LineTable(array("d", m.lines.coords))
         for corners in m.boxes:  # Sim.BoxObstacle: solid, so its four sides are walls
             for a, b in zip(corners, corners[1:] + corners[:1], strict=True):
-                segments.append((*a, *b))
+                table.append((*a, *b))
+    # A map of ordinary size keeps its walls as tuples, which every ping reads faster; a big one
+    # keeps them in the table's one array, which takes a sixth of the memory.
+    segments: Sequence[Segment] = table if len(table) > BIG_MAP else list(table)
     return World(segments, m.points, m.start, m.name, progress=progress, line_numbers=m.line_numbers)
