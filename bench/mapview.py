@@ -9,7 +9,7 @@ import random
 import time
 from typing import Any
 
-from arosctl.maps import MapFile
+from arosctl.maps import LineTable, MapFile
 from arosctl.protocol.commands import encode
 from arosctl.protocol.decode import decode_packet
 from arosctl.protocol.odometry import Odometry
@@ -60,7 +60,7 @@ def _office() -> MapFile:
         x, y = rng.uniform(-20000, 20000), rng.uniform(-20000, 20000)
         if math.hypot(x - START[0], y - START[1]) > CLEAR_MM:
             points.append((x, y))
-    return MapFile(lines, points, START, None, "synthetic office")
+    return MapFile(LineTable(v for ln in lines for v in ln), points, START, None, "synthetic office")
 
 
 def run(quick: bool = False) -> list[Row]:

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import os
 import random
+import re
 import select
 import socket
 import subprocess
@@ -70,13 +71,22 @@ def run(quick: bool = False) -> list[Row]:
                                            3.0 if quick else 8.0)
     tcp_map = SHARED_MAP if SHARED_MAP.is_file() else None
     where = "AMROffice.map" if tcp_map else "built-in room (no ../shared/maps)"
-    tcp_rows = []
+    seconds = 4.0 if quick else 20.0
+    one, got_one = _tcp_cost(1, seconds, tcp_map)
+    vendor = amrisim_cost(seconds, tcp_map)
+    tcp_rows = [Row("arosctl sim over TCP, 1 robot driven slowly, sonar on: CPU", one, "% of a core",
+                    "<= AMRISim's" if vendor else "AMRISim's: 0.45-0.60 %",
+                    (f"AMRISim in this run: {vendor[0]:.2f} %" if vendor else "AMRISim: not measured "
+                     "(AROSCTL_BENCH_AMRISIM names no AMRISim)") + f"; {where}; {got_one:.0%} of the SIPs due",
+                    one <= vendor[0] if vendor else None)]
     for robots in (1, 10, 50):
-        per_robot, got = _tcp_cost(robots, 4.0 if quick else 10.0, tcp_map)
-        tcp_rows.append(Row(f"arosctl sim over TCP, {robots} robot{'s' if robots > 1 else ''} driven: CPU per robot",
-                            per_robot, "% of a core", "", f"{where}; its clients got {got:.0%} of the SIPs due"))
+        per_robot, got = _tcp_cost(robots, seconds if robots == 1 else seconds / 2, tcp_map, laser=True)
+        tcp_rows.append(Row(f"arosctl sim over TCP, {robots} robot{'s' if robots > 1 else ''} driven, sonar and laser: "
+                            "CPU per robot", per_robot, "% of a core", "",
+                            f"{where}; its clients got {got:.0%} of the SIPs due"))
     return [
         *tcp_rows,
+        *map_load_rows(quick),
         Row(f"simulator real-time factor ({name}, {points:,} points, sonar on)", rtf, "x real time", ">= 50x",
             "vendor C simulator: ~0.6 % of a core", rtf >= 50),
         Row("simulator CPU per robot in real time (in-process, no TCP)", share * 100, "% of a core", "<= 2 %",
@@ -114,19 +124,65 @@ def _many_in_real_time(world: World, start: tuple[float, float, float], n: int,
     return n, made / due, busy
 
 
-def _tcp_cost(n: int, seconds: float, map_file: Path | None) -> tuple[float, float]:
+SIP_HEADER = re.compile(rb"\xfa\xfb.[\x32\x33]", re.DOTALL)  # header, count, a SIP's type (0x32 still, 0x33 moving)
+LASER_START = b"".join(encode(c, v) for c, v in (("SIM_LRF_SET_FOV_START", -90), ("SIM_LRF_SET_FOV_END", 90),
+                                                  ("SIM_LRF_SET_RES", 100), ("SIM_LRF_ENABLE", 2)))
+
+
+def _tcp_cost(n: int, seconds: float, map_file: Path | None, laser: bool = False) -> tuple[float, float]:
     """`arosctl sim --robots N` in its own process, each robot driven by a client over TCP: the server's
     CPU per robot (% of one core) and the share of the SIPs due that the clients received."""
     args = ["sim", "--listen", "127.0.0.1:0", "--robots", str(n), "-q"] + (["--map", str(map_file)] if map_file else [])
     proc = subprocess.Popen(arosctl_cmd(*args), stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
-    socks: list[socket.socket] = []
     try:
         assert proc.stdout is not None
+        addresses = []
         for _ in range(n):
             host, port = proc.stdout.readline().strip().removeprefix("tcp://").rsplit(":", 1)
-            sock = socket.create_connection((host, int(port)))
+            addresses.append((host, int(port)))
+        return _driven_cost(proc.pid, addresses, seconds, laser)
+    finally:
+        proc.terminate()
+        proc.wait(timeout=10)
+
+
+def amrisim_cost(seconds: float, map_file: Path | None) -> tuple[float, float] | None:
+    """AMRISim's CPU for one p3dx driven the same way, when `AROSCTL_BENCH_AMRISIM` names a built
+    AMRISim (None otherwise, said on stderr). It listens on 127.0.0.1 only, on a port of its own."""
+    exe = os.environ.get("AROSCTL_BENCH_AMRISIM")
+    if not exe or not Path(exe).is_file() or map_file is None:
+        print("bench: AMRISim row skipped: set AROSCTL_BENCH_AMRISIM to a built AMRISim (and have ../shared/maps)",
+              file=sys.stderr)
+        return None
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    proc = subprocess.Popen([exe, "--nogui", "--listen", "127.0.0.1", "-p", str(port), "-m", str(map_file),
+                             "-r", "p3dx"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 30.0
+        while time.monotonic() < deadline:
+            try:
+                socket.create_connection(("127.0.0.1", port), timeout=1.0).close()
+                break
+            except OSError:
+                time.sleep(0.2)  # a vendor program starting up: nothing to wait on but its port
+        return _driven_cost(proc.pid, [("127.0.0.1", port)], seconds, laser=False)
+    finally:
+        proc.terminate()
+        proc.wait(timeout=10)
+
+
+def _driven_cost(pid: int, addresses: list[tuple[str, int]], seconds: float, laser: bool) -> tuple[float, float]:
+    """Drive a robot at each address slowly (sonar on; the laser too if `laser`): the serving
+    process's CPU per robot (% of a core) over `seconds`, and the share of the SIPs due received."""
+    n = len(addresses)
+    socks: list[socket.socket] = []
+    try:
+        for host, port in addresses:
+            sock = socket.create_connection((host, port))
             sock.sendall(b"".join(encode(c) for c in ("SYNC0", "SYNC1", "SYNC2")) + encode("OPEN") + encode("ENABLE", 1)
-                         + encode("VEL", 150) + encode("RVEL", 15))
+                         + encode("VEL", 150) + encode("RVEL", 15) + (LASER_START if laser else b""))
             sock.setblocking(False)
             socks.append(sock)
         counts = [0] * n
@@ -140,19 +196,62 @@ def _tcp_cost(n: int, seconds: float, map_file: Path | None) -> tuple[float, flo
                     next_pulse = now + 0.3
                 ready, _, _ = select.select(socks, [], [], 0.05)
                 for sock in ready:
-                    counts[socks.index(sock)] += sock.recv(65536).count(b"\xfa\xfb")
+                    counts[socks.index(sock)] += len(SIP_HEADER.findall(sock.recv(65536)))
 
         pump(time.monotonic() + 1.0)  # connected, opened and driving
-        before, cpu0, counts[:] = _cpu_seconds(proc.pid), time.monotonic(), [0] * n
+        before, cpu0, counts[:] = _cpu_seconds(pid), time.monotonic(), [0] * n
         pump(time.monotonic() + seconds)
-        cpu = _cpu_seconds(proc.pid) - before
+        cpu = _cpu_seconds(pid) - before
         wall = time.monotonic() - cpu0
         return cpu / wall / n * 100, sum(counts) / (n * wall * 10)
     finally:
         for sock in socks:
             sock.close()
-        proc.terminate()
-        proc.wait(timeout=10)
+
+
+def map_load_rows(quick: bool) -> list[Row]:
+    """Load time and peak memory of `arosctl sim`'s map loading (file read and index built), each in
+    a fresh process, beside that process's floor (the simulator imported, no map)."""
+    import tempfile
+
+    floor_s, floor_mb = _load_in_child(None)
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        million = Path(tmp) / "million.map"
+        write_million_line_map(million, 200_000 if quick else 1_000_000)
+        maps = [(SHARED_MAP, "AMROffice.map")] if SHARED_MAP.is_file() else []
+        maps.append((million, f"generated {'200k' if quick else '1e6'}-line map"))
+        for path, label in maps:
+            seconds, mb = _load_in_child(path)
+            rows.append(Row(f"map load ({label}): time", seconds, "s", "<= 5 s",
+                            f"process floor {floor_s:.2f} s", seconds <= 5.0))
+            rows.append(Row(f"map load ({label}): peak memory", mb, "MB", "<= 300 MB",
+                            f"process floor {floor_mb:.0f} MB", mb <= 300.0))
+    return rows
+
+
+def write_million_line_map(path: Path, lines: int) -> None:
+    """Short walls (up to 30 cm) strewn over 200 m x 200 m, the robot's home clear."""
+    rng = random.Random(26)
+    with path.open("w") as f:
+        f.write(f"2D-Map\nNumLines: {lines}\nCairn: RobotHome 0 0 0 \"\" ICON \"Home\"\nLINES\n")
+        for _ in range(lines):
+            x, y = rng.uniform(-100_000, 100_000), rng.uniform(-100_000, 100_000)
+            if abs(x) < 2000 and abs(y) < 2000:
+                x += 5000
+            f.write(f"{x:.0f} {y:.0f} {x + rng.uniform(-300, 300):.0f} {y + rng.uniform(-300, 300):.0f}\n")
+
+
+def _load_in_child(path: Path | None) -> tuple[float, float]:
+    """(seconds, peak MB) of loading `path` as `arosctl sim --map` does, in a new process."""
+    code = ("import resource, sys, time\n"
+            "from arosctl.sim.factory import load_world\n"
+            "t = time.perf_counter()\n"
+            "load_world(sys.argv[1] or None)\n"
+            "print(time.perf_counter() - t, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)\n")
+    out = subprocess.run([sys.executable, "-c", code, str(path or "")], capture_output=True, text=True, check=True)
+    seconds, mb = out.stdout.split()
+    return float(seconds), float(mb)
 
 
 def _cpu_seconds(pid: int) -> float:
