@@ -196,3 +196,45 @@ def test_no_other_command_imports_matplotlib():
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert r.returncode == 0, r.stderr
     assert r.stdout.strip().splitlines()[-1] == "False False"
+
+
+def square_laps(laps: int, side_mm: int = 2000, step_mm: int = 10):
+    """Capture events of a robot driving a square `laps` times, one SIP per `step_mm`, one sonar
+    return a SIP; the corners, where each turn is made, are (0, 0), (side, 0), (side, side), (0, side)."""
+    from arosctl.io.records import CaptureEvent
+    from arosctl.protocol.packet import Packet
+    from arosctl.protocol.sip import SipRaw, encode_sip
+
+    t = 0.0
+    edges = [((0, 0), (1, 0), 0), ((side_mm, 0), (0, 1), 1024), ((side_mm, side_mm), (-1, 0), 2048),
+             ((0, side_mm), (0, -1), -1024)]  # heading in the p3dx's units, 4096 a turn
+    for _ in range(laps):
+        for (x0, y0), (ux, uy), th in edges:
+            for k in range(side_mm // step_mm):
+                raw = SipRaw(0x33, x0 + ux * k * step_mm, y0 + uy * k * step_mm, th, 100, 100, 130, 0, 0, 0, 0, 1,
+                             ((0, 400),))
+                t += 0.1
+                yield CaptureEvent(t, "rx", Packet(encode_sip(raw)))
+    yield CaptureEvent(t + 0.1, "rx", Packet(encode_sip(SipRaw(0x32, 0, 0, 0, 0, 0, 130, 0, 0, 0, 0, 0, ()))))
+
+
+def test_a_long_capture_is_thinned_to_its_turns_while_it_is_read():
+    import tracemalloc
+
+    from arosctl.trajectory import read_track
+
+    laps = 50  # 40,000 SIPs
+    tracemalloc.start()
+    track = read_track(square_laps(laps), model="p3dx-sh")
+    _size, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    assert track.sips == laps * 800 + 1 and track.echoes == laps * 800
+    # Start, end, and each corner of every lap, both sides of its turn: a straight side is its two ends.
+    assert len(track.x) <= 8 * laps + 2
+    corners = {(0, 0), (2000, 0), (2000, 2000), (0, 2000)}
+    kept = {(round(x), round(y)) for x, y in zip(track.x, track.y, strict=True)}
+    assert kept <= corners | {(1990, 0), (2000, 1990), (10, 2000), (0, 10)} and corners <= kept
+    assert (track.x[0], track.y[0]) == (0, 0) and (track.x[-1], track.y[-1]) == (0, 0)
+    assert track.length_mm == pytest.approx(laps * 8000, rel=0.01)
+    assert len(track.sonar) < 2000  # the same wall seen lap after lap: one return per 2 cm square
+    assert peak < 3_000_000  # what is kept, not the capture: 40,000 SIPs and their returns held take 9 MB

@@ -69,4 +69,4 @@ def plot(
         x0, y0, x1, y1 = track.extent()
         info(f"arosctl: plot: wrote {output}: {track.sips} SIPs, {track.length_mm / 1000:.2f} m of path, "
               f"x {x0 / 1000:.2f}…{x1 / 1000:.2f} m, y {y0 / 1000:.2f}…{y1 / 1000:.2f} m, "
-              f"{len(track.sonar)} sonar returns")
+              f"{track.echoes} sonar returns")
