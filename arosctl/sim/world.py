@@ -23,7 +23,7 @@ import time
 from array import array
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
-from itertools import accumulate, repeat
+from itertools import accumulate, count, repeat
 from operator import add, mul, sub
 from pathlib import Path
 from typing import Any, Protocol
@@ -39,7 +39,7 @@ LONG_MM = 100_000.0  # a wall longer than this is tested by every query instead 
 MAX_LONG = 200  # walls that long a map may have
 MAX_FILED = 6_000_000  # cell entries (both grids) a map's walls may take: some 200 MB at most
 BIG_MAP = 200_000  # primitives above which the grids' cells grow with the map's density
-BIG_MAP_PER_CELL = 8  # primitives per ray cell a big map's cells are sized for
+BIG_MAP_PER_CELL = 16  # primitives per ray cell a big map's cells are sized for
 BOX_CELLS = 2  # a segment whose box is at most this many cells across is filed in all of its box
 PROGRESS_AFTER_S = 1.0  # an index build taking longer says what it is doing
 PROGRESS_EVERY = 32_768  # lines indexed between two looks at the clock
@@ -103,38 +103,19 @@ class World:
         def ray_cells(k: int) -> set[Cell]:
             return _cells_crossed(segments[k], ray_size)
 
-        get, ray_get = grid.get, ray_grid.get
         for first in range(0, n, PROGRESS_EVERY):  # a piece at a time: its boxes are lists of ints
             if first:
                 said = self._say_progress(started, said, f"{first:,} of {n:,} lines")
             piece = coords[4 * first:4 * (first + PROGRESS_EVERY)]
             reach = map(add, map(abs, map(sub, piece[2::4], piece[0::4])), map(abs, map(sub, piece[3::4], piece[1::4])))
-            boxes: Iterable[tuple[int, int, int, int]] = repeat((0, 0, 0, 0)) if shared else \
-                zip(*_boxes(piece, size, 0.0), strict=True)
-            ray_boxes = zip(*_boxes(piece, ray_size, 0.5), strict=True)
-            for i, far, box, ray_box in zip(range(first, n), reach, boxes, ray_boxes, strict=False):
-                if far > LONG_MM and math.hypot(*_delta(coords, i)) > LONG_MM:
-                    self._long.append(i)
-                    if len(self._long) > MAX_LONG:
-                        raise self._refused(i, f"more than {MAX_LONG} walls longer than {LONG_MM / 1000:g} m")
-                    continue
-                # Most of a big map's segments lie in one cell: filed here, without a call.
-                if shared:
-                    pass
-                elif box[0] == box[1] and box[2] == box[3]:
-                    entry = get((box[0], box[2]))
-                    if entry is None:
-                        entry = grid[(box[0], box[2])] = ([], [])
-                    entry[0].append(i)
-                else:
-                    _file(grid, i, box, sonar_cells)
-                if ray_box[0] == ray_box[1] and ray_box[2] == ray_box[3]:
-                    ray_entry = ray_get((ray_box[0], ray_box[2]))
-                    if ray_entry is None:
-                        ray_entry = ray_grid[(ray_box[0], ray_box[2])] = ([], [])
-                    ray_entry[0].append(i)
-                else:
-                    _file(ray_grid, i, ray_box, ray_cells)
+            long = {i for i, far in enumerate(reach, first) if far > LONG_MM and math.hypot(*_delta(coords, i)) > LONG_MM}
+            for i in sorted(long):
+                self._long.append(i)
+                if len(self._long) > MAX_LONG:
+                    raise self._refused(i, f"more than {MAX_LONG} walls longer than {LONG_MM / 1000:g} m")
+            if not shared:
+                _file_piece(grid, first, _boxes(piece, size, 0.0), long, sonar_cells)
+            _file_piece(ray_grid, first, _boxes(piece, ray_size, 0.5), long, ray_cells)
         r = POINT_RADIUS_MM
         for x, y in self.points:
             if not shared:
@@ -375,6 +356,32 @@ def _boxes(coords: array[float], size: float, margin: float) -> tuple[list[int],
         hi = map(mul, map(add, map(max, a, b), repeat(margin)), repeat(inv))
         out += [list(map(math.floor, lo)), list(map(math.floor, hi))]
     return out[0], out[1], out[2], out[3]
+
+
+def _file_piece(grid: dict[Cell, tuple[list[int], list[Any]]], first: int,
+                boxes: tuple[list[int], list[int], list[int], list[int]], skip: set[int],
+                crossed: Callable[[int], Iterable[Cell]]) -> None:
+    """File segments `first`, `first` + 1, … (their boxes given, those in `skip` left out). Most of
+    a big map's segments lie in one cell: those are filed here, in the loop, without a call."""
+    get = grid.get
+    for i, i0, i1, j0, j1 in zip(count(first), *boxes, strict=False):
+        if skip and i in skip:
+            continue
+        if i0 == i1 and j0 == j1:
+            cells: tuple[Cell, ...] = ((i0, j0),)
+        elif i0 == i1 and j1 - j0 == 1:
+            cells = ((i0, j0), (i0, j1))
+        elif j0 == j1 and i1 - i0 == 1:
+            cells = ((i0, j0), (i1, j0))
+        else:
+            _file(grid, i, (i0, i1, j0, j1), crossed)
+            continue
+        for cell in cells:
+            entry = get(cell)
+            if entry is None:
+                grid[cell] = ([i], [])
+            else:
+                entry[0].append(i)
 
 
 def _file(grid: dict[Cell, tuple[list[int], list[Any]]], i: int, box: tuple[int, int, int, int],
