@@ -4,6 +4,7 @@ serves (reads) the map, or refuses it with exit 7, one line naming the file and 
 
 from __future__ import annotations
 
+import itertools
 import subprocess
 from pathlib import Path
 
@@ -11,7 +12,8 @@ import pytest
 
 from conftest import arosctl_exe, data_dir
 
-ROOM = "2D-Map\nLineMinPos: 0 0\nLineMaxPos: 10000 10000\nNumLines: 4\nCairn: RobotHome 5000 5000 0 \"\" ICON \"\"\nLINES\n" \
+ROOM = "2D-Map\nLineMinPos: 0 0\nLineMaxPos: 10000 10000\nNumLines: 4\n" \
+       "Cairn: RobotHome 5000 5000 0 \"\" ICON \"\"\nLINES\n" \
        "0 0 10000 0\n10000 0 10000 10000\n10000 10000 0 10000\n0 10000 0 0\n"
 LONG_GARBAGE = "x" * 200_000
 
@@ -110,5 +112,5 @@ def test_a_million_line_map_serves_laser_scans_without_holding_up_the_sips(tmp_p
     first_scan = scans[0].t
     after = [t for t in sips if t >= first_scan]
     assert len(after) >= 25 and len(scans) >= 25
-    gaps = [b - a for a, b in zip(after, after[1:], strict=False)]
+    gaps = [b - a for a, b in itertools.pairwise(after)]
     assert max(gaps) <= 0.3, f"SIPs held up while scans were computed: gaps {sorted(gaps)[-3:]}"
