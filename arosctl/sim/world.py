@@ -205,7 +205,7 @@ class World:
         """Single rays from (x, y): the distance to the first wall, map point or body along each
         heading (radians), or None when nothing is within `max_range`."""
         grid = self._ray_grid
-        long = [(sg.x1, sg.y1, sg.x2 - sg.x1, sg.y2 - sg.y1) for sg in (self.segments[i] for i in self._long)]
+        long = self._long
         near = [(b.x, b.y, b.radius) for b in self.bodies
                 if b is not ignore and math.hypot(b.x - x, b.y - y) - b.radius < max_range]
         out: list[float | None] = []
@@ -213,7 +213,7 @@ class World:
             c, s = math.cos(heading), math.sin(heading)
             best = _ray_static(grid, self._coords, x, y, c, s, max_range, self.ray_cell_mm)
             if long:
-                best = _ray_segments(long, x, y, c, s, best)
+                best = _ray_segments(long, self._coords, x, y, c, s, best)
             for bx, by, br in near:
                 wx, wy = bx - x, by - y
                 along = wx * c + wy * s
@@ -319,13 +319,17 @@ def _cone_cells(x: float, y: float, heading: float, max_range: float, half_cone:
         dist += step
 
 
-def _ray_segments(segments: Sequence[tuple[float, float, float, float]], x: float, y: float, c: float, s: float,
+def _ray_segments(indices: Iterable[int], coords: Sequence[float], x: float, y: float, c: float, s: float,
                   best: float) -> float:
-    """`best`, or the distance along (c, s) to the nearest of `segments` (x1, y1, dx, dy) if nearer."""
-    for x1, y1, dx, dy in segments:
+    """`best`, or the distance along the unit direction (c, s) from (x, y) to the nearest of the
+    segments `indices` (into the flat `coords`) if that is nearer."""
+    for k in indices:
+        k *= 4
+        x1, y1 = coords[k], coords[k + 1]
+        dx, dy = coords[k + 2] - x1, coords[k + 3] - y1
         den = c * dy - s * dx
         if -1e-12 < den < 1e-12:
-            continue
+            continue  # the ray runs along the wall's line: it grazes it, as a real beam does
         wx, wy = x1 - x, y1 - y
         t = (wx * dy - wy * dx) / den
         if 0.0 <= t < best:
@@ -451,19 +455,8 @@ def _ray_static(grid: dict[Cell, RayCell], coords: Sequence[float], x: float, y:
         t_exit = t_x if t_x < t_y else t_y
         entry = get((ix, iy))
         if entry is not None:
-            for k in entry[0]:
-                k *= 4
-                x1, y1 = coords[k], coords[k + 1]
-                dx, dy = coords[k + 2] - x1, coords[k + 3] - y1
-                den = c * dy - s * dx
-                if -1e-12 < den < 1e-12:
-                    continue  # the ray runs along the wall's line: it grazes it, as a real beam does
-                wx, wy = x1 - x, y1 - y
-                t = (wx * dy - wy * dx) / den
-                if 0.0 <= t < best:
-                    u = (wx * s - wy * c) / den
-                    if 0.0 <= u <= 1.0:
-                        best = t
+            if entry[0]:
+                best = _ray_segments(entry[0], coords, x, y, c, s, best)
             for px, py in entry[1]:
                 wx, wy = px - x, py - y
                 along = wx * c + wy * s
