@@ -114,3 +114,20 @@ def test_a_million_line_map_serves_laser_scans_without_holding_up_the_sips(tmp_p
     assert len(after) >= 25 and len(scans) >= 25
     gaps = [b - a for a, b in itertools.pairwise(after)]
     assert max(gaps) <= 0.3, f"SIPs held up while scans were computed: gaps {sorted(gaps)[-3:]}"
+
+
+@pytest.mark.parametrize("front_end", ["sim", "sim-url"])
+@pytest.mark.parametrize(("row", "walls", "why"), [
+    ("too-many-walls-of-a-km", [f"0 {k * 10} 1000000 {k * 10}" for k in range(300)], "longer than 100 m"),
+    ("walls-that-overfill-the-index", [f"0 {k * 10} 99000 {k * 10}" for k in range(5000)], "cells"),
+], ids=["too-many-walls-of-a-km", "walls-that-overfill-the-index"])
+def test_the_simulator_refuses_walls_its_index_cannot_hold_naming_the_line(tmp_path, front_end, row, walls, why):
+    """`plot` and the shell draw such a map; the simulator would need too much time or memory."""
+    map_file = tmp_path / f"{row}.map"
+    map_file.write_text("2D-Map\nLINES\n" + "\n".join(walls) + "\n")
+    code, err = run(front_end, map_file, tmp_path)
+    assert code == 7, err
+    refusal = [ln for ln in err.splitlines() if "error:" in ln]
+    assert len(refusal) == 1 and f"{map_file}: line " in refusal[0] and why in refusal[0], err
+    line = int(refusal[0].split(f"{map_file}: line ")[1].split(":")[0])
+    assert 3 <= line <= len(walls) + 2
