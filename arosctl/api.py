@@ -2,7 +2,10 @@
 
 Offline and pure: `encode`, `decode`, `read_capture`. Live: `connect(port)` returns a `Robot`,
 which is a context manager: leaving the `with` block in any way (return, exception, Ctrl-C,
-SIGTERM, SIGHUP) stops the robot and closes the session. The motions (`drive`, `turn`,
+SIGTERM, SIGHUP, Ctrl-Z) stops the robot and closes the session. Ctrl-Z (SIGTSTP) ends the
+motion under way with the panic stop and closes the session before the process is suspended;
+on `fg` the `with` block goes on unwinding (`arosctl.runtime.signals.Suspended`, exit 130).
+What a callback's exception does is told at `Robot.on_sip`. The motions (`drive`, `turn`,
 `heading`) are the library's own (`arosctl.runtime.motion`), the same code `arosctl drive`,
 `run` and the shell call, so a script and the CLI cannot disagree about what a stall is.
 
@@ -16,14 +19,12 @@ from __future__ import annotations
 
 import atexit
 import math
-import signal
-import threading
 import warnings
 import weakref
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from types import FrameType, TracebackType
+from types import TracebackType
 from typing import TYPE_CHECKING, Any, Literal, TypeAlias
 
 from arosctl.errors import LinkLost, UsageError
@@ -33,14 +34,16 @@ from arosctl.protocol.decode import Decoded
 from arosctl.protocol.models import RobotModel
 from arosctl.protocol.odometry import Pose
 from arosctl.protocol.sip import Sip
+from arosctl.runtime.held_velocity import HeldVelocity
 from arosctl.runtime.motion import Goal, Motion, check_seconds
+from arosctl.runtime.sonar_ring import Range, SonarRing
 
 if TYPE_CHECKING:
     from arosctl.protocol.command_view import CommandView
     from arosctl.protocol.packet import Junk
     from arosctl.runtime import robot as rt
 
-__all__ = ["Captured", "Identity", "Robot", "connect", "decode", "encode", "read_capture"]
+__all__ = ["Captured", "Identity", "Range", "Robot", "connect", "decode", "encode", "read_capture"]
 
 Baud: TypeAlias = int | Literal["auto"]
 
@@ -173,19 +176,17 @@ def connect(port: str | None = None, *, timeout: float = 5.0, baud: Baud | None 
 
     restore = _raise_on_termination()
     try:
-        runtime = start_robot(settings, _warn_only)
+        runtime = start_robot(settings, lambda _m: None, _warn)
     except BaseException:
         restore()
         raise
     return Robot(runtime, restore)
 
 
-def _warn_only(message: str) -> None:
-    """The runtime's messages: its warnings (a listener failed, a session oddity) as
-    `RuntimeWarning`s; what the CLI says on stderr as a matter of course (which link) is dropped."""
-    _, sep, rest = message.partition("warning: ")
-    if sep:
-        warnings.warn(rest, RuntimeWarning, stacklevel=2)
+def _warn(warning: Warning) -> None:
+    """The runtime's warnings (a callback failed, a session oddity), given as values: issued as
+    they are (a `RuntimeWarning`; a failed callback's `.error` is what it raised)."""
+    warnings.warn(warning, stacklevel=2)
 
 
 def _settings(port: str | None, timeout: float, baud: Baud | None, model: str | None, profile: str | None,
@@ -228,6 +229,8 @@ class Robot:
         self._rt = runtime
         self._restore = restore_signals
         self._closed = False
+        self._ring = SonarRing(runtime)  # gathers the sonar cycle for `ranges` and `nearest`
+        self._held = HeldVelocity(runtime)  # `set_velocity`'s set-point
         _OPEN.add(self)
 
     def __enter__(self) -> Robot:
@@ -235,14 +238,20 @@ class Robot:
 
     def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
                  tb: TracebackType | None) -> None:
+        from arosctl.runtime.signals import Suspended, suspend_now
+
         try:
-            self._rt.leave(exc)  # a signal: the panic stop first
+            self._rt.leave(exc)  # a signal or a callback's wish to end: the panic stop first
         finally:
             self.close()
+        if isinstance(exc, Suspended):
+            suspend_now()  # Ctrl-Z: stopped and closed, now suspended; on `fg` the exception goes on
 
     def close(self) -> None:
         """Stop the robot and close the session (idempotent; never raises for a dead link)."""
         self._closed = True
+        self._held.release()
+        self._ring.close()
         try:
             self._rt.close()
         finally:
@@ -298,7 +307,7 @@ class Robot:
         The commands that reset the controller (RESET, 253; MAINTENANCE, 255) are sent only with
         `force=True`, as the CLI's `send --force`. `UsageError` if the command or a value is
         invalid, or such a command comes without `force` (nothing is sent then); `LinkLost` if
-        the link has gone."""
+        the link has gone. A command that moves the robot ends a `set_velocity` set-point."""
         from arosctl.protocol.command_table import resets_controller
         from arosctl.protocol.commands import encode as _encode
 
@@ -307,12 +316,26 @@ class Robot:
         if resets_controller(wire[3]) and force is not True:
             raise UsageError("that command resets the robot's controller (and aborts AMRISim/MobileSim)",
                              "pass force=True if you really mean it")
+        if self._held.setpoint is not None and _command_name(command) in MOTION_COMMANDS:
+            self._held.release()
         runtime.send_packet(wire)
         return wire
 
     def stop(self) -> None:
-        """Set both velocities to zero (VEL 0, RVEL 0) at the normal deceleration."""
+        """Set both velocities to zero (VEL 0, RVEL 0) at the normal deceleration; a
+        `set_velocity` set-point is no longer held."""
+        self._held.release()
         self._live().stop()
+
+    def set_velocity(self, vel: float = 0.0, rvel: float = 0.0) -> tuple[int, int]:
+        """Drive at `vel` mm/s (+ forward) and turn at `rvel` deg/s (+ left) from now on, without
+        blocking: a held set-point, re-sent with the SIPs so that it outlives the firmware's
+        watchdog, until it is changed (another `set_velocity`), `stop()`, a motion (`drive`,
+        `turn`, `heading`), a motion command through `send`, or the end of the session (which
+        stops the robot as always). Returns the (vel, rvel) held: above the robot's CONFIG maxima,
+        limited to them (with a `RuntimeWarning`). `UsageError` for a value out of range."""
+        self._live()  # (a closed handle holds nothing)
+        return self._held.hold(vel, rvel, lambda m: warnings.warn(m, RuntimeWarning, stacklevel=4))
 
     def enable_motors(self, timeout: float = 1.0) -> None:
         """Enable the motors (ENABLE 1) and wait up to `timeout` seconds until a SIP shows them on.
@@ -322,7 +345,8 @@ class Robot:
         self._live().enable_motors(timeout)
 
     def drive(self, distance: float | None = None, *, vel: float | None = None, rvel: float | None = None,
-              duration: float | None = None, timeout: float | None = None, check: bool = True) -> Motion:
+              duration: float | None = None, timeout: float | None = None, check: bool = True,
+              until: Callable[[Sip], bool] | None = None) -> Motion:
         """Drive `distance` mm (+ forward), or at `vel` mm/s and `rvel` deg/s for `duration` seconds.
 
         Blocks until the motion ends, stops the robot, and returns the `Motion`. A distance is
@@ -332,35 +356,47 @@ class Robot:
         `MotionIncomplete` then, or the `Motion` itself with `check=False`. Velocities above the
         robot's CONFIG maxima are limited to them (with a `RuntimeWarning`).
 
+        `until(sip)`, asked of every SIP, ends the motion once it holds: done, with `stopped_by`
+        `"until"` (e.g. `until=lambda _sip: robot.nearest(-20, 20).range_mm < 500`). With vel/rvel,
+        `duration` (or else `timeout`) is then the longest it may take: passing it first is a
+        `timeout`.
+
         `UsageError`, with nothing sent, for a timeout or duration that is not a finite number of
         seconds (0 or more, or None), for a session not opened, and while another motion is
         already running on this robot (one motion at a time)."""
         check_seconds(timeout, "timeout")
         check_seconds(duration, "duration")
+        self._held.release()
         if distance is not None:
             if vel is not None or rvel is not None or duration is not None:
                 raise UsageError("give a distance, or vel/rvel with a duration, not both")
-            return self._move(Goal.distance(distance), timeout, check)
+            return self._move(Goal.distance(distance), timeout, check, until)
         if vel is None and rvel is None:
             raise UsageError("nothing to do: give a distance, or vel and/or rvel with a duration")
+        if duration is None and until is not None:
+            duration = timeout
         if duration is None:
-            raise UsageError("vel/rvel need a duration (seconds)")
-        return self._move(Goal.velocity(vel or 0.0, rvel or 0.0, duration=duration), timeout, check)
+            raise UsageError("vel/rvel need a duration (seconds)" if until is None else
+                             "until needs a duration or a timeout (seconds): the longest the motion may take")
+        return self._move(Goal.velocity(vel or 0.0, rvel or 0.0, duration=duration), timeout, check, until)
 
     def turn(self, degrees: float, *, timeout: float | None = None, check: bool = True) -> Motion:
         """Turn by `degrees` (+ left) and stop; done at rest within 5° of the turn; as `drive` for
         the result and errors."""
+        self._held.release()
         return self._move(Goal.turn(degrees), timeout, check)
 
     def heading(self, degrees: float, *, timeout: float | None = None, check: bool = True) -> Motion:
         """Turn to the absolute heading `degrees` (odometry frame) and stop; done at rest within 5°
         of it; as `drive`."""
+        self._held.release()
         return self._move(Goal.heading(degrees), timeout, check)
 
-    def _move(self, goal: Goal, timeout: float | None, check: bool) -> Motion:
+    def _move(self, goal: Goal, timeout: float | None, check: bool,
+              until: Callable[[Sip], bool] | None = None) -> Motion:
         from arosctl.runtime.motion import perform
 
-        motion = perform(self._live(), goal, timeout=timeout,
+        motion = perform(self._live(), goal, timeout=timeout, until=until,
                          warn=lambda m: warnings.warn(m, RuntimeWarning, stacklevel=5))
         return motion.check() if check else motion
 
@@ -414,10 +450,19 @@ class Robot:
     def on_sip(self, callback: Callable[[Sip], None]) -> Callable[[], None]:
         """Call `callback(sip)` for every SIP from now on; returns a function that unsubscribes.
 
-        Callbacks get the SIPs in the order they came, one at a time, from the thread that hands the
-        session's events on: the session's I/O thread, or a thread whose `send` found events waiting.
-        Keep them short, and do not block in them (an exception one raises is reported as a warning
-        and does not stop the session)."""
+        Callbacks get the SIPs in the order they came, one at a time, always from the session's I/O
+        thread (never from the thread that calls `send` or `drive`). Keep them short, and do not
+        block in them: while one runs, no SIP is read. What a callback raises:
+
+        * an `Exception`: issued as a `RuntimeWarning` (`arosctl.runtime.robot.CallbackFailed`,
+          whose `.error` is the exception); the session goes on;
+        * `SystemExit` (`sys.exit()`) or `KeyboardInterrupt`: taken as the wish to end the script.
+          It is raised in the main thread, as a Ctrl-C would be, so the `with` block unwinds with
+          the panic stop (ESTOP, VEL 0, RVEL 0) and the safe close. The session keeps reading
+          until then.
+
+        If the I/O thread itself fails, the session is lost: `link_lost` says why, and every call
+        raises `LinkLost`."""
         from arosctl.protocol.session import PacketReceived
 
         runtime = self._live()
@@ -443,10 +488,38 @@ class Robot:
                 break
         return dict(sorted(readings.items()))
 
+    def ranges(self, timeout: float = 1.0) -> list[Range]:
+        """The latest reading of every transducer (number, bearing, range, age), gathered over the
+        sonar cycle, since each SIP carries only the transducers fired since the last; waits up to
+        `timeout` seconds for those that have not reported yet. The bearings are the model's
+        (`robot.model.sonar_pose(i)`)."""
+        return self._ring.ranges(timeout)
+
+    def nearest(self, lo_deg: float, hi_deg: float, timeout: float = 1.0) -> Range | None:
+        """The nearest latest return among the transducers whose bearing is in [`lo_deg`, `hi_deg`]
+        (degrees, + left; `nearest(-20, 20)`: ahead, `nearest(160, -160)`: behind), or None if
+        none there has reported (within `timeout` seconds, as `ranges`)."""
+        return self._ring.nearest(lo_deg, hi_deg, timeout)
+
     def __repr__(self) -> str:
         ident = self._rt.identity
         who = f"{ident.name!r} ({ident.subclass})" if ident else "?"
         return f"<arosctl.Robot {who} on {self._rt.link.description}>"
+
+
+# What ends a `set_velocity` set-point when sent through `Robot.send`.
+MOTION_COMMANDS = frozenset({"VEL", "RVEL", "VEL2", "ROTATE", "MOVE", "HEAD", "DHEAD", "DCHEAD", "ESTOP", "STOP",
+                             "ENABLE"})
+
+
+def _command_name(command: str | int) -> str | None:
+    from arosctl.protocol.command_table import lookup_name, lookup_number
+    from arosctl.protocol.errors import UnknownCommand
+
+    try:
+        return (lookup_name(command) if isinstance(command, str) else lookup_number(command)).name
+    except UnknownCommand:
+        return None  # `send` says what is wrong with it
 
 
 # ---- safety nets -----------------------------------------------------------------------------
@@ -462,25 +535,12 @@ def _close_all() -> None:
 
 
 def _raise_on_termination() -> Callable[[], None]:
-    """While a session is open, SIGTERM and SIGHUP unwind like Ctrl-C (so `with` stops the robot).
+    """While a session is open, SIGTERM, SIGHUP and Ctrl-Z unwind like Ctrl-C (so `with` stops the
+    robot), and Ctrl-C's handler is the runtime's, which also carries a callback's wish to end.
 
     Only signals still at their default action are taken (a script's own handler is left alone),
     and only from the main thread; the returned function puts the old handlers back."""
-    if threading.current_thread() is not threading.main_thread():
-        return lambda: None
-    from arosctl.runtime.signals import Terminated
+    from arosctl.runtime.signals import give_back, take_signals
 
-    def handler(signum: int, _frame: FrameType | None) -> None:
-        raise Terminated(signum)
-
-    taken = [sig for sig in (signal.SIGTERM, signal.SIGHUP) if signal.getsignal(sig) is signal.SIG_DFL]
-    for sig in taken:
-        signal.signal(sig, handler)
-
-    def restore() -> None:
-        if threading.current_thread() is threading.main_thread():
-            for sig in taken:
-                if signal.getsignal(sig) is handler:
-                    signal.signal(sig, signal.SIG_DFL)
-
-    return restore
+    taken = take_signals()
+    return lambda: give_back(taken)

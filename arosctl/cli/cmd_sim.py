@@ -69,16 +69,19 @@ def sim(
                    compat=parse_compat(compat), odometry_error=parse_odometry_error(odometry_error))
     if link and not pty:
         raise BadArgument("--link goes with --pty")
+    if link:
+        _check_links(link, robots)
     if not pty:  # every robot's address is checked before the first is served
         _host, first_port = parse_listen(listen)
         if first_port and first_port + robots - 1 > 65535:
             raise BadArgument(f"--robots {robots} from port {first_port} needs ports up to {first_port + robots - 1}, "
                               "past 65535", "choose a lower --listen port, or fewer robots")
-    world = load_world(map_file)
 
     def log(message: str) -> None:
         if not quiet:
             info(message)
+
+    world = load_world(map_file, log)
 
     if speed > WATCHDOG_SAFE_SPEED:
         log(f"sim: warning: at --speed {speed:g} the robot's watchdog (2 s of simulated time) is shorter than a "
@@ -88,7 +91,7 @@ def sim(
     served = False
     try:
         # From before the first address is printed: whoever reads it may signal at once.
-        with terminate_on_signals():
+        with terminate_on_signals(ctrl_z=False):
             for k in range(robots):
                 _add_robot(server, spec, world, k, pty=pty, link=link, listen=listen, log=log)
             served = True
@@ -106,6 +109,16 @@ def sim(
             log("sim: stopped")
     if server.exit_code:
         raise typer.Exit(server.exit_code)
+
+
+def _check_links(link: str, robots: int) -> None:
+    """Every symlink `--link` asks for is free, before anything is served (the pty's own error
+    would be a raw errno, after the first robot was up)."""
+    import os
+
+    for path in [link] + [f"{link}{k + 1}" for k in range(1, robots)]:
+        if os.path.lexists(path):
+            raise BadArgument(f"--link {path}: that path exists already", "remove it, or give --link a new path")
 
 
 def _add_robot(server: SimServer, spec: SimSpec, world: World, k: int, *, pty: bool, link: str | None, listen: str,

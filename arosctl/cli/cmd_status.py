@@ -12,8 +12,9 @@ from arosctl.cli.output import emit_json, emit_line, stdout_is_terminal
 
 
 def status_json(robot: Any, sip: Any) -> dict[str, Any]:
-    """The object `status --json` prints: the SIP as `decode --json` has it, plus pose and link."""
-    out: dict[str, Any] = sip.to_json()
+    """The object `status --json` prints: the SIP as `decode --json` has it, plus when it came (`t`,
+    the wall clock's seconds, as every streaming record has it), pose and link."""
+    out: dict[str, Any] = {"t": round(robot.last_sip_time, 3), **sip.to_json()}
     pose = robot.pose
     if pose is not None:
         out["pose"] = {"x_mm": round(pose.x_mm, 1), "y_mm": round(pose.y_mm, 1), "th_deg": round(pose.th_deg, 2),
@@ -50,7 +51,9 @@ def start_laser(robot: Any) -> None:
     except TimeoutError:
         from arosctl.errors import LinkLost
 
-        raise LinkLost("the simulator sent no laser scan", "does this robot model have a laser?") from None
+        # The model has a laser (checked above): a scan that did not come was late, not missing.
+        raise LinkLost(f"the simulator's laser sent no scan within 3 s of being started ({robot.sip_count} SIPs came)",
+                       "is the simulator's machine overloaded, or its --speed too high?") from None
 
 
 @app.command(epilog="Examples: arosctl status --port sim://   |   arosctl status --json | jq .battery_v   |   "

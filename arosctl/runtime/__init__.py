@@ -6,6 +6,8 @@ handler on pyserial's search path by name (the simulator loads only when a sim:/
 Owns the I/O thread, keep-alive timing, listeners, signals during the safe close
 (`signals`), the one way to open a --port with `--baud auto` (`connect.open_port`), the config
 file's profiles (`profiles`), live traffic for sniff (`traffic`), motions (`motion`: one at a
-time, timed by the `Robot`'s clock) and the one check of whether the robot may move (`readiness`). The
+time, timed by the `Robot`'s clock; with `reached`: a goal already reached), the one check of
+whether the robot may move (`readiness`), a held velocity set-point (`held_velocity`) and the
+sonar ring gathered over the cycle (`sonar_ring`), the last two for the Python API. The
 protocol state it reads belongs to `ClientSession`; it reports a failed link in, never sets it.
 """

@@ -40,18 +40,22 @@ def open_port(settings: ConnectSettings, say: Callable[[str], None], *, passive:
     spec = parse_port(settings.port)
     baud = parse_baud(settings.baud)
     link = open_link(spec, baud or 9600)
-    say(f"arosctl: link {link.description}" + (f" {AUTO_DETECTED}" if spec.auto else ""))
+    detected = f" {AUTO_DETECTED}" if spec.auto else ""  # last: -q still says it (Connection.say)
+    if baud is None and link.baud_matters:
+        # Its rate is not known yet: the link's own description would name the first one tried.
+        where = link.description.split(" @ ")[0]
+        say(f"arosctl: link {where}: searching for the baud rate ({', '.join(map(str, BAUD_RATES))}){detected}")
+        rate = hear_baud(link) if passive else find_baud(link)
+        if rate is None:
+            link.close()
+            if passive:
+                raise NoSync("heard no packets at any baud rate", "is the robot on? is the tap wired right?")
+            raise NoSync("no robot echoed SYNC0 at any baud rate", "is the robot on? is the cable right?")
+        say(f"arosctl: robot {'heard' if passive else 'answers'} at {rate} baud: link {link.description}")
+        return link, spec
+    say(f"arosctl: link {link.description}{detected}")
     if baud is None:
-        if link.baud_matters:
-            rate = hear_baud(link) if passive else find_baud(link)
-            if rate is None:
-                link.close()
-                if passive:
-                    raise NoSync("heard no packets at any baud rate", "is the robot on? is the tap wired right?")
-                raise NoSync("no robot echoed SYNC0 at any baud rate", "is the robot on? is the cable right?")
-            say(f"arosctl: robot {'heard' if passive else 'answers'} at {rate} baud")
-        else:
-            say("arosctl: --baud auto: not a serial line, ignored")
+        say("arosctl: --baud auto: not a serial line, ignored")
     return link, spec
 
 
@@ -89,12 +93,15 @@ def _scan_baud(link: Link, per_rate: float, send: bytes | None, wanted: Callable
     return None
 
 
-def start_robot(settings: ConnectSettings, say: Callable[[str], None]) -> Robot:
-    """Open, handshake, OPEN and CONFIG; the caller owns the returned Robot (use it in `with`)."""
+def start_robot(settings: ConnectSettings, say: Callable[[str], None],
+                on_warning: Callable[[Warning], None] | None = None) -> Robot:
+    """Open, handshake, OPEN and CONFIG; the caller owns the returned Robot (use it in `with`).
+    `say` takes the progress lines; `on_warning` the session's warnings, as values (by default
+    they are said, as `arosctl: warning: …`)."""
     link, _spec = open_port(settings, say)
     options = SessionOptions(open_session=settings.open_session, model=settings.model,
                              link_timeout=settings.link_timeout, keepalive=settings.keepalive)
-    robot = Robot(link, options, on_message=lambda m: say(f"arosctl: {m}"))
+    robot = Robot(link, options, on_message=lambda m: say(f"arosctl: {m}"), on_warning=on_warning)
     if settings.capture:
         from arosctl.io.aroslog import CaptureWriter  # only when --capture is given
 

@@ -36,6 +36,7 @@ from typing import TYPE_CHECKING, Any, Literal
 from arosctl.errors import BadArgument, LinkLost, MotionIncomplete, UsageError
 from arosctl.protocol.odometry import Pose
 from arosctl.protocol.sip import Sip
+from arosctl.runtime.reached import already_there
 from arosctl.runtime.readiness import refuse_unless_opened, refuse_unless_ready
 from arosctl.runtime.robot import at_rest
 
@@ -46,8 +47,8 @@ if TYPE_CHECKING:
 
 __all__ = ["Goal", "Motion", "StopReason", "perform"]
 
-StopReason = Literal["done", "time", "stall", "bumper", "timeout"]
-COMPLETED: frozenset[str] = frozenset({"done", "time"})  # the goal was reached
+StopReason = Literal["done", "time", "until", "stall", "bumper", "timeout"]
+COMPLETED: frozenset[str] = frozenset({"done", "time", "until"})  # the goal was reached (until: its predicate held)
 STOP_WAIT_S = 5.0  # how long the robot may take to report standing still after the stop
 RESEND_S = 0.5  # ARIA resends motion commands at least every 500 ms
 ALREADY_THERE_SIPS = 20  # a position goal that never moves the robot is done after 2 s of SIPs
@@ -120,7 +121,8 @@ class Motion:
 
     `pose` is the odometry pose after the robot stopped; `distance_mm` the path driven during the
     motion and `turned_deg` the signed rotation (+ left); `stopped_by` one of `done` (position
-    goal reached), `time` (velocity goal held for its duration), `stall`, `bumper` or `timeout`;
+    goal reached), `time` (velocity goal held for its duration), `until` (the caller's predicate
+    held), `stall`, `bumper` or `timeout`;
     `stalled` whether a wheel stall was seen at all; `bumpers` the bumpers that were pressed
     (`front1`…, `rear1`…, numbered from bit 0)."""
 
@@ -184,30 +186,37 @@ def limited(goal: Goal, config: Config | None) -> tuple[Goal, list[str]]:
 
 
 def perform(robot: Robot, goal: Goal, *, timeout: float | None = None,
-            on_sip: Callable[[Sip], None] | None = None, warn: Callable[[str], None] | None = None) -> Motion:
+            on_sip: Callable[[Sip], None] | None = None, warn: Callable[[str], None] | None = None,
+            until: Callable[[Sip], bool] | None = None) -> Motion:
     """Run `goal` on a connected `robot`, stop it, and say how it ended.
 
     `timeout` bounds a position goal (default: estimated from its size); `on_sip` sees every SIP
-    during the motion (progress displays); `warn` receives notes (velocity limited, no stop seen).
+    during the motion (progress displays); `warn` receives notes (velocity limited, no stop seen);
+    `until(sip)`, asked of every SIP, ends the motion as done (`until`) once it holds; a velocity
+    goal's duration is then a time limit, and passing it is a `timeout`. A position goal the robot
+    is already at (`reached.already_there`) ends at once, sending nothing.
     Raises `UsageError` (a bad timeout, a session not opened, a motion already running) and
     `RobotRefused` (motors off, e-stop) before sending anything, and `LinkLost` if the link goes.
     Ctrl-C (or any exception) inside stops the robot before it propagates."""
     check_seconds(timeout, "timeout")
     refuse_unless_opened(robot)
     with _only_motion(robot):
-        return _perform(robot, goal, timeout, on_sip, warn or (lambda _m: None))
+        return _perform(robot, goal, timeout, on_sip, warn or (lambda _m: None), until)
 
 
 def _perform(robot: Robot, goal: Goal, timeout: float | None, on_sip: Callable[[Sip], None] | None,
-             say: Callable[[str], None]) -> Motion:
+             say: Callable[[str], None], until: Callable[[Sip], bool] | None = None) -> Motion:
     goal, notes = limited(goal, robot.config)
     for note in notes:
         say(note)
-    refuse_unless_ready(robot.latest_sip or robot.wait_for_sip(timeout=2.0, newer_than=0))
+    sip = robot.latest_sip or robot.wait_for_sip(timeout=2.0, newer_than=0)
+    refuse_unless_ready(sip)
     start = robot.pose
     assert start is not None  # a SIP has arrived, so odometry has a pose
     t0 = robot.now()
-    watch = _Watch(robot, goal, on_sip)
+    if until is None and at_rest(sip) and already_there(goal, start):
+        return Motion(start, 0.0, robot.now() - t0, "done", False, (), goal, 0.0, None)
+    watch = _Watch(robot, goal, on_sip, until)
     limit: float | None = None
     try:
         if goal.kind == "velocity":
@@ -314,8 +323,9 @@ def bumper_names(sip: Sip, model: RobotModel) -> set[str]:
 class _Watch:
     """Sends the goal's commands and reads each new SIP for the end of the motion."""
 
-    def __init__(self, robot: Robot, goal: Goal, on_sip: Callable[[Sip], None] | None) -> None:
-        self.robot, self.on_sip = robot, on_sip
+    def __init__(self, robot: Robot, goal: Goal, on_sip: Callable[[Sip], None] | None,
+                 until: Callable[[Sip], bool] | None = None) -> None:
+        self.robot, self.on_sip, self.until = robot, on_sip, until
         self.seen = self.sent_at = robot.sip_count  # SIPs counted from the start of the motion
         self.stalled = False
         self.bumpers: set[str] = set()
@@ -340,7 +350,9 @@ class _Watch:
         return sip
 
     def blocked(self, sip: Sip) -> StopReason | None:
-        """`stall` or `bumper` when this SIP shows the robot blocked."""
+        """`until` once its predicate holds; `stall` or `bumper` when this SIP shows the robot blocked."""
+        if self.until is not None and self.until(sip):
+            return "until"
         hit = bumper_names(sip, self.robot.model)
         self.bumpers |= hit
         if sip.left_stall or sip.right_stall:
@@ -362,7 +374,7 @@ class _Watch:
             sip = self.next_sip(min(end, resend))
             if sip is not None and (reason := self.blocked(sip)):
                 return reason
-        return "time"
+        return "time" if self.until is None else "timeout"
 
     def led_turn(self, degrees: int, start: Pose, deadline: float, reached: Callable[[], bool]) -> StopReason:
         """A turn of more than TURN_LEAD_DEG: HEAD set-points that stay at most that far ahead of

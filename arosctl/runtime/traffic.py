@@ -27,6 +27,8 @@ from arosctl.protocol.session import enables_motors, safe_close_packets
 if TYPE_CHECKING:
     from arosctl.links.listen import Listener
 
+RELAY = "arosctl"  # who sent the safe close `stop()` sends for a client that left (`Record.by`)
+
 
 class ObservedSession:
     """What a proxied client has done to the robot, read from the bytes both ways: whether its
@@ -109,7 +111,8 @@ class LiveTraffic:
 
     def stop(self) -> bool | None:
         """Stop relaying; then, if the client's session with the robot is open, send the safe
-        close to the robot (queued as `tx` records, like the client's). Returns `stopped_robot`."""
+        close to the robot (queued as `tx` records by `RELAY`: the client did not send them). Returns
+        `stopped_robot`."""
         self._stop.set()
         for th in self._threads:
             th.join(timeout=2)
@@ -122,7 +125,7 @@ class LiveTraffic:
                 except (OSError, LinkClosed):
                     self.stopped_robot = False
                     break
-                self._chunks.put(Record(time.time(), "tx", wire))
+                self._chunks.put(Record(time.time(), "tx", wire, by=RELAY))
             if self.stopped_robot:
                 session.open = session.enabled = False
         return self.stopped_robot
@@ -179,17 +182,27 @@ def proxy(client: Link, robot: Link, listener: Listener | None = None) -> LiveTr
     live._start("client_to_robot", relay, "client", client, "robot", robot, "tx", session.client_sent)
     live._start("robot_to_client", relay, "robot", robot, "client", client, "rx", session.robot_sent)
     if listener is not None and listener.takes_more:
-        live._start("turn_away", _turn_away_while, listener, client.description.removeprefix("tcp://"), stop)
+        live._start("turn_away", _turn_away_while, listener, holder_name(client), stop)
     return live
+
+
+def holder_name(client: Link) -> str:
+    """A relay's client as the relay knows it: its own address (TCP) or the pty it opened, not the
+    relay's own temporary port towards the robot (which is all the robot sees of it)."""
+    return client.description.removeprefix("tcp://")
 
 
 def _turn_away_while(listener: Listener, holder: str, stop: threading.Event) -> None:
     """One client at a time, as the simulator serves: a second one reads the simulator's busy line
     (`AROS-BUSY`; an arosctl client exits 3) at once, rather than waiting in the backlog to be
     reset when the relay ends."""
+    import select
+
     while not stop.is_set():
         try:
-            listener.turn_away(holder, timeout=0.1)
+            if not select.select([listener], [], [], 0.1)[0] or stop.is_set():
+                continue  # a client who came as the relay ended is the next one's (`sniff --keep`)
+            listener.turn_away(holder)
         except (OSError, ValueError):  # the listener closed under us: the relay is over
             return
 
