@@ -21,7 +21,7 @@ RANKS = {
     "protocol": 0,
     "errors": 1, "render": 1,
     "io": 2, "maps": 2,
-    "sniffing": 3, "trajectory": 3, "links": 3,
+    "sniffing": 3, "trajectory": 3, "links": 3, "route": 3,
     "sim": 4,
     "runtime": 5,
     "ui": 6, "plotting": 6, "api": 6,

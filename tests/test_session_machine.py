@@ -32,8 +32,9 @@ def connect(session: s.ClientSession, now: float = 0.0) -> float:
 
 
 def test_the_recorded_aria_session_packet_by_packet():
-    """Client bytes must match the vectors' session for every step our side sends."""
-    session = s.ClientSession()
+    """Client bytes must match the vectors' session for every step our side sends (the ARIA
+    program recorded there asked the simulator for no SIMSTAT: neither do we, here)."""
+    session = s.ClientSession(s.SessionOptions(true_pose=False))
     now = 0.0
     out = [p.wire for p in packets_in(b"".join(e.wire for e in session.start(now) if isinstance(e, s.CommandSent)))]
     session.data_to_send()

@@ -1,7 +1,7 @@
-"""`arosctl drive`: move the robot by velocity for a time, by distance, or by heading, then stop.
+"""`arosctl drive`: move the robot by velocity for a time, by distance, by heading, or to a point.
 
-The motion itself is the library's (`arosctl.runtime.motion`); this module parses the options,
-checks the robot is ready, and prints the result."""
+The motion itself is the library's (`arosctl.runtime.motion`, `arosctl.runtime.goto` for
+`--to`); this module parses the options, checks the robot is ready, and prints the result."""
 
 from __future__ import annotations
 
@@ -20,7 +20,8 @@ if TYPE_CHECKING:
 
 
 @app.command(epilog="Examples: arosctl drive --port sim:// --enable --vel 300 --for 2   |   "
-             "arosctl drive --enable --distance 1000   |   arosctl drive --enable --turn 90")
+             "arosctl drive --enable --distance 1000   |   arosctl drive --enable --turn 90   |   "
+             "arosctl drive --port 'sim://p3dx?map=office.map' --enable --to 2500,0")
 @connection_options
 def drive(
     conn: Connection,
@@ -31,6 +32,14 @@ def drive(
     turn: Annotated[float | None, typer.Option(
         "--turn", help="Turn by this much, degrees (+ left, up to 360 either way: DHEAD, led by HEAD beyond 135).")] = None,
     heading: Annotated[float | None, typer.Option("--heading", help="Turn to this heading, degrees (HEAD).")] = None,
+    to: Annotated[str | None, typer.Option(
+        "--to", help="Go to this point, X,Y[,TH] (mm, mm[, degrees]; the odometry frame, as status shows it), "
+        "around the map's walls when a map is known.")] = None,
+    map_file: Annotated[str | None, typer.Option(
+        "--map", help="With --to: plan the route on this .map file (default: the simulator's own map).")] = None,
+    start: Annotated[str | None, typer.Option(
+        "--start", help="With --map: the pose of the odometry origin on the map, X,Y,TH (default: a simulator's "
+        "true pose, else the map's RobotHome or Dock).")] = None,
     enable: Annotated[bool, typer.Option("--enable", help="Enable the motors first (never done implicitly).")] = False,
     json_out: JsonOpt = False,
 ) -> None:
@@ -40,7 +49,27 @@ def drive(
     was hit, or a distance or turn ran out of time (--timeout). The robot is stopped either way,
     and --json says why (stopped_by, stalled, bumpers). A --vel or --rvel above the robot's
     CONFIG maximum is limited to it, with a warning.
+
+    --to X,Y[,TH] re-aims at the point with every SIP and stops within 50 mm of it, then turns to
+    TH. With a map (--map, or the simulator's own) the route goes round its walls, keeping the
+    robot's radius and 100 mm clear; a goal in a wall or with no way to it is refused before the
+    robot moves (exit 8). --json adds the route's waypoints; the time limit comes from its length.
     """
+    if to is not None:
+        _check_single(to, vel, rvel, for_s, distance, turn, heading)
+        from arosctl.runtime.goto import parse_point
+
+        point = parse_point(to)
+        from arosctl.maps import load_map, parse_pose
+
+        start_pose = parse_pose(start)
+        if start_pose is not None and map_file is None:
+            raise BadArgument("--start goes with --map (the pose of the odometry origin on that map)")
+        walls = load_map(map_file) if map_file is not None else None
+        _drive_to(conn, point, walls, start_pose, enable, json_out)
+        return
+    if map_file is not None or start is not None:
+        raise BadArgument("--map and --start go with --to")
     goal = _plan(vel, rvel, for_s, distance, turn, heading)
     from arosctl.cli.session import first_sip, robot_session
     from arosctl.runtime.motion import perform
@@ -68,6 +97,58 @@ def drive(
                   f"distance={result['distance_mm']:.0f} mm in {result['duration_s']:.2f} s "
                   f"(stopped by {result['stopped_by']})")
     motion.check()  # MotionIncomplete: exit 8, after the result is out
+
+def _check_single(to: str, *others: float | None) -> None:
+    if any(v is not None for v in others):
+        raise BadArgument("choose one motion: --to goes alone (with --map and --start)")
+
+
+def _ready(robot: Any, enable: bool) -> None:
+    from arosctl.cli.session import first_sip
+
+    sip = first_sip(robot)
+    if sip.estop:
+        raise RobotRefused("the robot's e-stop is pressed", "release the STOP button, then try again")
+    if enable:
+        robot.enable_motors()
+    elif not sip.motors_enabled:
+        raise RobotRefused("the motors are disabled", "pass --enable to enable them (the robot will move)")
+
+
+def _drive_to(conn: Connection, point: tuple[float, float, float | None], walls: Any, start: Any, enable: bool,
+              json_out: bool) -> None:
+    from arosctl.cli.session import robot_session
+    from arosctl.runtime.goto import drive_to
+    from arosctl.runtime.placement import map_frame
+
+    x, y, th = point
+    with robot_session(conn) as robot:
+        frame = map_frame(robot, walls, start)
+        if frame is not None:
+            conn.say(f"arosctl: planning on {frame.walls.name} (odometry origin at {frame.origin[0]:.0f}, "
+                     f"{frame.origin[1]:.0f} mm, {frame.origin[2]:.1f}° on the map, from the {frame.source})")
+        from arosctl.runtime.goto import plan
+
+        route = plan(robot, x, y, frame)  # no route: refused before the motors are touched
+        _ready(robot, enable)
+        progress = _Progress(robot)
+        try:
+            arrival = drive_to(robot, x, y, th, frame=frame, route=route, timeout=conn.timeout, on_sip=progress.show,
+                               warn=lambda m: conn.say(f"arosctl: warning: {m}"))
+        finally:
+            progress.end()
+    result = arrival.to_json()
+    motion = arrival.motion
+    if json_out:
+        emit_json(result)
+    else:
+        via = len(arrival.waypoints) - 2
+        emit_line(f"x={result['x_mm']:.0f} mm y={result['y_mm']:.0f} mm th={result['th_deg']:.1f}° "
+                  f"distance={result['distance_mm']:.0f} mm in {result['duration_s']:.2f} s "
+                  f"({'a route round the map' if arrival.planned else 'straight'}"
+                  f"{f', {via} waypoint' + 's' * (via != 1) if via > 0 else ''}; stopped by {result['stopped_by']})")
+    motion.check()  # MotionIncomplete: exit 8, after the result is out
+
 
 def _plan(vel: float | None, rvel: float | None, for_s: float | None, distance: float | None,
           turn: float | None, heading: float | None) -> Goal:

@@ -11,12 +11,13 @@ from typing import TYPE_CHECKING, Any, TypeAlias
 
 from arosctl.protocol.models import DEFAULT_MODEL, RobotModel, get_model
 from arosctl.protocol.packet import Packet
-from arosctl.protocol.packet_types import CONFIG_TYPE, RESET, RESET_WITH_DATA, SIP_TYPES
+from arosctl.protocol.packet_types import CONFIG_TYPE, RESET, RESET_WITH_DATA, SIM_MAP_CHANGED, SIMSTAT, SIP_TYPES
 from arosctl.protocol.sip import Sip, convert_sip, decode_sip_raw, decode_sip_wire
 from arosctl.protocol.wire import Reader, Truncated
 
 if TYPE_CHECKING:
     from arosctl.protocol import server_packets as sp
+    from arosctl.protocol import sim_status as ss
     from arosctl.protocol.config_packet import Config
 
 __all__ = ["JSON_TYPES", "PACKET_NAMES", "RESET", "RESET_WITH_DATA", "Decoded", "decode_packet", "decode_payload",
@@ -67,7 +68,7 @@ if TYPE_CHECKING:
     Decoded: TypeAlias = (
         Sip | Config | sp.SyncEcho | sp.Sync2 | sp.Encoder | sp.IoPacket | sp.Gyro | sp.Joystick
         | sp.BatteryInfo | sp.Gripper | sp.Tcm2 | sp.SerAux | sp.Arm | sp.ArmInfo | sp.SeekurImu | sp.Loops
-        | sp.SimLaser | sp.SimLaserExtended | sp.SimStat | sp.SimInfo | sp.SimMapChanged | sp.Reset | sp.RawPacket
+        | sp.SimLaser | sp.SimLaserExtended | ss.SimStat | sp.SimInfo | ss.SimMapChanged | sp.Reset | sp.RawPacket
     )
 else:
     Decoded = object
@@ -75,8 +76,9 @@ else:
 _SERAUX_PORTS = {0xB0: 1, 0xB8: 2, 0xC8: 3}
 # The types server_packets decodes. A decoder's module is imported when its packet type first
 # arrives: a SIP stream needs none, a handshake only session_packets and CONFIG.
-_SERVER_TYPES = frozenset({0x60, 0x61, 0x62, 0x63, 0x66, 0x90, 0x96, 0x98, 0x9A, 0xA0, 0xA1, 0xC0, 0xE0, 0xF0,
+_SERVER_TYPES = frozenset({0x60, 0x61, 0x63, 0x90, 0x96, 0x98, 0x9A, 0xA0, 0xA1, 0xC0, 0xE0, 0xF0,
                            0xF8, 0xFA, *_SERAUX_PORTS})
+_SIMULATOR_STATUS_TYPES = frozenset({SIMSTAT, SIM_MAP_CHANGED})  # sim_status: every simulator session's
 _DECODERS: dict[int, Callable[[bytes], Any]] = {}
 
 
@@ -89,9 +91,7 @@ def _load_server_packets() -> None:
     _DECODERS.update({
         0x60: sp.decode_sim_laser,
         0x61: sp.decode_sim_laser_ext,
-        0x62: sp.decode_simstat,
         0x63: sp.decode_siminfo,
-        0x66: sp.decode_sim_map_changed,
         0x90: sp.decode_encoder,
         0x96: lambda p: sp.Loops(Reader(p).u8()),
         0x98: sp.decode_gyro,
@@ -119,6 +119,11 @@ def _decoder(ptype: int) -> Callable[[bytes], Any] | None:
             from arosctl.protocol.config_packet import decode_config
 
             decoder = _DECODERS[CONFIG_TYPE] = decode_config
+        elif ptype in _SIMULATOR_STATUS_TYPES:
+            from arosctl.protocol.sim_status import decode_sim_map_changed, decode_simstat
+
+            _DECODERS.update({SIMSTAT: decode_simstat, SIM_MAP_CHANGED: decode_sim_map_changed})
+            decoder = _DECODERS[ptype]
         elif ptype in _SERVER_TYPES:
             _load_server_packets()
             decoder = _DECODERS[ptype]
@@ -127,7 +132,7 @@ def _decoder(ptype: int) -> Callable[[bytes], Any] | None:
 
 def _decoders() -> dict[int, Callable[[bytes], Any]]:
     """Every decoder (loading them all)."""
-    for ptype in (0x02, RESET, CONFIG_TYPE, *_SERVER_TYPES):
+    for ptype in (0x02, RESET, CONFIG_TYPE, *_SIMULATOR_STATUS_TYPES, *_SERVER_TYPES):
         _decoder(ptype)
     return _DECODERS
 

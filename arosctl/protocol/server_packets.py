@@ -42,6 +42,15 @@ from arosctl.protocol.session_packets import Sync2 as Sync2
 from arosctl.protocol.session_packets import SyncEcho as SyncEcho
 from arosctl.protocol.session_packets import decode_sync2 as decode_sync2
 from arosctl.protocol.session_packets import hex_text
+
+# A simulator's SIMSTAT and SIM_MAP_CHANGED live in sim_status (every simulator session reads them); here too.
+from arosctl.protocol.sim_status import SIMSTAT_LEGACY as SIMSTAT_LEGACY
+from arosctl.protocol.sim_status import SimMapChanged as SimMapChanged
+from arosctl.protocol.sim_status import SimStat as SimStat
+from arosctl.protocol.sim_status import decode_sim_map_changed as decode_sim_map_changed
+from arosctl.protocol.sim_status import decode_simstat as decode_simstat
+from arosctl.protocol.sim_status import encode_sim_map_changed as encode_sim_map_changed
+from arosctl.protocol.sim_status import encode_simstat as encode_simstat
 from arosctl.protocol.wire import Reader
 
 ARIA_VOLTS_PER_COUNT = 0.0048828  # ARIA: (value & 0xFFF) × 5/1024 — UNCERTAIN scaling (§7.6)
@@ -304,37 +313,6 @@ def decode_sim_laser_ext(payload: bytes) -> SimLaserExtended:
     return SimLaserExtended(total, first, n, tuple(readings), r.u8(), r.u8())
 
 
-class SimStat(NamedTuple):
-    flags: int
-    sim_interval: int
-    real_interval: int
-    last_interval: int
-    true_x: int
-    true_y: int
-    true_z: int
-    true_th: int
-    lat_e7: int
-    lon_e7: int
-    alt_cm: int
-    gps_dop_x100: int
-    odom_err_x_e7: int
-    odom_err_y_e7: int
-    odom_err_th_e7: int
-
-    def to_json(self) -> dict[str, Any]:
-        return {"type": "simstat", **self._asdict()}
-
-
-SIMSTAT_LEGACY = b"\x00\x00"
-
-
-def decode_simstat(payload: bytes) -> SimStat:
-    r = Reader(payload)
-    r.u8(), r.u8()  # two legacy empty strings
-    head = (r.u32(), r.u16(), r.u16(), r.u16())
-    return SimStat(*head, *(r.s32() for _ in range(11)))
-
-
 class SimDevice(NamedTuple):
     name: str
     type: str
@@ -358,20 +336,6 @@ def decode_siminfo(payload: bytes) -> SimInfo:
     name, version, flags, n = r.cstr(), r.cstr(), r.u32(), r.u32()
     devices = tuple(SimDevice(r.cstr(), r.cstr(), r.u8(), r.u32()) for _ in range(min(n, 255)))
     return SimInfo(name, version, flags, devices)
-
-
-class SimMapChanged(NamedTuple):
-    user: int
-    status: int
-    filename: str
-
-    def to_json(self) -> dict[str, Any]:
-        return {"type": "sim_map_changed", **self._asdict()}
-
-
-def decode_sim_map_changed(payload: bytes) -> SimMapChanged:
-    r = Reader(payload)
-    return SimMapChanged(r.u8(), r.s8(), r.cstr() if r.remaining else "")
 
 
 # ---- builders (the simulator's side, from the same layouts) ---------------------------------------
@@ -398,17 +362,6 @@ def encode_io(digin: tuple[int, ...], digout: tuple[int, ...], analog: tuple[int
 
     body = bytes((0xF0, len(digin), *digin, len(digout), *digout, len(analog)))
     return frame(body + b"".join(struct.pack("<H", a) for a in analog))
-
-
-def encode_simstat(stat: SimStat) -> bytes:
-    import struct
-
-    from arosctl.protocol.packet import frame
-
-    head = struct.pack("<IHHH", stat.flags, stat.sim_interval, stat.real_interval, stat.last_interval)
-    tail = struct.pack("<11i", stat.true_x, stat.true_y, stat.true_z, stat.true_th, stat.lat_e7, stat.lon_e7,
-                       stat.alt_cm, stat.gps_dop_x100, stat.odom_err_x_e7, stat.odom_err_y_e7, stat.odom_err_th_e7)
-    return frame(b"\x62" + SIMSTAT_LEGACY + head + tail)
 
 
 def encode_siminfo(info: SimInfo) -> bytes:

@@ -23,7 +23,10 @@ whenever nothing else was sent for `keepalive` seconds, and the session is lost 
 arrived for `link_timeout` (default 2 s, well under ARIA's 8 s) or the controller reports a
 reset (0xFF/0xFE). `close()` stops the robot (VEL 0, RVEL 0), disables the motors only if this
 session enabled them, and sends CLOSE: `safe_close_packets`, which a replay of recorded commands
-uses too. The session also keeps the robot's pose (`odometry`, integrated from every SIP).
+uses too. The session also keeps the robot's pose (`odometry`, integrated from every SIP), and
+from a simulator (CONFIG serial `SIM`, or a simulator's name) its true pose: once connected it
+asks for a SIMSTAT with every SIP (`SIM_STAT 2`) and keeps the latest (`true_pose`), with the map
+file a SIM_MAP_CHANGED names (`simulator.map_file`).
 """
 
 from __future__ import annotations
@@ -39,8 +42,18 @@ from arosctl.protocol.decode import Decoded, decode_packet
 from arosctl.protocol.models import DEFAULT_MODEL, RobotModel, get_model, model_for_subclass
 from arosctl.protocol.odometry import Odometry
 from arosctl.protocol.packet import Junk, Packet, PacketParser
-from arosctl.protocol.packet_types import CONFIG_TYPE, RESET, RESET_WITH_DATA, SIM_LASER, SIM_LASER_EXT, SIP_TYPES
+from arosctl.protocol.packet_types import (
+    CONFIG_TYPE,
+    RESET,
+    RESET_WITH_DATA,
+    SIM_LASER,
+    SIM_LASER_EXT,
+    SIM_MAP_CHANGED,
+    SIMSTAT,
+    SIP_TYPES,
+)
 from arosctl.protocol.session_packets import Sync2
+from arosctl.protocol.sim_status import SimulatorView, TruePose
 from arosctl.protocol.sip import Sip
 
 if TYPE_CHECKING:  # loaded when a laser packet, a laser command or a CONFIG first comes by
@@ -51,6 +64,8 @@ SYNC0, SYNC1, SYNC2 = 0, 1, 2
 ENABLE = lookup("ENABLE").number
 _LASER_TYPES = (SIM_LASER, SIM_LASER_EXT)  # decoded by server_packets, loaded when one first arrives
 STILL_OPEN_TYPES = frozenset(range(0x30, 0x40))  # §5.2: treat any 0x3X reply as "still open"
+SIMULATOR_NAMES = frozenset({"mobilesim", "amrisim", "arosctl-sim"})  # SYNC2 names of the known simulators
+SIMSTAT_WITH_EVERY_SIP = 2  # SIM_STAT's argument: one SIMSTAT before every SIP
 
 
 class Phase(Enum):
@@ -78,6 +93,7 @@ class SessionOptions(NamedTuple):
     model: str | None = None  # force a model instead of the SYNC2 subclass
     default_model: str = DEFAULT_MODEL
     aria_forms: bool = True  # OPEN/CLOSE/CONFIG with int 1, as ARIA sends them
+    true_pose: bool = True  # once connected to a simulator, ask for its true pose with every SIP (SIM_STAT 2)
 
 
 # ---- events -------------------------------------------------------------------------------
@@ -204,6 +220,7 @@ class ClientSession:
         self.odometry: Odometry | None = None  # from the identified model's units; every SIP moves it
         self._laser: ScanAssembler | None = None
         self.last_scan: LaserScan | None = None
+        self.simulator = SimulatorView()  # a simulator's true pose and map file, once it says them
         self.motors_enabled_by_us = False
         self._out: list[bytes] = []
         self._step = SYNC0
@@ -287,8 +304,16 @@ class ClientSession:
 
     @property
     def is_simulator(self) -> bool:
-        """The robot reported serial `SIM` in its CONFIG, as the vendor library checks."""
-        return self.config is not None and self.config.serial == SIM_SERIAL
+        """The robot reported serial `SIM` in its CONFIG, as the vendor library checks, or gave a
+        known simulator's name in its SYNC2 reply (MobileSim, AMRISim, arosctl-sim)."""
+        if self.config is not None and self.config.serial == SIM_SERIAL:
+            return True
+        return self.identity is not None and self.identity.name.lower() in SIMULATOR_NAMES
+
+    @property
+    def true_pose(self) -> TruePose | None:
+        """A simulator's true pose from its latest SIMSTAT (None from a real robot)."""
+        return self.simulator.true_pose
 
     def close(self, now: float) -> list[SessionEvent]:
         """The safe-close sequence: stop, disable motors if we enabled them, CLOSE."""
@@ -412,7 +437,7 @@ class ClientSession:
             events.append(self._set_phase(Phase.OPENING))
             events += self._request_config(now)
         else:
-            events.append(self._set_phase(Phase.CONNECTED))
+            events += self._connected(now)
         return events
 
     def _request_config(self, now: float) -> list[SessionEvent]:
@@ -435,7 +460,9 @@ class ClientSession:
                 self.config = decoded
                 events.append(ConfigReceived(decoded))
                 if self.phase is Phase.OPENING:
-                    events.append(self._set_phase(Phase.CONNECTED))
+                    events += self._connected(now)
+        elif ptype in (SIMSTAT, SIM_MAP_CHANGED):
+            self.simulator.observe(decoded)
         elif ptype in _LASER_TYPES:
             from arosctl.protocol.server_packets import SimLaser, SimLaserExtended  # loaded: it decoded this packet
 
@@ -466,11 +493,18 @@ class ClientSession:
 
     def _tick_opening(self, now: float) -> list[SessionEvent]:
         if now >= self._opened_at + self.options.config_timeout:
-            return [SessionWarning("no CONFIG packet from the robot; using the model's defaults"),
-                    self._set_phase(Phase.CONNECTED)]
+            return [SessionWarning("no CONFIG packet from the robot; using the model's defaults"), *self._connected(now)]
         if now >= self._config_next:
             return self._request_config(now)
         return []
+
+    def _connected(self, now: float) -> list[SessionEvent]:
+        """Into CONNECTED; a simulator is asked for its true pose with every SIP (SIMSTAT), as
+        MobileSim's own clients do to show where the robot really is."""
+        events: list[SessionEvent] = [self._set_phase(Phase.CONNECTED)]
+        if self.options.true_pose and self.is_simulator:
+            events.append(self._queue(encode("SIM_STAT", SIMSTAT_WITH_EVERY_SIP), now, "SIM_STAT"))
+        return events
 
     def _tick_connected(self, now: float) -> list[SessionEvent]:
         if now - self._last_sip_at >= self.options.link_timeout:

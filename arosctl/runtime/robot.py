@@ -36,6 +36,7 @@ if TYPE_CHECKING:
     from arosctl.io.aroslog import CaptureWriter  # only when --capture is given
     from arosctl.protocol.config_packet import Config  # decoded only when a CONFIG comes
     from arosctl.protocol.laser_scan import LaserScan  # only when a laser scan comes
+    from arosctl.protocol.sim_status import TruePose
 
 Listener = Callable[["RobotEvent"], None]
 
@@ -265,6 +266,11 @@ class Robot:
     @property
     def is_simulator(self) -> bool:
         return self.session.is_simulator
+
+    @property
+    def true_pose(self) -> TruePose | None:
+        """A simulator's true pose (its map's frame), from its latest SIMSTAT; None on a real robot."""
+        return self.session.true_pose
 
     def wait_for_scan(self, timeout: float = 2.0) -> LaserScan:
         """Block until a laser scan newer than the call arrives; `TimeoutError` if none does."""

@@ -17,6 +17,7 @@ with `{n}` where the number goes.
 from __future__ import annotations
 
 import math
+import os
 import random
 from dataclasses import dataclass
 
@@ -128,5 +129,6 @@ def make_robot(spec: SimSpec, now: float, world: World | None = None, index: int
     radius = max(model.width_mm, model.length_mm) / 2.0
     start = start_pose(spec, world, index, radius)
     seed = None if spec.seed is None else spec.seed + index
-    options = SimOptions(name=robot_name(spec, index), compat=spec.compat, odometry_error=spec.odometry_error)
+    options = SimOptions(name=robot_name(spec, index), compat=spec.compat, odometry_error=spec.odometry_error,
+                         map_file=os.path.abspath(spec.map_file) if spec.map_file else None)
     return SimFirmware(model, world, start=start, now=now, seed=seed, options=options)

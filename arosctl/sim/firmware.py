@@ -78,6 +78,7 @@ class SimOptions:
     sonar_noise_mm: float = 2.0
     trans_max: float | None = None
     rot_max_deg: float | None = None
+    map_file: str | None = None  # the map's file (absolute), said to each client at OPEN
 
 
 class SimFirmware:
@@ -428,6 +429,14 @@ class SimFirmware:
             # A client's first question after OPEN is the robot's state, and it waits for it.
             self._emit_cycle()
             self._next_sip = self._t + SIP_CYCLE_S
+            self._say_map()
+
+    def _say_map(self) -> None:
+        """SIM_MAP_CHANGED with the map's file, so that a client can draw and plan on the same map.
+        PROTOCOL.md §7.1 has 0x66 sent unasked; AMRISim sends it when a map loads, and arosctl sim
+        at OPEN as well: the map was not loaded at a client's command (user 1) and is loaded (status 1)."""
+        if self.options.map_file and not self._amrisim:
+            self._send(sp.encode_sim_map_changed(sp.SimMapChanged(1, 1, self.options.map_file)))
 
     def h_close(self, spec: CommandSpec, arg: object, payload: bytes) -> None:
         self.log.append("CLOSE: session ended")
