@@ -38,6 +38,7 @@ from arosctl.runtime.motion import Goal, Motion
 if TYPE_CHECKING:
     from arosctl.protocol.command_view import CommandView
     from arosctl.protocol.packet import Junk
+    from arosctl.protocol.sim_status import TruePose
     from arosctl.runtime import robot as rt
 
 __all__ = ["Captured", "Identity", "Robot", "connect", "decode", "encode", "read_capture"]
@@ -266,6 +267,12 @@ class Robot:
         return self._rt.pose
 
     @property
+    def true_pose(self) -> TruePose | None:
+        """A simulator's true pose (x_mm, y_mm, th_deg in its map's frame), from the SIMSTAT it sends
+        with every SIP; None on a real robot."""
+        return self._rt.true_pose
+
+    @property
     def link_lost(self) -> str | None:
         """Why the link was lost, or None while it is up."""
         return self._rt.lost
@@ -317,6 +324,31 @@ class Robot:
     def heading(self, degrees: float, *, timeout: float | None = None, check: bool = True) -> Motion:
         """Turn to the absolute heading `degrees` (odometry frame) and stop; as `drive`."""
         return self._move(Goal.heading(degrees), timeout, check)
+
+    def drive_to(self, x: float, y: float, heading: float | None = None, *, map: str | Path | None = None,
+                 start: tuple[float, float, float] | None = None, timeout: float | None = None,
+                 check: bool = True) -> Motion:
+        """Go to the point (`x`, `y`) mm of the odometry frame (that of `pose`), stop within 50 mm
+        of it, then turn to `heading` (degrees) if given; as `drive` for the result and errors.
+
+        With a map known the route goes round its walls: `map` (a .map file, with `start` the
+        pose of the odometry origin on it), else the simulator's own map. A goal in a wall or with
+        no route to it raises `MotionIncomplete` before the robot moves."""
+        from arosctl.runtime.goto import drive_to, plan
+        from arosctl.runtime.placement import map_frame
+
+        walls = None
+        if map is not None:
+            from arosctl.maps import load_map
+
+            walls = load_map(map)
+        elif start is not None:
+            raise UsageError("start goes with map (the pose of the odometry origin on that map)")
+        frame = map_frame(self._rt, walls, start)
+        route = plan(self._rt, x, y, frame)
+        arrival = drive_to(self._rt, x, y, heading, frame=frame, route=route, timeout=timeout,
+                           warn=lambda m: warnings.warn(m, RuntimeWarning, stacklevel=4))
+        return arrival.motion.check() if check else arrival.motion
 
     def _move(self, goal: Goal, timeout: float | None, check: bool) -> Motion:
         from arosctl.runtime.motion import perform

@@ -16,6 +16,7 @@ if TYPE_CHECKING:
     from arosctl.protocol.decode import Decoded
     from arosctl.protocol.laser_scan import LaserScan, Sector
     from arosctl.protocol.odometry import Pose
+    from arosctl.protocol.sim_status import TruePose
 
 
 def _flags(sip: Sip) -> str:
@@ -41,6 +42,11 @@ def sip_line(sip: Sip, pose: Pose | None = None) -> str:
         f"vel={sip.vel_mm_s:.0f} mm/s rot={sip.rotvel_deg_s:.1f}°/s "
         f"battery={sip.battery_real_v:.1f} V [{_flags(sip)}]" + (f" sonar {sonar}" if sonar else "")
     )
+
+
+def true_pose_text(true: TruePose) -> str:
+    """A simulator's true pose, to follow a SIP's line (whose x, y, th are odometry's)."""
+    return f"true x={true.x_mm:.0f} y={true.y_mm:.0f} mm th={true.th_deg:.1f}°"
 
 
 def laser_line(scan: LaserScan) -> str:

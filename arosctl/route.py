@@ -5,7 +5,9 @@ closer than `clearance` (the robot's radius plus a margin) to a wall segment, a 
 point, so a route through free cells keeps the robot's whole body that far off everything. A*
 over the eight neighbours finds the shortest such chain of cells; then the chain is pulled
 tight (a waypoint is dropped whenever the straight line from the previous kept one to the next
-stays in free cells), leaving few waypoints for the robot to aim at.
+stays in free cells), leaving few waypoints for the robot to aim at. (A line through free cells
+may pass a little nearer than `clearance`, by half a cell's diagonal at most: the margin
+beyond the robot's radius is there to take it.)
 
 A robot standing closer to a wall than the clearance (parked at a Dock, say) may leave its own
 cell through blocked ones until it reaches a free cell, never more than `ESCAPE_MM` off; a goal

@@ -18,6 +18,9 @@ def status_json(robot: Any, sip: Any) -> dict[str, Any]:
     if pose is not None:
         out["pose"] = {"x_mm": round(pose.x_mm, 1), "y_mm": round(pose.y_mm, 1), "th_deg": round(pose.th_deg, 2),
                        "distance_mm": round(pose.distance_mm, 1)}
+    true = robot.true_pose
+    if true is not None:
+        out["true_pose"] = true.to_json()
     st = robot.stats()
     # A rate needs three SIPs; one SIP (a one-shot status) has none, which is not a rate of 0.
     rate = round(st.sip_rate_hz, 1) if st.sips > 2 else None
@@ -67,7 +70,8 @@ def status(
 ) -> None:
     """Show one decoded SIP (pose, velocities, battery, flags, sonar)."""
     from arosctl.cli.session import first_sip, robot_session
-    from arosctl.render import laser_line, sip_line
+    from arosctl.render import laser_line, sip_line, true_pose_text
+    from arosctl.runtime.placement import wait_for_true_pose
 
     if count is not None and not watch:
         from arosctl.errors import BadArgument
@@ -79,7 +83,8 @@ def status(
         if json_out:
             emit_json(status_json(robot, sip))
             return
-        emit_line(sip_line(sip, robot.pose))
+        true = robot.true_pose
+        emit_line(sip_line(sip, robot.pose) + (f" {true_pose_text(true)}" if true is not None else ""))
         if laser and robot.latest_scan is not None:
             emit_line(laser_line(robot.latest_scan))
 
@@ -87,6 +92,8 @@ def status(
         if laser:
             start_laser(robot)
         sip = first_sip(robot)
+        if wait_for_true_pose(robot) is not None:
+            sip = robot.latest_sip  # the SIP beside the true pose
         if not watch:
             show(sip)
             return
