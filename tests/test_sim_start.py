@@ -145,3 +145,57 @@ def test_a_signal_is_the_simulators_normal_end_exit_0_as_its_help_says(sig):
     assert "Traceback" not in err
     help_text = subprocess.run([*arosctl_exe(), "sim", "--help"], capture_output=True, text=True, timeout=30).stdout
     assert "normal end: it exits 0" in " ".join(help_text.split())
+
+
+# ---- the start, said: where and why, and a start in an obstacle warned about -----------------------
+
+
+@pytest.mark.parametrize("text,start,why", [
+    (HOME_AND_DOCK, None, "starts at 1500,-500,45 (the map's RobotHome)"),
+    (DOCK_ONLY, None, "starts at -2822,-2937,-91.9 (the map's Dock)"),
+    (NEITHER, None, "starts at 0,0,0 (the origin: the map has no RobotHome or Dock)"),
+    (HOME_AND_DOCK, "10,20,30", "starts at 10,20,30 (--start)"),
+    (HOME_AND_DOCK, "outside", "(--start outside: 2 m beyond the map's left edge, level with its top)"),
+    (HOME_AND_DOCK, "random", "(--start random: a free place drawn at random, from --seed 4)"),
+], ids=["robothome", "dock", "origin", "given", "outside", "random"])
+def test_the_simulator_says_where_each_robot_starts_and_why(text, start, why):
+    from arosctl.sim.factory import start_lines
+
+    fw, _ = robot_on(text, start, seed=4)
+    lines = start_lines(fw, "robot 1", fw.start_reason)
+    assert lines[0].startswith("sim: robot 1 starts at ") and lines[0].endswith(why), lines
+
+
+def test_sim_logs_each_robots_start_and_warns_of_one_in_an_obstacle(tmp_path):
+    walls = tmp_path / "w.map"
+    walls.write_text(HOME_AND_DOCK)
+    proc = subprocess.Popen([*arosctl_exe(), "sim", "--map", str(walls), "--listen", "127.0.0.1:0", "--start",
+                             "1000,1100,0", "--robots", "2"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout.readline().startswith("tcp://")
+        assert proc.stdout.readline().startswith("tcp://")  # both served: both said
+        proc.send_signal(signal.SIGTERM)
+        _out, err = proc.communicate(timeout=15)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert "sim: robot 1 (arosctl-sim-1) starts at 1000,1100,0 (--start)" in err
+    # The wall 0,1000 → 2000,1000 is 100 mm away: nearer than a p3dx-sh's radius.
+    assert "sim: warning: robot 1 (arosctl-sim-1) starts inside an obstacle, or nearer one than its radius" in err
+    assert "sim: robot 2 (arosctl-sim-2) starts at 1000,2100,0 (--start, 1 m to the left of the first robot)" in err
+    assert "robot 2 (arosctl-sim-2) starts inside" not in err
+
+
+def test_sim_url_says_the_start_under_v_and_always_warns_of_an_obstacle(tmp_path):
+    walls = tmp_path / "w.map"
+    walls.write_text(HOME_AND_DOCK)
+    free = subprocess.run([*arosctl_exe(), "status", "--port", f"sim://?map={walls}"], capture_output=True, text=True,
+                          timeout=60)
+    assert free.returncode == 0 and "starts at" not in free.stderr  # said only under -v
+    said = subprocess.run([*arosctl_exe(), "status", "-v", "--port", f"sim://?map={walls}"], capture_output=True,
+                          text=True, timeout=60)
+    assert "arosctl: sim: the robot starts at 1500,-500,45 (the map's RobotHome)" in said.stderr
+    stuck = subprocess.run([*arosctl_exe(), "status", "--port", f"sim://?map={walls}&start=1000,950,0"],
+                           capture_output=True, text=True, timeout=60)
+    assert stuck.returncode == 0
+    assert "arosctl: sim: warning: the robot starts inside an obstacle, or nearer one than its radius" in stuck.stderr

@@ -110,12 +110,11 @@ def _add_robot(server: SimServer, spec: SimSpec, world: World, k: int, *, pty: b
                log: Callable[[str], None]) -> None:
     """Robot k (from 0): made, served, and its address printed on stdout."""
     from arosctl.links.resolve import parse_listen
-    from arosctl.sim.factory import make_robot
+    from arosctl.sim.factory import make_robot, start_lines
 
     robot = make_robot(spec, now=server.clock.now(), world=world, index=k)
-    if world.collides(*robot.pose[:2], robot.radius):
-        log(f"sim: warning: robot {k + 1} starts inside an obstacle at {robot.pose[0]:.0f},{robot.pose[1]:.0f}; "
-            "give --start")
+    for line in start_lines(robot, f"robot {k + 1} ({robot.options.name})", robot.start_reason):
+        log(line)
     if pty:
         ep = server.add_pty(robot, link if k == 0 else (f"{link}{k + 1}" if link else None))
         emit_line(ep.link_path or ep.pty_path or "")

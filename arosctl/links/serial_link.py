@@ -29,6 +29,8 @@ class SerialLink:
         self.description = description
         self.baud_matters = kind == "serial"
         self.no_sync_hint = SERIAL_HINT if kind == "serial" else SERVER_HINT
+        # What the far end said as it opened (a URL handler's own lines: sim:// says where its robot starts).
+        self.notes: tuple[str, ...] = tuple(getattr(port, "notes", ()) or ())
         self._last_write = 0.0
         self._closed = False
         try:

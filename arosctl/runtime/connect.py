@@ -41,6 +41,8 @@ def open_port(settings: ConnectSettings, say: Callable[[str], None], *, passive:
     baud = parse_baud(settings.baud)
     link = open_link(spec, baud or 9600)
     say(f"arosctl: link {link.description}" + (f" {AUTO_DETECTED}" if spec.auto else ""))
+    for note in warnings_of(link):
+        say(f"arosctl: {note}")
     if baud is None:
         if link.baud_matters:
             rate = hear_baud(link) if passive else find_baud(link)
@@ -53,6 +55,16 @@ def open_port(settings: ConnectSettings, say: Callable[[str], None], *, passive:
         else:
             say("arosctl: --baud auto: not a serial line, ignored")
     return link, spec
+
+
+def notes_of(link: Link) -> tuple[str, ...]:
+    """The lines a link's far end said as it opened (sim://: where its robot starts, and why)."""
+    return tuple(getattr(link, "notes", ()))
+
+
+def warnings_of(link: Link) -> tuple[str, ...]:
+    """Those of its notes that are warnings: said whatever the verbosity."""
+    return tuple(n for n in notes_of(link) if "warning:" in n)
 
 
 def find_baud(link: Link, per_rate: float = 0.3) -> int | None:

@@ -97,17 +97,39 @@ def robot_name(spec: SimSpec, index: int) -> str:
 
 
 def start_pose(spec: SimSpec, world: World, index: int, radius: float) -> Pose:
+    return start_and_reason(spec, world, index, radius)[0]
+
+
+def start_and_reason(spec: SimSpec, world: World, index: int, radius: float) -> tuple[Pose, str]:
+    """Where robot `index` starts, and why there, in words (for the simulator's log)."""
     if spec.start == "random":
         rng = random.Random(None if spec.seed is None else f"start {spec.seed} {index}")
-        return random_free_pose(world, rng, radius)
+        seeded = f", from --seed {spec.seed}" if spec.seed is not None else ""
+        return random_free_pose(world, rng, radius), f"--start random: a free place drawn at random{seeded}"
     if spec.start == "outside":
         x0, _y0, _x1, y1 = world.bounds
         base: Pose = (x0 - OUTSIDE_MM, y1, 0.0)
+        why = "--start outside: 2 m beyond the map's left edge, level with its top"
     elif isinstance(spec.start, tuple):
-        base = spec.start
+        base, why = spec.start, "--start"
+    elif world.home is not None:
+        base, why = world.home, f"the map's {world.home_kind or 'RobotHome'}"
     else:
-        base = world.home or (0.0, 0.0, 0.0)
-    return (base[0], base[1] + 1000.0 * index, base[2])  # further robots of `--robots N`: side by side
+        base, why = (0.0, 0.0, 0.0), "the origin: the map has no RobotHome or Dock"
+    if index:
+        why += f", {index} m to the left of the first robot"
+    return (base[0], base[1] + 1000.0 * index, base[2]), why  # further robots of `--robots N`: side by side
+
+
+def start_lines(robot: SimFirmware, label: str, why: str) -> list[str]:
+    """What the simulator says of a robot's start: where and why, and a warning when it starts in
+    an obstacle or nearer one than its radius (it would stall at once, or soon)."""
+    x, y, th = robot.start_pose
+    lines = [f"sim: {label} starts at {x:.0f},{y:.0f},{th:g} ({why})"]
+    if robot.world.collides(x, y, robot.radius):
+        lines.append(f"sim: warning: {label} starts inside an obstacle, or nearer one than its radius "
+                     f"({robot.radius:.0f} mm), at {x:.0f},{y:.0f}; give --start X,Y,TH")
+    return lines
 
 
 def random_free_pose(world: World, rng: random.Random, radius: float) -> Pose:
@@ -127,8 +149,10 @@ def make_robot(spec: SimSpec, now: float, world: World | None = None, index: int
     model = get_model(spec.model)
     world = world if world is not None else load_world(spec.map_file)
     radius = max(model.width_mm, model.length_mm) / 2.0
-    start = start_pose(spec, world, index, radius)
+    start, why = start_and_reason(spec, world, index, radius)
     seed = None if spec.seed is None else spec.seed + index
     options = SimOptions(name=robot_name(spec, index), compat=spec.compat, odometry_error=spec.odometry_error,
                          map_file=os.path.abspath(spec.map_file) if spec.map_file else None)
-    return SimFirmware(model, world, start=start, now=now, seed=seed, options=options)
+    robot = SimFirmware(model, world, start=start, now=now, seed=seed, options=options)
+    robot.start_reason = why
+    return robot

@@ -88,6 +88,7 @@ class SimFirmware:
         self.options = options or SimOptions()
         self._amrisim = self.options.compat == AMRISIM
         self.start_pose = start
+        self.start_reason = "given"  # why it starts there, in words (the factory says)
         self.rng = random.Random(seed)
         limits = Limits(
             trans_max=float(self.options.trans_max or model.max_vel_mm_s),

@@ -37,6 +37,9 @@ class Serial(SerialBase):  # type: ignore[misc]
         from arosctl.sim.clock import SimClock
 
         self._firmware, speed = _build(str(self._port))
+        from arosctl.sim.factory import start_lines
+
+        self.notes = tuple(start_lines(self._firmware, "the robot", self._firmware.start_reason))
         self._clock = SimClock(speed)
         self._buf = bytearray()
         self._cond = threading.Condition()

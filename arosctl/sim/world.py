@@ -52,6 +52,7 @@ class World:
     points: list[tuple[float, float]] = field(default_factory=list)
     home: tuple[float, float, float] | None = None  # where the map starts a robot (x mm, y mm, th deg)
     name: str = "built-in room"
+    home_kind: str | None = None  # which cairn `home` is: "RobotHome" or "Dock"
     bodies: list[Body] = field(default_factory=list)
     _grid: dict[Cell, tuple[list[int], list[int]]] = field(default_factory=dict, repr=False)
     _ray_grid: dict[Cell, RayCell] | None = field(default=None, repr=False)
@@ -382,4 +383,5 @@ def _world(m: maps.MapFile) -> World:
     segments = [Segment(*ln) for ln in m.lines]
     for corners in m.boxes:  # Sim.BoxObstacle: solid, so its four sides are walls
         segments += [Segment(*a, *b) for a, b in zip(corners, corners[1:] + corners[:1], strict=True)]
-    return World(segments, m.points, m.start, m.name)  # RobotHome, else Dock
+    kind = "RobotHome" if m.home is not None else "Dock" if m.dock is not None else None
+    return World(segments, m.points, m.start, m.name, home_kind=kind)  # RobotHome, else Dock
