@@ -18,6 +18,7 @@ from arosctl.trajectory import Track
 FORMATS = {".svg": "svg", ".png": "png", ".pdf": "pdf"}
 INSTALL = "pip install 'arosctl[plot]'"
 PATH_COLOUR = "#1f4fa0"
+TRUE_COLOUR = "#c0392b"  # a simulator's true path, when it is not the odometry's
 TICK_EVERY_MM = 1000.0
 MARGIN_M = 0.5
 
@@ -86,7 +87,12 @@ def draw(track: Track, out: str, *, walls: MapFile | None = None, title: str | N
         if sonar and track.sonar:
             ax.scatter([p[1] / 1000 for p in track.sonar], [p[2] / 1000 for p in track.sonar], s=5, c="#e08a00",
                        alpha=0.8, marker=".", linewidths=0, label="sonar returns", zorder=2, gid="sonar")
-        ax.plot(xs, ys, color=PATH_COLOUR, linewidth=1.6, label="path (odometry)", zorder=3, gid="trajectory")
+        both = track.paths_differ
+        ax.plot(xs, ys, color=PATH_COLOUR, linewidth=1.6, label="odometry" if both else "path (odometry)", zorder=3,
+                gid="trajectory")
+        if both:
+            ax.plot([v / 1000 for v in track.true_x], [v / 1000 for v in track.true_y], color=TRUE_COLOUR,
+                    linewidth=1.6, linestyle="--", label="true", zorder=3, gid="true-path")
         ticks = heading_ticks(track)
         if ticks:
             length = 0.25
@@ -98,7 +104,11 @@ def draw(track: Track, out: str, *, walls: MapFile | None = None, title: str | N
                 color="#1a9a3a", linestyle="none", label="start", zorder=5, gid="start")
         ax.plot(xs[-1:], ys[-1:], marker="s", markersize=7, color="#c81e1e", linestyle="none", label="end", zorder=5,
                 gid="end")
-        _limits(ax, xs, ys, track if sonar else None)
+        if both:
+            _limits(ax, xs + [v / 1000 for v in track.true_x], ys + [v / 1000 for v in track.true_y],
+                    track if sonar else None)
+        else:
+            _limits(ax, xs, ys, track if sonar else None)
         ax.set_aspect("equal", adjustable="box")
         ax.grid(True, color="0.85", linewidth=0.6)
         ax.set_axisbelow(True)

@@ -144,7 +144,10 @@ def test_a_time_window_a_map_and_no_sonar(square, tmp_path):
     out = tmp_path / "part.svg"
     stamps = [float(line[1:line.index(")")]) for line in cap.read_text().splitlines() if line.startswith("(")]
     half = (stamps[-1] - stamps[0]) / 2
-    r = arosctl("plot", str(cap), "-o", str(out), "--from", "0", "--to", f"{half:.3f}", "--no-sonar", "--map", str(room))
+    # The capture's SIMSTATs would place it where the simulator had it (its own room's 0, 0): --start,
+    # the odometry origin's pose on this map, is what is asked for here.
+    r = arosctl("plot", str(cap), "-o", str(out), "--from", "0", "--to", f"{half:.3f}", "--no-sonar", "--map", str(room),
+                "--start", "2000,3000,90")
     assert r.returncode == 0, r.stderr
     whole = arosctl("plot", str(cap), "-o", str(tmp_path / "all.svg"))
     length = lambda text: float(re.search(r"([0-9.]+) m of path", text)[1])  # noqa: E731
@@ -154,7 +157,7 @@ def test_a_time_window_a_map_and_no_sonar(square, tmp_path):
     root = ET.parse(out).getroot()
     to_x, to_y = svg_axis_map(root, "x"), svg_axis_map(root, "y")
     x, y = to_x(svg_marker(root, "start")[0]), to_y(svg_marker(root, "start")[1])
-    # The map's RobotHome (2 m, 3 m, facing +y) is where the capture starts; forward is now +y.
+    # The odometry origin at 2 m, 3 m, facing +y is where the capture starts; forward is now +y.
     assert (x, y) == (pytest.approx(2.0, abs=0.05), pytest.approx(3.0, abs=0.05))
     pts = [(to_x(px), to_y(py)) for px, py in svg_points(root, "trajectory")]
     away = next(p for p in pts if math.hypot(p[0] - 2.0, p[1] - 3.0) > 0.5)

@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 
 from arosctl.cli.main import app
 from arosctl.cli.output import info
+
+if TYPE_CHECKING:
+    from arosctl.maps import MapFile
 
 
 @app.command(epilog="Examples: arosctl plot session.aroslog -o path.svg   |   arosctl plot session.aroslog -o path.png "
@@ -18,10 +21,12 @@ def plot(
                                            "bytes the robot sent (- = stdin).")],
     output: Annotated[str, typer.Option("--output", "-o", help="The image to write; the format from its suffix: "
                                         ".svg, .png or .pdf.")],
-    map_file: Annotated[str | None, typer.Option("--map", help="A .map file to draw underneath.")] = None,
-    start: Annotated[str | None, typer.Option("--start", help="The robot's pose on the map when the capture "
-                                              "starts, X,Y,TH (mm, mm, degrees; default the map's RobotHome, "
-                                              "else its Dock).")] = None,
+    map_file: Annotated[str | None, typer.Option("--map", help="A .map file to draw underneath (default: the "
+                                                 "simulator's map the capture names, when it is readable here).")]
+    = None,
+    start: Annotated[str | None, typer.Option("--start", help="The pose of the odometry origin on the map, X,Y,TH "
+                                              "(mm, mm, degrees; default: the capture's true pose when it has "
+                                              "SIMSTATs, else the map's RobotHome, else its Dock).")] = None,
     title: Annotated[str | None, typer.Option("--title", help="The figure's title (default: model, distance, "
                                               "time).")] = None,
     t_from: Annotated[float | None, typer.Option("--from", min=0.0, help="Start at this many seconds into the "
@@ -35,7 +40,13 @@ def plot(
                                               "capture's SYNC2 reply).")] = None,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No summary line on stderr.")] = False,
 ) -> None:
-    """Plot a capture's trajectory (SIP odometry), heading and sonar returns, over an optional map."""
+    """Plot a capture's trajectory (SIP odometry), heading and sonar returns, over an optional map.
+
+    A simulator's capture with SIMSTATs (its true pose) is placed on the map by them, and its true
+    path is drawn beside the odometry path when the two differ. Otherwise --start is where the
+    odometry origin (0, 0, 0) lies on the map, so a capture that begins mid-session is drawn where
+    the robot had got to.
+    """
 
     from arosctl.cli.options import check_finite
     from arosctl.cli.session import stop_if_checking
@@ -54,19 +65,38 @@ def plot(
     pose = parse_pose(start)
     stop_if_checking()  # `run` checks its lines up to here: nothing read yet
     walls = load_map(map_file) if map_file else None
-    if walls is not None and pose is None:
-        pose = walls.start or (0.0, 0.0, 0.0)
+    fallback = (walls.start or (0.0, 0.0, 0.0)) if walls is not None else None
+
     def problem(p: object) -> None:
         info(f"arosctl: {capture}: {p} (skipped)")
 
     records = open_records(capture, fmt, direction="rx", on_problem=problem)  # raw bytes in a plot are the robot's
-    track = read_track(capture_events(records), model=model, start=pose, t_from=t_from, t_to=t_to)
+    track = read_track(capture_events(records), model=model, start=pose, fallback_start=fallback, t_from=t_from,
+                       t_to=t_to)
     if not track.sips:
         where = "" if t_from is None and t_to is None else " in that time window"
         raise BadFile(f"{capture}: no SIPs{where}, so no trajectory to plot")
+    if walls is None and track.map_file:
+        walls = _simulators_map(track.map_file, quiet)
     draw(track, output, walls=walls, title=title, sonar=sonar)
     if not quiet:
         x0, y0, x1, y1 = track.extent()
         info(f"arosctl: plot: wrote {output}: {track.sips} SIPs, {track.length_mm / 1000:.2f} m of path, "
               f"x {x0 / 1000:.2f}…{x1 / 1000:.2f} m, y {y0 / 1000:.2f}…{y1 / 1000:.2f} m, "
               f"{len(track.sonar)} sonar returns")
+
+
+def _simulators_map(path: str, quiet: bool) -> MapFile | None:
+    """The map a simulator named in the capture, when it can be read here (else none, said)."""
+    from arosctl.errors import BadFile
+    from arosctl.maps import load_map
+
+    try:
+        walls = load_map(path)
+    except BadFile as exc:
+        if not quiet:
+            info(f"arosctl: plot: the capture's map is not readable here ({exc}); give --map")
+        return None
+    if not quiet:
+        info(f"arosctl: plot: the simulator's map {path}")
+    return walls
