@@ -180,6 +180,7 @@ def test_the_laser_view_on_a_real_robot_names_no_simulator_command():
     robot = ScriptedRobot()
     real_config = robot.firmware.config
     robot.firmware.config = lambda: real_config()._replace(serial="X1")  # a robot that is no simulator
+    robot.firmware.options.name = "Pioneer"  # (nor named as one in its SYNC2 reply)
     with robot as peer:
         r = Robot(open_link(parse_port(peer.port)), SessionOptions())
         r.connect(timeout=3)

@@ -113,3 +113,25 @@ def test_bad_goals_are_usage_errors():
     assert r.returncode == 2
 
 
+
+
+def test_the_shell_plans_drive_to_on_its_own_map(tmp_path):
+    """A wall the shell's --map has (and the simulator's room has not) refuses a goal inside it."""
+    walls = tmp_path / "walls.map"
+    walls.write_text("2D-Map\nLINES\n1000 -2000 1000 2000\n")
+    r = subprocess.run([*arosctl_exe(), "shell", "--port", "sim://p3dx", "--map", str(walls), "--start", "0,0,0"],
+                       input="drive --enable --to 1000,0\n", capture_output=True, text=True, timeout=60)
+    assert r.returncode == 8, r.stderr
+    assert "no route to (1000, 0) on the map: the goal is in a wall" in r.stderr
+
+
+@needs_triangle
+def test_run_drives_to_a_point_round_the_triangle():
+    port = f"sim://p3dx?map={TRIANGLE}&start=5000,4500,90&speed=2"
+    r = subprocess.run([*arosctl_exe(), "run", "--port", port, "-"], input="drive --enable --to 2500,0,180 --json\n",
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    result = json.loads(r.stdout)
+    assert result["stopped_by"] == "done" and result["route"]["planned"]
+    assert math.dist((result["x_mm"], result["y_mm"]), (2500, 0)) < 150
+    assert abs(abs(result["th_deg"]) - 180) < 3

@@ -92,6 +92,10 @@ class Shell:
                 self.disconnect()
             new = start_robot(self.conn.settings(port=target), self.conn.say)
         self.robot = new
+        if self.walls is not None:  # `drive --to` in this shell plans on the shell's map
+            from arosctl.runtime.placement import origin_from_start, remember
+
+            remember(new, self.walls, origin_from_start(self.start, new.pose))
         if self.port is None or self.port.strip().lower() == "auto":  # one was found: from now on, that one
             self.port = port if port is not None else self.robot.link.description.split(" @ ")[0]
         ident = self.robot.identity

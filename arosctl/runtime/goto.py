@@ -122,6 +122,9 @@ def drive_to(robot: Robot, x: float, y: float, heading: float | None = None, *, 
     if not sip.motors_enabled:
         raise RobotRefused("the motors are disabled", "enable the motors first")
     waypoints, planned, on_map, length = route if route is not None else plan(robot, x, y, frame, margin)
+    from arosctl.runtime.placement import note_route
+
+    note_route(robot, waypoints)
     start = robot.pose
     assert start is not None
     config = robot.config

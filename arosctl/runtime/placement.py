@@ -22,11 +22,13 @@ from arosctl.maps import MapFile, Pose
 from arosctl.protocol.sim_status import TruePose, odometry_origin
 
 if TYPE_CHECKING:
+    from arosctl.protocol.odometry import Pose as OdometryPose
     from arosctl.runtime.robot import Robot
 
 TRUE_POSE_SIPS = 3  # a simulator asked for SIMSTATs sends one before each SIP: this many SIPs are plenty
 
 _REMEMBERED: weakref.WeakKeyDictionary[Robot, tuple[MapFile | None, Pose | None]] = weakref.WeakKeyDictionary()
+_ROUTES: weakref.WeakKeyDictionary[Robot, tuple[tuple[float, float], ...]] = weakref.WeakKeyDictionary()
 
 
 class MapFrame(NamedTuple):
@@ -49,6 +51,26 @@ class MapFrame(NamedTuple):
 def remember(robot: Robot, walls: MapFile | None, start: Pose | None) -> None:
     """The map (and start) a shell was given, for the commands it runs on `robot`."""
     _REMEMBERED[robot] = (walls, start)
+
+
+def origin_from_start(start: Pose | None, pose: OdometryPose | None) -> Pose | None:
+    """The odometry origin's pose on a map, from the robot's pose on it now (`start`, the shell's
+    --start: where the robot stands at connect) and its odometry pose now."""
+    if start is None:
+        return None
+    if pose is None:
+        return start
+    o = odometry_origin(TruePose(*start), pose.x_mm, pose.y_mm, pose.th_deg)
+    return (o.x_mm, o.y_mm, o.th_deg)
+
+
+def note_route(robot: Robot, waypoints: tuple[tuple[float, float], ...]) -> None:
+    """The route a `drive --to` follows (odometry frame), for the map view to draw."""
+    _ROUTES[robot] = waypoints
+
+
+def last_route(robot: Robot) -> tuple[tuple[float, float], ...]:
+    return _ROUTES.get(robot, ())
 
 
 def wait_for_true_pose(robot: Robot) -> TruePose | None:

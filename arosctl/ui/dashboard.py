@@ -196,18 +196,27 @@ class Dashboard:
     def _position(self, width: int) -> Table:
         sip = self.sip
         t = Table(show_header=True, header_style="bold", box=None, expand=False, padding=(0, 1))
+        true = getattr(self.robot, "true_pose", None)  # a simulator's, beside odometry
+        if true is not None:
+            t.add_column("", justify="left")
         for col in ("x mm", "y mm", "th °", "vel mm/s", "rot °/s", "battery"):
             t.add_column(col, justify="right")
         if sip is None:
-            t.add_row(*(["-"] * 6))
+            t.add_row(*(["-"] * (7 if true is not None else 6)))
             return t
         pose = self.robot.pose
         x = pose.x_mm if pose else sip.x_mm
         y = pose.y_mm if pose else sip.y_mm
         battery = f"{sip.battery_real_v:.1f} V" + (f" {sip.state_of_charge_pct}%" if sip.state_of_charge_pct else "")
-        t.add_row(self._hl("x_mm", f"{x:.0f}"), self._hl("y_mm", f"{y:.0f}"), self._hl("th_deg", f"{sip.th_deg:.1f}"),
-                  self._hl("vel_mm_s", f"{sip.vel_mm_s:.0f}"), self._hl("rotvel_deg_s", f"{sip.rotvel_deg_s:.1f}"),
-                  self._hl("battery_v", battery))
+        row = [self._hl("x_mm", f"{x:.0f}"), self._hl("y_mm", f"{y:.0f}"), self._hl("th_deg", f"{sip.th_deg:.1f}"),
+               self._hl("vel_mm_s", f"{sip.vel_mm_s:.0f}"), self._hl("rotvel_deg_s", f"{sip.rotvel_deg_s:.1f}"),
+               self._hl("battery_v", battery)]
+        if true is None:
+            t.add_row(*row)
+            return t
+        t.add_row(Text("odometry"), *row)
+        t.add_row(Text("true"), Text(f"{true.x_mm:.0f}"), Text(f"{true.y_mm:.0f}"), Text(f"{true.th_deg:.1f}"),
+                  Text(""), Text(""), Text(""))
         return t
 
     def _summary(self) -> Text:

@@ -6,11 +6,15 @@
 * the sonar returns, each placed at its transducer's pose from the model table, fresh ones bright,
   older ones dimmer, dropped after `SONAR_KEEP_S`;
 * the latest laser scan, when a simulator's laser is on (the session's `LaserScanReceived`);
-* optionally a map's walls and points, drawn dim underneath.
+* optionally a map's walls and points, drawn dim underneath;
+* a simulator's true pose (SIMSTAT): the robot is drawn there, and the true path beside the
+  odometry path, which shows in its own colour once the two differ;
+* the route a `drive --to` planned, while it is the latest.
 
 World coordinates are the odometry's unless a map is given: then the first SIP's pose is taken to
 be the start pose (`--start`, else the map's RobotHome or Dock), as a simulator starting the robot
-there does. `render(width, height)` fits whatever size it gets: one title line with the span, a
+there does. A simulator's true pose, once it comes, places the odometry instead (the path so far
+is drawn again from there). `render(width, height)` fits whatever size it gets: one title line with the span, a
 scale bar and the pose, then the map; the zoom is the span across the view's width.
 """
 
@@ -43,9 +47,10 @@ ZOOM_FACTOR = 1.5
 BUCKET_MM = 1000.0  # map points filed by metre square, so a frame visits only the visible ones
 
 # Layers, lowest first: a cell shows the colour of the highest layer among its dots.
-WALL, PATH, SONAR_OLD, SONAR, LASER, ROBOT = 1, 2, 3, 4, 5, 6
-STYLES = {WALL: "bright_black", PATH: "green", SONAR_OLD: "yellow", SONAR: "bright_yellow", LASER: "bright_red",
-          ROBOT: "bold bright_cyan"}
+# The odometry path is above the true path: while they agree only the odometry's colour shows.
+WALL, ROUTE, TRUE_PATH, PATH, SONAR_OLD, SONAR, LASER, ROBOT = 1, 2, 3, 4, 5, 6, 7, 8
+STYLES = {WALL: "bright_black", ROUTE: "blue", TRUE_PATH: "magenta", PATH: "green", SONAR_OLD: "yellow",
+          SONAR: "bright_yellow", LASER: "bright_red", ROBOT: "bold bright_cyan"}
 NICE_LENGTHS_M = (0.1, 0.2, 0.5, 1, 2, 5, 10, 20, 50, 100, 200)
 
 
@@ -59,6 +64,8 @@ class MapView:
         self.span_m = span_m
         self.pose: Placed | None = None  # world x mm, y mm, heading rad
         self.path: list[tuple[float, float]] = []
+        self.true_path: list[tuple[float, float]] = []
+        self.true_placed = False  # the odometry is placed by a true pose
         self.sonar: deque[tuple[float, float, float]] = deque(maxlen=SONAR_MAX_POINTS)  # x, y, time
         self.scan: list[tuple[float, float]] = []
         self.scan_at = -1e9
@@ -105,14 +112,19 @@ class MapView:
         odo = self.robot.pose if self.robot is not None else None
         x, y = (odo.x_mm, odo.y_mm) if odo is not None else (float(sip.x_mm), float(sip.y_mm))
         th = odo.th_deg if odo is not None else sip.th_deg
+        true = getattr(self.robot, "true_pose", None)
         now = self.clock()
         with self._lock:
+            if true is not None and not self.true_placed:
+                self.frame = Frame((true.x_mm, true.y_mm, true.th_deg))
+                self.frame.anchor(x, y, th)
+                self.true_placed, self.path = True, []
             self.pose = placed = self.frame.pose(x, y, th)
-            wx, wy, _wth = placed
-            if not self.path or math.hypot(wx - self.path[-1][0], wy - self.path[-1][1]) >= PATH_STEP_MM:
-                self.path.append((wx, wy))
-                if len(self.path) > PATH_MAX_POINTS:
-                    self.path = self.path[::2]
+            _add_step(self.path, placed.x, placed.y)
+            if true is not None:
+                _add_step(self.true_path, true.x_mm, true.y_mm)
+                placed = Placed(true.x_mm, true.y_mm, math.radians(true.th_deg))  # the robot, where it really is
+                self.pose = placed
             model = self.robot.model if self.robot is not None else None
             if model is None:
                 return
@@ -202,12 +214,13 @@ class MapView:
                     for x, y in self._buckets.get((bx, by), ()):
                         px, py = to_dot(x, y)
                         canvas.dot(math.floor(px), math.floor(py), WALL)
-        last: tuple[float, float] | None = None
-        for x, y in self.path:
-            p = to_dot(x, y)
-            if last is not None:
-                canvas.line(last[0], last[1], p[0], p[1], PATH)
-            last = p
+        for points, layer in ((self._route(), ROUTE), (self.true_path, TRUE_PATH), (self.path, PATH)):
+            last: tuple[float, float] | None = None
+            for x, y in points:
+                p = to_dot(x, y)
+                if last is not None:
+                    canvas.line(last[0], last[1], p[0], p[1], layer)
+                last = p
         while self.sonar and now - self.sonar[0][2] > SONAR_KEEP_S:
             self.sonar.popleft()
         for x, y, t in self.sonar:
@@ -218,6 +231,14 @@ class MapView:
                 px, py = to_dot(x, y)
                 canvas.dot(math.floor(px), math.floor(py), LASER)
         self._draw_robot(canvas, to_dot, cx, cy, th)
+
+    def _route(self) -> list[tuple[float, float]]:
+        """The route of the latest `drive --to` on this robot, in the view's frame."""
+        if self.robot is None:
+            return []
+        from arosctl.runtime.placement import last_route
+
+        return [(p.x, p.y) for p in (self.frame.pose(x, y, 0.0) for x, y in last_route(self.robot))]
 
     def _draw_robot(self, canvas: Canvas, to_dot: Callable[[float, float], tuple[float, float]], cx: float,
                     cy: float, th: float) -> None:
@@ -234,6 +255,14 @@ class MapView:
             canvas.line(a, b, p, q, ROBOT)
         (x0, y0), (x1, y1) = at(0.0, 0.0), at(half_l * 1.6, 0.0)
         canvas.line(x0, y0, x1, y1, ROBOT)
+
+
+def _add_step(path: list[tuple[float, float]], x: float, y: float) -> None:
+    """Add the point once the robot has moved PATH_STEP_MM from the last; thin a path grown too long."""
+    if not path or math.hypot(x - path[-1][0], y - path[-1][1]) >= PATH_STEP_MM:
+        path.append((x, y))
+        if len(path) > PATH_MAX_POINTS:
+            path[:] = path[::2]
 
 
 def scale_bar(mm_per_cell: float, target_cells: int = 8) -> tuple[float, int]:
@@ -279,6 +308,10 @@ def for_session(robot: Any, walls: MapFile | None = None, start: Pose | None = N
     from arosctl.maps import builtin_room, load_map
     from arosctl.protocol.laser_mounts import laser_mount
 
+    if walls is None:
+        from arosctl.runtime.placement import simulator_map
+
+        walls = simulator_map(robot)  # the map the simulator named (SIM_MAP_CHANGED at OPEN)
     if walls is None:
         url = str(getattr(robot.link, "description", ""))
         if url.startswith("sim://"):
