@@ -119,21 +119,23 @@ class Grid:
         return True
 
 
-def plan_route(walls: MapFile, start: Point, goal: Point, clearance: float) -> Route:
+def plan_route(walls: MapFile, start: Point, goal: Point, clearance: float, goal_said: str | None = None) -> Route:
     """The shortest route from `start` to `goal` keeping `clearance` mm off everything on the map.
 
-    Raises `NoRoute` when the goal is in (or too near) a wall, or nothing connects the two."""
+    Raises `NoRoute` when the goal is in (or too near) a wall, or nothing connects the two; its
+    message names the goal as `goal_said` ("(X, Y) on the map", as the caller's user gave it), else
+    by the map's numbers."""
     grid = Grid(walls, clearance, around=(start, goal))
-    where = f"({goal[0]:.0f}, {goal[1]:.0f})"
+    where = goal_said or f"({goal[0]:.0f}, {goal[1]:.0f}) on the map"
     if not grid.free_point(*goal):
-        raise NoRoute(f"no route to {where} on the map: the goal is in a wall or closer to one than "
+        raise NoRoute(f"no route to {where}: the goal is in a wall or closer to one than "
                       f"{clearance:.0f} mm (the robot's radius and a margin)",
                       "choose a point in open space")
     first, last = grid.cell_of(*start), grid.cell_of(*goal)
     escape = _escape_cells(grid, first, start)
     chain = _a_star(grid, first, last, escape)
     if chain is None:
-        raise NoRoute(f"no route to {where} on the map: walls close it off from the robot "
+        raise NoRoute(f"no route to {where}: walls close it off from the robot "
                       f"(keeping {clearance:.0f} mm clear)", "choose a point the robot can reach")
     points = [start, *(grid.centre(i, j) for i, j in chain[1:-1]), goal]
     tight = _pull_tight(grid, points, escape)

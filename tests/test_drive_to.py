@@ -62,8 +62,8 @@ def test_an_unreachable_goal_is_refused_before_the_robot_moves(tmp_path, goal, w
     port = f"sim://p3dx?map={TRIANGLE}&start=5000,4500,90"
     r = _drive("--enable", "--to", goal, "--capture", str(capture), port=port)
     assert r.returncode == 8, r.stderr
-    assert f"no route to ({goal.split(',')[0]}" not in r.stderr  # the goal is said on the map's frame
-    assert "no route to (" in r.stderr and why in r.stderr
+    x, y = goal.split(",")
+    assert f"no route to ({x}, {y}) on the map" in r.stderr and why in r.stderr
     assert r.stderr.count("\n") < 8 and "Traceback" not in r.stderr
     sent = [c.packet for c in arosctl.read_capture(capture) if c.direction == "tx"]
     names = [p.name for p in sent]
@@ -83,7 +83,7 @@ def test_drive_to_with_no_map_reaches_a_point_and_turns_to_its_heading():
 @needs_triangle
 def test_the_api_drive_to_plans_on_a_map_given_with_the_odometry_origin(tmp_path):
     """A real robot's case: --map and --start (the pose of the odometry origin on the map)."""
-    with arosctl.connect("sim://p3dx?start=5000,4500,90") as robot:  # the simulator in its own empty room
+    with arosctl.connect("sim://p3dx?start=-1000,-1000,90") as robot:  # the simulator in its own room, no triangle
         robot.enable_motors()
         with pytest.raises(arosctl.MotionIncomplete, match="no route"):
             robot.drive_to(1250, -50, map=TRIANGLE, start=(5000, 4500, 90))

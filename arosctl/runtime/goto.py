@@ -103,7 +103,9 @@ def plan(robot: Robot, x: float, y: float, frame: MapFrame | None, margin: float
     from arosctl.route import plan_route
 
     radius = max(robot.model.width_mm, robot.model.length_mm) / 2.0
-    route: Route = plan_route(frame.walls, frame.to_map(*here), frame.to_map(x, y), radius + margin)
+    mx, my = frame.to_map(x, y)
+    said = f"({x:.0f}, {y:.0f}) on the map" + ("" if math.dist((x, y), (mx, my)) < 1 else f" (its {mx:.0f}, {my:.0f})")
+    route: Route = plan_route(frame.walls, frame.to_map(*here), (mx, my), radius + margin, said)
     odometry = tuple(frame.to_odometry(*p) for p in route.waypoints)
     return Plan((here, *odometry[1:-1], (x, y)), True, route.waypoints, route.length_mm)
 

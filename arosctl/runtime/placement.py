@@ -18,10 +18,10 @@ import math
 import weakref
 from typing import TYPE_CHECKING, NamedTuple
 
-from arosctl.maps import MapFile, Pose
 from arosctl.protocol.sim_status import TruePose, odometry_origin
 
-if TYPE_CHECKING:
+if TYPE_CHECKING:  # maps loads only where a map is used: a one-shot status waits for a true pose here too
+    from arosctl.maps import MapFile, Pose
     from arosctl.protocol.odometry import Pose as OdometryPose
     from arosctl.runtime.robot import Robot
 
