@@ -198,12 +198,17 @@ def parse_pose(text: str | None) -> Pose | None:
     line gives it; None for nothing given."""
     if text is None or not text.strip():
         return None
-    hint = "use X,Y,TH (mm, mm, degrees), e.g. 1000,500,90"
-    parts = text.replace(";", ",").split(",")
-    try:
-        values = [float(p) for p in parts]
-    except ValueError:
-        raise BadArgument(f"bad start pose {text!r}", hint) from None
-    if len(values) != 3 or not all(math.isfinite(v) for v in values):
-        raise BadArgument(f"bad start pose {text!r}: it needs three numbers, X,Y,TH", hint)
+    values = parse_numbers(text, (3,), "start pose", "three numbers, X,Y,TH",
+                           "use X,Y,TH (mm, mm, degrees), e.g. 1000,500,90")
     return (values[0], values[1], values[2])
+
+
+def parse_numbers(text: str, counts: tuple[int, ...], what: str, needs: str, hint: str) -> list[float]:
+    """`A,B,…` (`;` too) as finite numbers, as many as one of `counts`; `BadArgument` naming `what` otherwise."""
+    try:
+        values = [float(p) for p in text.replace(";", ",").split(",")]
+    except ValueError:
+        raise BadArgument(f"bad {what} {text!r}", hint) from None
+    if len(values) not in counts or not all(math.isfinite(v) for v in values):
+        raise BadArgument(f"bad {what} {text!r}: it needs {needs}", hint)
+    return values

@@ -4,13 +4,10 @@ the robot had driven to; both paths drawn when they differ; the simulator's map 
 
 from __future__ import annotations
 
-import subprocess
 import xml.etree.ElementTree as ET
 
 import pytest
-from test_plot import svg_axis_map, svg_marker, svg_points
-
-from conftest import arosctl_exe
+from test_plot import arosctl, svg_axis_map, svg_marker, svg_points
 
 pytest.importorskip("matplotlib")
 
@@ -18,10 +15,6 @@ ROOM = "2D-Map\nCairn: RobotHome 4000 4000 0 \"\" ICON \"Home\"\nLINES\n-5000 -5
 # Drive 1 m, turn left, then 0.5 m: the capture is cut after the first metre (mid-session).
 SCRIPT = "drive --enable --distance 1000\ndrive --turn 90\ndrive --distance 500\n"
 DHEAD = 13
-
-
-def arosctl(*args: str, stdin: str | None = None) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([*arosctl_exe(), *args], input=stdin, capture_output=True, text=True, timeout=120)
 
 
 def _type_of(line: str) -> int | None:

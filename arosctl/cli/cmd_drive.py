@@ -71,17 +71,11 @@ def drive(
     if map_file is not None or start is not None:
         raise BadArgument("--map and --start go with --to")
     goal = _plan(vel, rvel, for_s, distance, turn, heading)
-    from arosctl.cli.session import first_sip, robot_session
+    from arosctl.cli.session import robot_session
     from arosctl.runtime.motion import perform
 
     with robot_session(conn) as robot:
-        sip = first_sip(robot)
-        if sip.estop:
-            raise RobotRefused("the robot's e-stop is pressed", "release the STOP button, then try again")
-        if enable:
-            robot.enable_motors()
-        elif not sip.motors_enabled:
-            raise RobotRefused("the motors are disabled", "pass --enable to enable them (the robot will move)")
+        _ready(robot, enable)
         progress = _Progress(robot)
         try:
             motion = perform(robot, goal, timeout=conn.timeout, on_sip=progress.show,

@@ -80,14 +80,10 @@ class Arrival(NamedTuple):
 
 def parse_point(text: str) -> tuple[float, float, float | None]:
     """`X,Y` or `X,Y,TH` (mm, mm, degrees) → the goal; `BadArgument` otherwise."""
-    hint = "use X,Y or X,Y,TH (mm, mm, degrees; the odometry frame, as status shows it), e.g. 2500,0"
-    parts = text.replace(";", ",").split(",")
-    try:
-        values = [float(p) for p in parts]
-    except ValueError:
-        raise BadArgument(f"bad goal {text!r}", hint) from None
-    if len(values) not in (2, 3) or not all(math.isfinite(v) for v in values):
-        raise BadArgument(f"bad goal {text!r}: it needs two or three numbers", hint)
+    from arosctl.maps import parse_numbers
+
+    values = parse_numbers(text, (2, 3), "goal", "two or three numbers, X,Y[,TH]",
+                           "use X,Y or X,Y,TH (mm, mm, degrees; the odometry frame, as status shows it), e.g. 2500,0")
     return values[0], values[1], values[2] if len(values) == 3 else None
 
 
