@@ -68,15 +68,22 @@ class Grid:
         self.blocked = bytearray(self.w * self.h)
         for seg in _segments(walls):
             self._block_segment(*seg)
-        reach = math.ceil(clearance / cell)
-        c2 = clearance * clearance
         for px, py in walls.points:
-            ci, cj = self.cell_of(px, py)
-            for i in range(max(0, ci - reach), min(self.w, ci + reach + 1)):
-                for j in range(max(0, cj - reach), min(self.h, cj + reach + 1)):
-                    cx, cy = self.centre(i, j)
-                    if (cx - px) ** 2 + (cy - py) ** 2 <= c2:
-                        self.blocked[j * self.w + i] = 1
+            self._block_disc(px, py)
+
+    def _block_disc(self, px: float, py: float) -> None:
+        """Block the cells whose centres are within the clearance of a map point, row by row (a
+        map holds tens of thousands of points: each row's run is one slice)."""
+        r, cell, w = self.clearance, self.cell, self.w
+        j0 = max(0, math.ceil((py - r - self.y0) / cell - 0.5))
+        j1 = min(self.h - 1, math.floor((py + r - self.y0) / cell - 0.5))
+        for j in range(j0, j1 + 1):
+            dy = self.y0 + (j + 0.5) * cell - py
+            half = math.sqrt(max(0.0, r * r - dy * dy))
+            i0 = max(0, math.ceil((px - half - self.x0) / cell - 0.5))
+            i1 = min(w - 1, math.floor((px + half - self.x0) / cell - 0.5))
+            if i1 >= i0:
+                self.blocked[j * w + i0:j * w + i1 + 1] = b"\x01" * (i1 - i0 + 1)
 
     def _block_segment(self, ax: float, ay: float, bx: float, by: float) -> None:
         r = self.clearance

@@ -9,7 +9,7 @@ import time
 
 from bench.common import Row
 
-SUITES = ("codec", "offline", "startup", "roundtrip", "latency", "simulator", "mapview", "memory")
+SUITES = ("codec", "offline", "startup", "roundtrip", "latency", "simulator", "mapview", "route", "memory")
 
 
 def main() -> int:
