@@ -8,6 +8,7 @@ import re
 import subprocess
 import sys
 
+import pytest
 from test_motion import WALL_MAP
 
 from conftest import ROOT
@@ -52,3 +53,15 @@ def test_mypy_strict_accepts_the_examples():
     r = subprocess.run([sys.executable, "-m", "mypy", "--strict", "--no-incremental", str(EXAMPLES)],
                        capture_output=True, text=True, timeout=300, cwd=ROOT.parent)
     assert r.returncode == 0, r.stdout + r.stderr
+
+
+def test_true_pose_shows_the_odometry_drift_only_with_an_error():
+    r = example("true_pose.py", "sim://?speed=2&odometry_error=0.04,0.01,0.05")
+    assert r.returncode == 0, r.stderr
+    m = re.fullmatch(r"odometry is (\d+) mm from the true pose; the robot is truly (\d+) mm from its start\n", r.stdout)
+    assert m, r.stdout
+    assert int(m.group(1)) > 50 and int(m.group(1)) == pytest.approx(int(m.group(2)), abs=60)
+    exact = example("true_pose.py", "sim://?speed=2")
+    m = re.fullmatch(r"odometry is (\d+) mm from the true pose; the robot is truly (\d+) mm from its start\n",
+                     exact.stdout)
+    assert m and int(m.group(1)) < 20 and int(m.group(2)) < 60, exact.stdout + exact.stderr

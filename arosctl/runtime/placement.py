@@ -70,7 +70,10 @@ def note_route(robot: Robot, waypoints: tuple[tuple[float, float], ...]) -> None
 
 
 def last_route(robot: Robot) -> tuple[tuple[float, float], ...]:
-    return _ROUTES.get(robot, ())
+    try:
+        return _ROUTES.get(robot, ())
+    except TypeError:  # something standing in for a robot that cannot be weakly referred to: no route of its own
+        return ()
 
 
 def wait_for_true_pose(robot: Robot) -> TruePose | None:
