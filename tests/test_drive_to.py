@@ -39,6 +39,8 @@ def test_drive_to_goes_round_the_triangle_and_stops_near_the_goal(tmp_path):
     assert route["planned"] and len(route["waypoints"]) > 2  # not the straight line
     assert route["waypoints"][-1] == {"x_mm": 2500.0, "y_mm": 0.0}
     assert route["map_waypoints"][-1] == {"x_mm": 5000.0, "y_mm": 7000.0}  # the goal on the map
+    assert route["length_mm"] > 2500 + 200  # longer than the straight line
+    assert route["length_mm"] / 400 < result["time_limit_s"] < 60  # from the route's length, at a moderate speed
     assert "planning on" in r.stderr and "true pose" in r.stderr
 
 

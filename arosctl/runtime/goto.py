@@ -65,12 +65,15 @@ class Arrival(NamedTuple):
     waypoints: tuple[Point, ...]
     planned: bool
     map_waypoints: tuple[Point, ...] | None = None
+    length_mm: float = 0.0
 
     def to_json(self) -> dict[str, Any]:
         x, y, th = self.goal
+        limit = self.motion.limit_s
         out: dict[str, Any] = {"type": "motion", **self.motion.to_json(),
                                "goal": {"x_mm": x, "y_mm": y, "th_deg": th},
-                               "route": {"planned": self.planned,
+                               "time_limit_s": None if limit is None else round(limit, 1),
+                               "route": {"planned": self.planned, "length_mm": round(self.length_mm, 1),
                                          "waypoints": [{"x_mm": round(a, 1), "y_mm": round(b, 1)}
                                                        for a, b in self.waypoints]}}
         if self.map_waypoints is not None:
@@ -158,7 +161,7 @@ def drive_to(robot: Robot, x: float, y: float, heading: float | None = None, *, 
     assert pose is not None
     motion = Motion(pose, pose.distance_mm - start.distance_mm, time.monotonic() - t0, stopped_by,
                     follower.stalled, tuple(sorted(follower.bumpers)), None, pose.turned_deg - start.turned_deg, limit)
-    return Arrival(motion, (x, y, heading), waypoints, planned, on_map)
+    return Arrival(motion, (x, y, heading), waypoints, planned, on_map, length)
 
 
 class _Follower:
