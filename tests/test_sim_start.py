@@ -172,13 +172,15 @@ def test_sim_logs_each_robots_start_and_warns_of_one_in_an_obstacle(tmp_path):
     proc = subprocess.Popen([*arosctl_exe(), "sim", "--map", str(walls), "--listen", "127.0.0.1:0", "--start",
                              "1000,1100,0", "--robots", "2"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        assert proc.stdout.readline().startswith("tcp://")
-        assert proc.stdout.readline().startswith("tcp://")  # both served: both said
+        said = []
+        while not any("robot 2 (arosctl-sim-2) starts at" in line for line in said) and len(said) < 20:
+            said.append(proc.stderr.readline())  # until the second robot's start is said
         proc.send_signal(signal.SIGTERM)
-        _out, err = proc.communicate(timeout=15)
+        _out, rest = proc.communicate(timeout=15)
     finally:
         if proc.poll() is None:
             proc.kill()
+    err = "".join(said) + rest
     assert "sim: robot 1 (arosctl-sim-1) starts at 1000,1100,0 (--start)" in err
     # The wall 0,1000 → 2000,1000 is 100 mm away: nearer than a p3dx-sh's radius.
     assert "sim: warning: robot 1 (arosctl-sim-1) starts inside an obstacle, or nearer one than its radius" in err

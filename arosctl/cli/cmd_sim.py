@@ -113,8 +113,6 @@ def _add_robot(server: SimServer, spec: SimSpec, world: World, k: int, *, pty: b
     from arosctl.sim.factory import make_robot, start_lines
 
     robot = make_robot(spec, now=server.clock.now(), world=world, index=k)
-    for line in start_lines(robot, f"robot {k + 1} ({robot.options.name})", robot.start_reason):
-        log(line)
     if pty:
         ep = server.add_pty(robot, link if k == 0 else (f"{link}{k + 1}" if link else None))
         emit_line(ep.link_path or ep.pty_path or "")
@@ -127,4 +125,6 @@ def _add_robot(server: SimServer, spec: SimSpec, world: World, k: int, *, pty: b
             raise CannotOpen(f"cannot listen on {host}:{port}: {exc.strerror or exc}",
                              "is another simulator running? choose another --listen port") from None
         emit_line(f"tcp://{ep.label}")
-    log(f"sim: serving {spec.model} ({world.name}) on {ep.label}")
+    log(f"sim: serving {spec.model} ({world.name}) on {ep.label}")  # the first line: scripts wait for it
+    for line in start_lines(robot, f"robot {k + 1} ({robot.options.name})", robot.start_reason):
+        log(line)
