@@ -163,7 +163,7 @@ def test_the_simulator_says_where_each_robot_starts_and_why(text, start, why):
 
     fw, _ = robot_on(text, start, seed=4)
     lines = start_lines(fw, "robot 1", fw.start_reason)
-    assert lines[0].startswith("sim: robot 1 starts at ") and lines[0].endswith(why), lines
+    assert lines[0].startswith("sim: robot 1 starts at ") and why in lines[0], lines
 
 
 def test_sim_logs_each_robots_start_and_warns_of_one_in_an_obstacle(tmp_path):
@@ -201,3 +201,13 @@ def test_sim_url_says_the_start_under_v_and_always_warns_of_an_obstacle(tmp_path
                            capture_output=True, text=True, timeout=60)
     assert stuck.returncode == 0
     assert "arosctl: sim: warning: the robot starts inside an obstacle, or nearer one than its radius" in stuck.stderr
+
+
+def test_the_start_line_names_an_obstacle_straight_ahead():
+    from arosctl.sim.factory import start_lines
+
+    fw, _ = robot_on(HOME_AND_DOCK, "1000,0,90")  # the wall 0,1000 → 2000,1000 is 1 m ahead
+    (line,) = start_lines(fw, "robot 1", fw.start_reason)
+    assert line.endswith("(--start), facing an obstacle 1.0 m ahead")
+    fw, _ = robot_on(HOME_AND_DOCK, "1000,0,-90")  # the wall at y = -3000 is 3 m behind that: not said
+    assert start_lines(fw, "robot 1", fw.start_reason)[0].endswith("(--start)")

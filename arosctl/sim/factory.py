@@ -31,6 +31,7 @@ Pose = tuple[float, float, float]
 START_MODES = ("outside", "random")
 OUTSIDE_MM = 2000.0
 RANDOM_TRIES = 2000
+NEAR_AHEAD_MM = 2000.0  # the start line names an obstacle straight ahead this near (a first drive would stall)
 
 
 @dataclass
@@ -125,7 +126,9 @@ def start_lines(robot: SimFirmware, label: str, why: str) -> list[str]:
     """What the simulator says of a robot's start: where and why, and a warning when it starts in
     an obstacle or nearer one than its radius (it would stall at once, or soon)."""
     x, y, th = robot.start_pose
-    lines = [f"sim: {label} starts at {x:.0f},{y:.0f},{th:g} ({why})"]
+    ahead = robot.world.rays(x, y, (math.radians(th),), NEAR_AHEAD_MM, robot.drive)[0]
+    facing = "" if ahead is None else f", facing an obstacle {ahead / 1000:.1f} m ahead"
+    lines = [f"sim: {label} starts at {x:.0f},{y:.0f},{th:g} ({why}){facing}"]
     if robot.world.collides(x, y, robot.radius):
         lines.append(f"sim: warning: {label} starts inside an obstacle, or nearer one than its radius "
                      f"({robot.radius:.0f} mm), at {x:.0f},{y:.0f}; give --start X,Y,TH")
