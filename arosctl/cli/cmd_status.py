@@ -37,7 +37,7 @@ def start_laser(robot: Any) -> None:
     from arosctl.errors import BadArgument
 
     if not robot.is_simulator:
-        raise BadArgument("--laser needs a simulator (the robot did not report serial SIM)",
+        raise BadArgument("--laser needs a simulator (the robot reported no serial SIM, nor a simulator's name)",
                           "a real robot's laser is on its own port; this reads the simulator's laser packets")
     from arosctl.protocol.laser_mounts import laser_mount
 
