@@ -32,7 +32,7 @@ def test_the_view_places_the_robot_by_its_true_pose_even_from_outside_the_map():
 
 
 def test_with_odometry_error_both_paths_show_in_two_colours():
-    with start_robot(ConnectSettings(port="sim://p3dx?speed=4&odometry_error=0.1,0.03,0.15"), lambda _m: None) as robot:
+    with start_robot(ConnectSettings(port="sim://p3dx?speed=4&odometry_error=0.015,0.05,0.04"), lambda _m: None) as robot:
         view = for_session(robot)
         try:
             from arosctl.runtime.motion import Goal, perform

@@ -4,6 +4,7 @@ the robot had driven to; both paths drawn when they differ; the simulator's map 
 
 from __future__ import annotations
 
+import math
 import xml.etree.ElementTree as ET
 
 import pytest
@@ -76,7 +77,7 @@ def test_with_simstats_the_true_pose_places_it_and_no_start_is_needed(drive, tmp
 
 def test_with_odometry_error_both_paths_are_drawn_with_a_legend(tmp_path):
     cap = tmp_path / "drift.aroslog"
-    r = arosctl("run", "--port", "sim://?speed=4&odometry_error=0.08,0.02,0.1", "--capture", str(cap), "-",
+    r = arosctl("run", "--port", "sim://?speed=4&odometry_error=0.015,0.05,0.04", "--capture", str(cap), "-",
                 stdin="drive --enable --distance 1500\ndrive --turn 90\ndrive --distance 1500\n")
     assert r.returncode == 0, r.stderr
     out = tmp_path / "drift.svg"
@@ -84,9 +85,10 @@ def test_with_odometry_error_both_paths_are_drawn_with_a_legend(tmp_path):
     text = out.read_text()
     assert ">odometry<" in text and ">true<" in text
     root = ET.parse(out).getroot()
-    odometry, true = svg_points(root, "trajectory"), svg_points(root, "true-path")
-    assert odometry[0] == pytest.approx(true[0], abs=2)  # both from the same start
-    assert odometry[-1] != pytest.approx(true[-1], abs=5)  # and apart at the end
+    to_x, to_y = svg_axis_map(root, "x"), svg_axis_map(root, "y")
+    odometry, true = ([(to_x(px), to_y(py)) for px, py in svg_points(root, gid)] for gid in ("trajectory", "true-path"))
+    assert odometry[0] == pytest.approx(true[0], abs=0.01)  # both from the same start (m)
+    assert math.dist(odometry[-1], true[-1]) > 0.05  # and apart at the end
 
 
 def test_the_simulators_map_comes_from_the_capture(drive, tmp_path):

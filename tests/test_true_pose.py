@@ -106,7 +106,7 @@ def test_a_robot_is_asked_for_simstats_only_when_it_is_a_simulator(name, asked):
     assert session.true_pose is None
 
 
-@pytest.mark.parametrize("error,apart", [("0,0,0", False), ("0.05,0.01,0.08", True)])
+@pytest.mark.parametrize("error,apart", [("0,0,0", False), ("0.015,0.04,0.04", True)])  # within the motions' tolerances
 def test_with_odometry_error_the_two_poses_drift_apart(error, apart):
     with arosctl.connect(f"sim://p3dx?start=-1000,0,30&odometry_error={error}") as robot:
         robot.enable_motors()

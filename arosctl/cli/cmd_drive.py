@@ -99,10 +99,10 @@ def _check_single(to: str, *others: float | None) -> None:
 
 def _ready(robot: Any, enable: bool) -> None:
     from arosctl.cli.session import first_sip
+    from arosctl.runtime.readiness import refuse_if_estopped
 
     sip = first_sip(robot)
-    if sip.estop:
-        raise RobotRefused("the robot's e-stop is pressed", "release the STOP button, then try again")
+    refuse_if_estopped(sip)  # before --enable's ENABLE, and before "the motors are disabled"
     if enable:
         robot.enable_motors()
     elif not sip.motors_enabled:

@@ -39,6 +39,7 @@ from arosctl.protocol.command_table import lookup, lookup_number
 from arosctl.protocol.command_view import SIM_SERIAL
 from arosctl.protocol.commands import decode_argument, encode
 from arosctl.protocol.decode import Decoded, decode_packet
+from arosctl.protocol.errors import LocalProtocolError
 from arosctl.protocol.models import DEFAULT_MODEL, RobotModel, get_model, model_for_subclass
 from arosctl.protocol.odometry import Odometry
 from arosctl.protocol.packet import Junk, Packet, PacketParser
@@ -237,7 +238,7 @@ class ClientSession:
 
     def start(self, now: float) -> list[SessionEvent]:
         if self.phase is not Phase.IDLE:
-            raise RuntimeError(f"session already started ({self.phase.value})")
+            raise LocalProtocolError(f"session already started ({self.phase.value})")
         events: list[SessionEvent] = [self._set_phase(Phase.SYNCING)]
         events += self._send_sync(SYNC0, now)
         return events
@@ -284,8 +285,11 @@ class ClientSession:
 
     def send_command(self, wire: bytes, now: float) -> list[SessionEvent]:
         """Queue an already-encoded command packet (from `commands.encode`)."""
+        if self.phase is Phase.IDENTIFIED:
+            raise LocalProtocolError("cannot send a command: the session was not opened (identified only)",
+                                     "connect with the session opened (the default) to send commands")
         if self.phase not in (Phase.CONNECTED, Phase.OPENING):
-            raise RuntimeError(f"cannot send a command while {self.phase.value}")
+            raise LocalProtocolError(f"cannot send a command while {self.phase.value}")
         if enables_motors(wire):
             self.motors_enabled_by_us = True
         name = self._name_of(wire)
@@ -507,10 +511,12 @@ class ClientSession:
         return events
 
     def _tick_connected(self, now: float) -> list[SessionEvent]:
-        if now - self._last_sip_at >= self.options.link_timeout:
+        # The same sums as next_deadline's: `now - last >= interval` can be false at the very time
+        # that deadline named, and a caller woken for it would find nothing due, and spin.
+        if now >= self._last_sip_at + self.options.link_timeout:
             reason = f"no SIP from the robot for {now - self._last_sip_at:.1f} s"
             return [ConnectionLost(reason), self._set_phase(Phase.LOST, reason)]
-        if now - self._last_sent >= self.options.keepalive:
+        if now >= self._last_sent + self.options.keepalive:
             self.stats.pulses_sent += 1
             return [self._queue(encode("PULSE"), now, "PULSE", keepalive=True)]
         return []

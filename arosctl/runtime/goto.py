@@ -15,13 +15,22 @@ from __future__ import annotations
 
 import itertools
 import math
-import time
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any, NamedTuple
 
-from arosctl.errors import BadArgument, LinkLost, RobotRefused
+from arosctl.errors import BadArgument, LinkLost
 from arosctl.protocol.odometry import Pose
-from arosctl.runtime.motion import STOP_WAIT_S, Goal, Motion, StopReason, bumper_names, perform
+from arosctl.runtime.motion import (
+    STOP_WAIT_S,
+    Goal,
+    Motion,
+    StopReason,
+    bumper_names,
+    check_seconds,
+    only_motion,
+    perform,
+)
+from arosctl.runtime.readiness import refuse_unless_opened, refuse_unless_ready
 from arosctl.runtime.robot import at_rest
 
 if TYPE_CHECKING:
@@ -90,6 +99,13 @@ def parse_point(text: str) -> tuple[float, float, float | None]:
     return values[0], values[1], values[2] if len(values) == 3 else None
 
 
+def check_goal(x: float, y: float, heading: float | None = None) -> None:
+    """`BadArgument` unless the goal is finite numbers (a heading may be None)."""
+    for v in (x, y, *(() if heading is None else (heading,))):
+        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+            raise BadArgument(f"the goal must be finite numbers, not {v!r}")
+
+
 def plan(robot: Robot, x: float, y: float, frame: MapFrame | None, margin: float = MARGIN_MM) -> Plan:
     """The route from where the robot is to (x, y): on the map of `frame`, else straight.
     `NoRoute` when the map has none."""
@@ -113,15 +129,27 @@ def drive_to(robot: Robot, x: float, y: float, heading: float | None = None, *, 
              route: Plan | None = None, timeout: float | None = None, on_sip: Callable[[Sip], None] | None = None,
              warn: Callable[[str], None] | None = None, margin: float = MARGIN_MM) -> Arrival:
     """Plan (refusing an unreachable goal before anything moves; `route`: planned already),
-    follow, stop, and turn to `heading`."""
-    for v in (x, y, *(() if heading is None else (heading,))):
-        if not isinstance(v, int | float) or not math.isfinite(v):
-            raise BadArgument(f"the goal must be finite numbers, not {v!r}")
-    sip = robot.latest_sip or robot.wait_for_sip(timeout=2.0, newer_than=0)
-    if sip.estop:
-        raise RobotRefused("the robot's e-stop is pressed", "release the STOP button, then try again")
-    if not sip.motors_enabled:
-        raise RobotRefused("the motors are disabled", "enable the motors first")
+    follow, stop, and turn to `heading`. One motion at a time, as `perform`: the turn to
+    `heading` is a motion of its own, after the route's."""
+    check_goal(x, y, heading)
+    check_seconds(timeout, "timeout")
+    refuse_unless_opened(robot)
+    with only_motion(robot):
+        arrival = _drive_to(robot, x, y, frame, route, timeout, on_sip, warn, margin)
+    if arrival.motion.stopped_by != "done" or heading is None:
+        return arrival
+    turned = perform(robot, Goal.heading(heading), on_sip=on_sip, warn=warn)
+    m = arrival.motion
+    pose = turned.pose
+    motion = Motion(pose, m.distance_mm + turned.distance_mm, m.duration_s + turned.duration_s, turned.stopped_by,
+                    m.stalled or turned.stalled, tuple(sorted({*m.bumpers, *turned.bumpers})), None,
+                    m.turned_deg + turned.turned_deg, m.limit_s)
+    return arrival._replace(motion=motion, goal=(x, y, heading))
+
+
+def _drive_to(robot: Robot, x: float, y: float, frame: MapFrame | None, route: Plan | None, timeout: float | None,
+              on_sip: Callable[[Sip], None] | None, warn: Callable[[str], None] | None, margin: float) -> Arrival:
+    refuse_unless_ready(robot.latest_sip or robot.wait_for_sip(timeout=2.0, newer_than=0))
     waypoints, planned, on_map, length = route if route is not None else plan(robot, x, y, frame, margin)
     from arosctl.runtime.placement import note_route
 
@@ -133,7 +161,7 @@ def drive_to(robot: Robot, x: float, y: float, heading: float | None = None, *, 
     decel = float(config.transdecel_mm_s2) if config and config.transdecel_mm_s2 else 300.0
     turns = len(waypoints) * 180.0 / MAX_RVEL_DEG_S
     limit = timeout if timeout is not None else 10.0 + 3.0 * length / speed + turns
-    t0 = time.monotonic()
+    t0 = robot.now()
     follower = _Follower(robot, waypoints, speed, decel, on_sip)
     try:
         stopped_by = follower.follow(t0 + limit)
@@ -152,16 +180,11 @@ def drive_to(robot: Robot, x: float, y: float, heading: float | None = None, *, 
     except TimeoutError:
         if warn is not None:
             warn(f"the robot did not report a stop within {STOP_WAIT_S:g} s")
-    if stopped_by == "done" and heading is not None:
-        turned = perform(robot, Goal.heading(heading), on_sip=on_sip, warn=warn)
-        stopped_by = turned.stopped_by
-        follower.stalled |= turned.stalled
-        follower.bumpers |= set(turned.bumpers)
     pose = robot.pose
     assert pose is not None
-    motion = Motion(pose, pose.distance_mm - start.distance_mm, time.monotonic() - t0, stopped_by,
+    motion = Motion(pose, pose.distance_mm - start.distance_mm, robot.now() - t0, stopped_by,
                     follower.stalled, tuple(sorted(follower.bumpers)), None, pose.turned_deg - start.turned_deg, limit)
-    return Arrival(motion, (x, y, heading), waypoints, planned, on_map, length)
+    return Arrival(motion, (x, y, None), waypoints, planned, on_map, length)
 
 
 class _Follower:
@@ -176,11 +199,11 @@ class _Follower:
         self.next = 1
 
     def follow(self, deadline: float) -> StopReason:
-        while time.monotonic() < deadline:
+        while self.robot.now() < deadline:
             done = self.steer()
             if done:
                 return "done"
-            left = deadline - time.monotonic()
+            left = deadline - self.robot.now()
             if left <= 0:
                 break
             try:
