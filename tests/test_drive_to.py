@@ -137,3 +137,22 @@ def test_run_drives_to_a_point_round_the_triangle():
     assert result["stopped_by"] == "done" and result["route"]["planned"]
     assert math.dist((result["x_mm"], result["y_mm"]), (2500, 0)) < 150
     assert abs(abs(result["th_deg"]) - 180) < 3
+
+
+def test_drive_to_is_one_motion_at_a_time():
+    import threading
+
+    with arosctl.connect("sim://p3dx?start=-2000,0,0") as robot:
+        robot.enable_motors()
+        done: list[object] = []
+        going = threading.Thread(target=lambda: done.append(robot.drive_to(1500, 0)))
+        going.start()
+        try:
+            for _sip in robot.sips(timeout=10):
+                if robot.pose.distance_mm > 100:  # under way
+                    break
+            with pytest.raises(arosctl.UsageError, match="a motion is already running"):
+                robot.drive(200)
+        finally:
+            going.join(timeout=30)
+        assert done and done[0].completed  # the first went on undisturbed
