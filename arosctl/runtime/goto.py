@@ -18,10 +18,9 @@ import math
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any, NamedTuple
 
-from arosctl.errors import BadArgument, LinkLost
+from arosctl.errors import BadArgument
 from arosctl.protocol.odometry import Pose
 from arosctl.runtime.motion import (
-    STOP_WAIT_S,
     Goal,
     Motion,
     StopReason,
@@ -29,9 +28,9 @@ from arosctl.runtime.motion import (
     check_seconds,
     only_motion,
     perform,
+    stopping,
 )
 from arosctl.runtime.readiness import refuse_unless_opened, refuse_unless_ready
-from arosctl.runtime.robot import at_rest
 
 if TYPE_CHECKING:
     from arosctl.protocol.sip import Sip
@@ -163,23 +162,8 @@ def _drive_to(robot: Robot, x: float, y: float, frame: MapFrame | None, route: P
     limit = timeout if timeout is not None else 10.0 + 3.0 * length / speed + turns
     t0 = robot.now()
     follower = _Follower(robot, waypoints, speed, decel, on_sip)
-    try:
+    with stopping(robot, warn or (lambda _m: None)):
         stopped_by = follower.follow(t0 + limit)
-    except LinkLost:
-        raise LinkLost(f"link lost while driving: {robot.lost or 'the session closed'}") from None
-    finally:
-        if robot.lost is None:
-            try:
-                robot.stop()
-            except LinkLost:
-                pass
-    if robot.lost is not None:
-        raise LinkLost(f"link lost while driving: {robot.lost}")
-    try:
-        robot.wait_for_sip(at_rest, STOP_WAIT_S)
-    except TimeoutError:
-        if warn is not None:
-            warn(f"the robot did not report a stop within {STOP_WAIT_S:g} s")
     pose = robot.pose
     assert pose is not None
     motion = Motion(pose, pose.distance_mm - start.distance_mm, robot.now() - t0, stopped_by,

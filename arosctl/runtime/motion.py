@@ -209,7 +209,7 @@ def _perform(robot: Robot, goal: Goal, timeout: float | None, on_sip: Callable[[
     t0 = robot.now()
     watch = _Watch(robot, goal, on_sip)
     limit: float | None = None
-    try:
+    with stopping(robot, say):
         if goal.kind == "velocity":
             stopped_by = watch.hold(goal, t0)
         else:
@@ -221,6 +221,18 @@ def _perform(robot: Robot, goal: Goal, timeout: float | None, on_sip: Callable[[
             else:
                 watch.send(name, value)
                 stopped_by = watch.until_still(t0 + limit, reached)
+    pose = robot.pose
+    assert pose is not None
+    return Motion(pose, pose.distance_mm - start.distance_mm, robot.now() - t0, stopped_by,
+                  watch.stalled, tuple(sorted(watch.bumpers)), goal, pose.turned_deg - start.turned_deg, limit)
+
+
+@contextmanager
+def stopping(robot: Robot, say: Callable[[str], None]) -> Iterator[None]:
+    """Around a motion's commands: the robot is stopped at the end whatever happens, then waited
+    for at rest (said if it does not report so in STOP_WAIT_S); a lost link is `LinkLost`."""
+    try:
+        yield
     except LinkLost:
         # No hint of the watchdog here: the session's close says what became of the robot, once.
         raise LinkLost(f"link lost while driving: {robot.lost or 'the session closed'}") from None
@@ -236,10 +248,6 @@ def _perform(robot: Robot, goal: Goal, timeout: float | None, on_sip: Callable[[
         robot.wait_for_sip(at_rest, STOP_WAIT_S)
     except TimeoutError:
         say(f"the robot did not report a stop within {STOP_WAIT_S:g} s")
-    pose = robot.pose
-    assert pose is not None
-    return Motion(pose, pose.distance_mm - start.distance_mm, robot.now() - t0, stopped_by,
-                  watch.stalled, tuple(sorted(watch.bumpers)), goal, pose.turned_deg - start.turned_deg, limit)
 
 
 def check_seconds(value: float | None, what: str) -> None:
