@@ -211,6 +211,8 @@ def _a_star(grid: Grid, first: tuple[int, int], last: tuple[int, int],
 
 
 def _pull_tight(grid: Grid, points: list[Point], escape: set[tuple[int, int]]) -> list[Point]:
+    """From each kept point, on to the farthest point of the chain in straight sight; then every
+    waypoint whose neighbours see each other is dropped too (corners of cells leave a few)."""
     out = [points[0]]
     k = 0
     while k < len(points) - 1:
@@ -221,6 +223,12 @@ def _pull_tight(grid: Grid, points: list[Point], escape: set[tuple[int, int]]) -
                 break
         out.append(points[far])
         k = far
+    k = 1
+    while k < len(out) - 1:
+        if grid.clear_line(out[k - 1], out[k + 1], escape):
+            del out[k]
+        else:
+            k += 1
     return out
 
 
