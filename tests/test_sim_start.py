@@ -211,3 +211,10 @@ def test_the_start_line_names_an_obstacle_straight_ahead():
     assert line.endswith("(--start), facing an obstacle 1.0 m ahead")
     fw, _ = robot_on(HOME_AND_DOCK, "1000,0,-90")  # the wall at y = -3000 is 3 m behind that: not said
     assert start_lines(fw, "robot 1", fw.start_reason)[0].endswith("(--start)")
+
+
+def test_the_shell_says_a_sim_urls_start_under_v():
+    r = subprocess.run([*arosctl_exe(), "shell", "-v", "--port", "sim://p3dx?start=100,200,0"], input="status\n",
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, r.stderr
+    assert "arosctl: sim: the robot starts at 100,200,0 (--start)" in r.stderr

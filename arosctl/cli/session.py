@@ -144,11 +144,10 @@ def robot_session(conn: Connection, **overrides: Any) -> Iterator[Robot]:
         with _noting_close(robot, handle):
             if conn.verbose:
                 robot.add_listener(phases)
-                from arosctl.runtime.connect import notes_of, warnings_of
+                from arosctl.runtime.connect import details_of
 
-                for note in notes_of(robot.link):
-                    if note not in warnings_of(robot.link):  # (those are said already)
-                        conn.say(f"arosctl: {note}")
+                for note in details_of(robot.link):
+                    conn.say(f"arosctl: {note}")
             ident = robot.identity
             if ident is not None:
                 conn.say(f"arosctl: connected to {ident.name!r} ({ident.robot_class} {ident.subclass}), "

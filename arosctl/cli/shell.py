@@ -84,6 +84,11 @@ class Shell:
                 self.disconnect()
             new = start_robot(self.conn.settings(port=target), self.conn.say)
         self.robot = new
+        if self.conn.verbose:
+            from arosctl.runtime.connect import details_of
+
+            for note in details_of(new.link):  # sim://: where its robot starts
+                self.conn.say(f"arosctl: {note}")
         if self.walls is not None:  # `drive --to` in this shell plans on the shell's map
             from arosctl.runtime.placement import origin_from_start, remember
 

@@ -63,8 +63,13 @@ def notes_of(link: Link) -> tuple[str, ...]:
 
 
 def warnings_of(link: Link) -> tuple[str, ...]:
-    """Those of its notes that are warnings: said whatever the verbosity."""
+    """Those of its notes that are warnings: said whatever the verbosity (by `open_port`)."""
     return tuple(n for n in notes_of(link) if "warning:" in n)
+
+
+def details_of(link: Link) -> tuple[str, ...]:
+    """The rest of its notes: said under -v."""
+    return tuple(n for n in notes_of(link) if "warning:" not in n)
 
 
 def find_baud(link: Link, per_rate: float = 0.3) -> int | None:
