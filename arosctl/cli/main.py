@@ -299,8 +299,11 @@ def _interrupted(exc: BaseException, handle: SessionHandle) -> int:
     """Print the signal's one line — unless a batch or the shell runs this command: then the
     signal goes on up to it, which ends (or, at the shell's prompt, survives) it and says so."""
     from arosctl.cli.session import interrupted_line
+    from arosctl.runtime.signals import Suspended, suspend_now
 
     if handle.shared is not None:
         raise exc
     info(interrupted_line(exc, handle))
+    if isinstance(exc, Suspended):
+        suspend_now()  # Ctrl-Z's own action, once the robot is stopped; on `fg` the command has ended
     return ExitStatus.INTERRUPTED

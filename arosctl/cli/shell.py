@@ -237,7 +237,7 @@ class Shell:
                                  "wait SECONDS, help [WORD|COMMAND], exit"),
                 ("commands:", " ".join(cli_command_names())),
                 ("keys:", "Tab completes, Ctrl-R searches history, Ctrl-C stops the robot (twice: exit), "
-                          "Ctrl-D exits")):
+                          "Ctrl-Z stops it and suspends (fg: back here), Ctrl-D exits")):
             # Broken between the items, never inside one ("view" on one line, its views on the next).
             whole = ", ".join(item.replace(" ", "\xa0") for item in text.split(", ")) if ", " in text else text
             print(textwrap.fill(whole, width, initial_indent=f"{head:<13}", subsequent_indent=" " * 13,
@@ -382,6 +382,14 @@ class Shell:
             """An Esc at the prompt before anything is typed after teleop is teleop's (a second press on
             the way out, read by the prompt): dropped, not the start of an Alt-key with the next key."""
 
+        @keys.add("c-z")
+        def _suspend(event: Any) -> None:
+            """Ctrl-Z at the prompt (a key: the terminal is raw): the robot stopped, then suspended;
+            on `fg` the prompt is drawn again whole, and nothing moves by itself."""
+            from prompt_toolkit.application import run_in_terminal
+
+            run_in_terminal(self.suspend)
+
         @keys.add("up", eager=True, filter=Condition(lambda: self.drop_teleop_keys))
         @keys.add("down", eager=True, filter=Condition(lambda: self.drop_teleop_keys))
         @keys.add("left", eager=True, filter=Condition(lambda: self.drop_teleop_keys))
@@ -419,6 +427,7 @@ class Shell:
 
     def _read_lines(self, session: Any, toolbar: Any, initial: list[str]) -> int:
         from arosctl.cli.batch import ExitRequested
+        from arosctl.runtime.signals import Suspended, release
 
         try:
             for line in initial:
@@ -444,6 +453,10 @@ class Shell:
                 continue
             except EOFError:
                 return ExitStatus.OK
+            except Suspended:  # `kill -TSTP` from outside (typed, Ctrl-Z is a key here: `_suspend`)
+                self.suspend()
+                release()
+                continue
             finally:
                 self.echo_again()  # the prompt has the keys again: the command's own output and typing echo
             try:
@@ -451,23 +464,38 @@ class Shell:
             except ExitRequested as req:
                 return req.code
 
+    def suspend(self) -> None:
+        """Ctrl-Z as a key (the prompt, teleop): the panic stop, then the process suspended for real."""
+        from arosctl.cli.session import halt_on_interrupt
+        from arosctl.runtime.signals import suspend_now
+
+        done = "nothing was connected" if self.robot is None else halt_on_interrupt(self.robot)
+        info(f"arosctl: suspended (Ctrl-Z); {done}")
+        suspend_now()
+
     def execute_interruptible(self, line: str) -> int:
         """At the prompt, Ctrl-C ends the command (the robot stopped), not the shell."""
-        from arosctl.runtime.signals import Terminated
+        from arosctl.runtime.signals import Suspended, Terminated, release, suspend_now
 
         try:
-            return self.execute(line)
+            code = self.execute(line)
         except (KeyboardInterrupt, Terminated) as exc:
             import signal
 
             from arosctl.cli.session import halt_on_interrupt
 
-            if isinstance(exc, Terminated) and exc.signum != signal.SIGINT:
+            if isinstance(exc, Terminated) and exc.signum not in (signal.SIGINT, signal.SIGTSTP):
                 raise  # SIGTERM, SIGHUP: the shell ends
 
             done = "nothing was connected" if self.robot is None else halt_on_interrupt(self.robot)
-            info(f"arosctl: interrupted (SIGINT); {done}")
-            return ExitStatus.INTERRUPTED
+            if isinstance(exc, Suspended):
+                info(f"arosctl: interrupted (SIGTSTP, suspended); {done}")
+                suspend_now()  # on `fg`: back at the prompt, the robot standing
+            else:
+                info(f"arosctl: interrupted (SIGINT); {done}")
+            code = ExitStatus.INTERRUPTED
+        release()  # survived: at the prompt the next signal counts again
+        return code
 
 
 def _discard_typed_input() -> None:
