@@ -14,7 +14,7 @@ from arosctl.links.listen import Listener
 from arosctl.protocol.models import get_model
 from arosctl.protocol.packet import Packet, PacketParser
 from arosctl.protocol.server_session import Closed
-from arosctl.sim.firmware import SimFirmware
+from arosctl.sim.firmware import SimFirmware, SimOptions
 from arosctl.sim.world import builtin_world
 
 
@@ -39,13 +39,15 @@ class ScriptedRobot:
     baud: int | None = None  # (pty) the robot's rate: at any other, neither side hears the other
     world: object = None  # a sim World (default: the built-in room)
     start: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    name: str | None = None  # the SYNC2 name (default arosctl-sim's)
     received: list[Seen] = field(default_factory=list)
     sent: list[Seen] = field(default_factory=list)
     raw_sent: bytearray = field(default_factory=bytearray)
 
     def __post_init__(self) -> None:
+        options = SimOptions(name=self.name) if self.name else None
         self.firmware = SimFirmware(get_model(self.model), self.world or builtin_world(), start=self.start, now=0.0,
-                                    seed=1)
+                                    seed=1, options=options)
         self._t0 = time.monotonic()
         self._cond = threading.Condition()
         self._stop = threading.Event()

@@ -177,10 +177,9 @@ def test_the_laser_view_gives_the_start_hint_only_where_it_would_work(sim_robot)
 
 
 def test_the_laser_view_on_a_real_robot_names_no_simulator_command():
-    robot = ScriptedRobot()
+    robot = ScriptedRobot(name="Pioneer")  # not named as a simulator in its SYNC2 reply
     real_config = robot.firmware.config
-    robot.firmware.config = lambda: real_config()._replace(serial="X1")  # a robot that is no simulator
-    robot.firmware.options.name = "Pioneer"  # (nor named as one in its SYNC2 reply)
+    robot.firmware.config = lambda: real_config()._replace(serial="X1")  # nor one by its serial
     with robot as peer:
         r = Robot(open_link(parse_port(peer.port)), SessionOptions())
         r.connect(timeout=3)

@@ -263,10 +263,9 @@ def test_status_laser_shows_the_nearest_return_per_sector():
 def test_status_laser_on_a_robot_that_is_not_a_simulator_is_refused():
     from peers import ScriptedRobot
 
-    robot = ScriptedRobot()
+    robot = ScriptedRobot(name="Pioneer")  # not named as a simulator in its SYNC2 reply
     real_config = robot.firmware.config
-    robot.firmware.config = lambda: real_config()._replace(serial="X1")  # a robot that is no simulator
-    robot.firmware.options.name = "Pioneer"  # (nor named as one in its SYNC2 reply)
+    robot.firmware.config = lambda: real_config()._replace(serial="X1")  # nor one by its serial
     with robot:
         r = run_cli("status", "--port", robot.port, "--laser")
     assert r.returncode == 2 and "--laser needs a simulator" in r.stderr
