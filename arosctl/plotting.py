@@ -90,8 +90,9 @@ def draw(track: Track, out: str, *, walls: MapFile | None = None, title: str | N
         both = track.paths_differ
         ax.plot(xs, ys, color=PATH_COLOUR, linewidth=1.6, label="odometry" if both else "path (odometry)", zorder=3,
                 gid="trajectory")
-        if both:
-            ax.plot([v / 1000 for v in track.true_x], [v / 1000 for v in track.true_y], color=TRUE_COLOUR,
+        true = track.true if both else None
+        if true is not None:
+            ax.plot([v / 1000 for v in true.x], [v / 1000 for v in true.y], color=TRUE_COLOUR,
                     linewidth=1.6, linestyle="--", label="true", zorder=3, gid="true-path")
         ticks = heading_ticks(track)
         if ticks:
@@ -104,9 +105,8 @@ def draw(track: Track, out: str, *, walls: MapFile | None = None, title: str | N
                 color="#1a9a3a", linestyle="none", label="start", zorder=5, gid="start")
         ax.plot(xs[-1:], ys[-1:], marker="s", markersize=7, color="#c81e1e", linestyle="none", label="end", zorder=5,
                 gid="end")
-        if both:
-            _limits(ax, xs + [v / 1000 for v in track.true_x], ys + [v / 1000 for v in track.true_y],
-                    track if sonar else None)
+        if true is not None:
+            _limits(ax, xs + [v / 1000 for v in true.x], ys + [v / 1000 for v in true.y], track if sonar else None)
         else:
             _limits(ax, xs, ys, track if sonar else None)
         ax.set_aspect("equal", adjustable="box")

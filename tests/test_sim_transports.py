@@ -316,6 +316,16 @@ def test_a_client_that_reads_nothing_is_dropped_not_waited_for():
         stuck.close()
 
 
+def test_sim_pty_link_onto_an_existing_path_is_one_line_and_exit_2(tmp_path):
+    taken = tmp_path / "robot"
+    taken.write_text("someone's file")
+    r = subprocess.run([*arosctl_exe(), "sim", "--pty", "--link", str(taken)], capture_output=True, text=True,
+                       timeout=60)
+    assert r.returncode == 2, r.stderr
+    assert r.stderr.splitlines()[0] == f"arosctl: error: --link {taken}: that path exists already"
+    assert "Errno" not in r.stderr and taken.read_text() == "someone's file"
+
+
 def test_a_client_that_never_completes_the_handshake_is_dropped_and_one_with_a_session_keeps_its_robot():
     # Two robots of one simulator, two clients arriving together: one completes the handshake, the
     # other sends one byte and then nothing. The silent one is hung up on (after 5 s); the other,
