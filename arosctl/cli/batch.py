@@ -98,8 +98,9 @@ def check_exit(words: list[str]) -> None:
         raise ExitRequested(exit_code(words))
 
 
-def run_line(line: str, robot: object) -> int:
-    """One command line over the shared session; returns its exit status."""
+def run_line(line: str, robot: object, batch_verbose: int | None = None) -> int:
+    """One command line over the shared session; returns its exit status. `batch_verbose`: the
+    line is one of `run` or the piped shell (with their -v count): its stdout is data only."""
     from arosctl.cli.main import main
     from arosctl.cli.session_handle import SessionHandle
 
@@ -120,7 +121,7 @@ def run_line(line: str, robot: object) -> int:
     refused = refuse_in_batch(head)
     if refused is not None:
         return refused
-    return main(words, handle=SessionHandle.over(robot))  # type: ignore[arg-type]
+    return main(words, handle=SessionHandle.over(robot, batch_verbose))  # type: ignore[arg-type]
 
 
 def _wait_seconds(words: list[str]) -> float | None:

@@ -58,7 +58,8 @@ def run(
         code = check_lines(lines, source, robot.model)
         if code:
             raise typer.Exit(code)
-        code = run_lines(lines, lambda line: run_line(line, robot), keep_going=keep_going, echo=echo,
-                         lost=lambda: robot.lost is not None, source=source)
+        # Each line's stdout is the run's data (`batch_output`): what a send sent is said with -v.
+        code = run_lines(lines, lambda line: run_line(line, robot, batch_verbose=conn.verbose), keep_going=keep_going,
+                         echo=echo, lost=lambda: robot.lost is not None, source=source)
     if code:
         raise typer.Exit(code)
