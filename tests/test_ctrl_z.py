@@ -163,7 +163,7 @@ def test_ctrl_z_in_latched_teleop_stops_the_robot_at_once_and_teleop_is_back_at_
             assert peer.wait_until(lambda p: encode("VEL", 100) in vel_packets(p), timeout=10)
             term.type("\x1a")
             assert peer.wait_until(lambda p: encode("ESTOP") in [s.wire for s in p.received], timeout=10)
-            assert term.wait_for("suspended (Ctrl-Z)", timeout=10), term.text()
+            assert term.wait_for("Ctrl-Z: stopped, at zero", timeout=10), term.text()
             assert term.wait_for("vel +0 mm/s", timeout=10), term.text()  # back in teleop, at zero
             assert vel_packets(peer)[-2:] == [encode("VEL", 0), encode("RVEL", 0)]
             term.type("?")

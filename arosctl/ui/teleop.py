@@ -92,7 +92,7 @@ class TeleopController:
             self.leave = True
             return
         if name == "c-z":
-            self.emergency_stop("suspended (Ctrl-Z): stopped, back at zero speed")
+            self.emergency_stop("Ctrl-Z: stopped, at zero")  # short: the teleop line must fit 120 columns
             self.suspend = True
             return
         if name == "e":
