@@ -15,22 +15,21 @@ from arosctl.runtime.connect import ConnectSettings, start_robot
 from conftest import ROOT
 
 CLI = ROOT / "arosctl" / "cli"
-# The one context variable left in cli/ is the error lines' prefix (`script.txt:3: `), set
-# around each line by the batch runner and read by every error report; it carries no session.
-ERROR_PLACE_ONLY = {"boundary.py"}
 
 
 def context_variables(path) -> list[int]:
-    """Each use of the name `ContextVar` in `path` (its position among the names)."""
+    """Each use of the name `ContextVar`, or import of `contextvars`, in `path` (its position)."""
     tree = ast.parse(path.read_text())
     names = [n.id for n in ast.walk(tree) if isinstance(n, ast.Name)]
     names += [n.attr for n in ast.walk(tree) if isinstance(n, ast.Attribute)]
-    return [i for i, name in enumerate(names) if name == "ContextVar"]
+    names += [a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names]
+    names += [n.module or "" for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)]
+    return [i for i, name in enumerate(names) if name in ("ContextVar", "contextvars")]
 
 
 def test_no_session_state_lives_in_a_context_variable_or_a_module_list():
     found = {p.name: lines for p in sorted(CLI.glob("*.py")) if (lines := context_variables(p))}
-    assert set(found) <= ERROR_PLACE_ONLY, found
+    assert not found, found
     session = ast.parse((CLI / "session.py").read_text())
     module_level = [n for n in session.body if isinstance(n, ast.Assign | ast.AnnAssign)]
     mutable = [ast.unparse(n) for n in module_level if isinstance(n.value, ast.List | ast.Dict | ast.Set | ast.Call)]
@@ -73,3 +72,31 @@ def test_a_checks_handle_runs_a_line_up_to_where_it_would_connect(capsys):
     assert main(["drive", "--distance", "100"], handle=checking) == 0  # no port: none was looked for
     assert checking.closed == []  # nothing was opened
     assert main(["drive", "--distance", "nan"], handle=checking) == 2
+
+
+def test_each_thread_says_the_place_of_its_own_lines(capsys):
+    """A batch's error lines name the batch's line; a line run by another thread at the same time
+    names its own place, never the batch's (the place is the running thread's, not the process's)."""
+    import threading
+
+    from arosctl.cli.boundary import error, place
+
+    inside, other_done = threading.Event(), threading.Event()
+
+    def other() -> None:
+        inside.wait(5)
+        with place("client.txt:7: "):
+            error("from the other thread")
+        error("outside any place")
+        other_done.set()
+
+    t = threading.Thread(target=other, name="arosctl-test-place")
+    t.start()
+    with place("script.txt:3: "):
+        inside.set()
+        assert other_done.wait(5)
+        error("from the batch")
+    t.join(5)
+    err = capsys.readouterr().err.splitlines()
+    assert err == ["arosctl: error: client.txt:7: from the other thread", "arosctl: error: outside any place",
+                   "arosctl: error: script.txt:3: from the batch"]

@@ -5,10 +5,10 @@ from __future__ import annotations
 import os
 import re
 import sys
+import threading
 import traceback
 from collections.abc import Iterator
 from contextlib import contextmanager
-from contextvars import ContextVar
 from typing import NamedTuple
 
 from arosctl import errors
@@ -42,22 +42,31 @@ class Place(NamedTuple):
     help_hint: str = CLI_HELP_HINT
 
 
-_PLACE: ContextVar[Place | None] = ContextVar("arosctl_place", default=None)
+class _Here(threading.local):
+    """The place of the lines this thread is running. Per thread on purpose: a line's errors are
+    said by the thread that runs it (a batch's, the shell's, a server's client), and a new thread
+    starts with no place. It carries no session: the robot travels in an explicit SessionHandle."""
+
+    place: Place | None = None
+
+
+_HERE = _Here()
 
 
 @contextmanager
 def place(where: str | None = None, help_hint: str | None = None) -> Iterator[None]:
     """Errors inside the block say `where` (unchanged when None) and hint at `help_hint`."""
+    before = _HERE.place
     now = current_place()
-    token = _PLACE.set(Place(now.where if where is None else where, help_hint or now.help_hint))
+    _HERE.place = Place(now.where if where is None else where, help_hint or now.help_hint)
     try:
         yield
     finally:
-        _PLACE.reset(token)
+        _HERE.place = before
 
 
 def current_place() -> Place:
-    return _PLACE.get() or Place()
+    return _HERE.place or Place()
 
 
 def error(message: str, kind: str = "error") -> None:
