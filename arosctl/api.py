@@ -226,7 +226,7 @@ class Robot:
     on; `stop()` is always allowed. Bad values (a negative, infinite or NaN timeout, a wrong type)
     are `UsageError`s, raised before anything is sent."""
 
-    def __init__(self, runtime: rt.Robot, restore_signals: Callable[[], None] = lambda: None) -> None:
+    def __init__(self, runtime: rt.LiveRobot, restore_signals: Callable[[], None] = lambda: None) -> None:
         self._rt = runtime
         self._restore = restore_signals
         self._closed = False
@@ -260,7 +260,7 @@ class Robot:
             self._restore()
             self._restore = lambda: None
 
-    def _live(self) -> rt.Robot:
+    def _live(self) -> rt.LiveRobot:
         """The runtime session, or `LinkLost` once this handle is closed."""
         if self._closed:
             raise LinkLost("the session is closed")
@@ -468,7 +468,7 @@ class Robot:
         return self._sips(runtime, count, timeout)
 
     @staticmethod
-    def _sips(runtime: rt.Robot, count: int | None, timeout: float | None) -> Iterator[Sip]:
+    def _sips(runtime: rt.LiveRobot, count: int | None, timeout: float | None) -> Iterator[Sip]:
         end = None if timeout is None else runtime.now() + timeout
         seen, n = runtime.sip_count, 0
         while count is None or n < count:

@@ -25,7 +25,7 @@ from typing import NamedTuple, overload
 
 from arosctl.errors import BadArgument, BadFile
 
-Pose = tuple[float, float, float]  # x mm, y mm, heading degrees
+MapPose = tuple[float, float, float]  # x mm, y mm, heading degrees
 BOX_OBSTACLE = "Sim.BoxObstacle"  # a cairn the simulator makes a solid box
 ROWS_PIECE = 1 << 20  # characters of a section read at a time
 QUOTE_LIMIT = 200  # characters of a rejected line an error message quotes
@@ -97,14 +97,14 @@ class LineTable(Sequence[Line]):
 class MapFile:
     lines: LineTable = field(default_factory=LineTable)  # x1, y1, x2, y2 (mm)
     points: list[tuple[float, float]] = field(default_factory=list)
-    home: Pose | None = None  # the first RobotHome cairn
-    dock: Pose | None = None  # the first Dock cairn
+    home: MapPose | None = None  # the first RobotHome cairn
+    dock: MapPose | None = None  # the first Dock cairn
     name: str = "<map>"
     boxes: list[list[tuple[float, float]]] = field(default_factory=list)  # Sim.BoxObstacle corners (mm)
     line_numbers: Sequence[int] = field(default_factory=lambda: array("l"), repr=False)  # the file's, per line
 
     @property
-    def start(self) -> Pose | None:
+    def start(self) -> MapPose | None:
         """Where a robot starts on this map: its RobotHome, else its Dock."""
         return self.home or self.dock
 
@@ -122,7 +122,7 @@ class MapFile:
 class Frame:
     """Odometry → world: the rigid motion that puts the first odometry pose on the start pose."""
 
-    def __init__(self, start: Pose | None) -> None:
+    def __init__(self, start: MapPose | None) -> None:
         self.start = start
         self._set = start is None
         self._c, self._s, self._tx, self._ty, self._dth = 1.0, 0.0, 0.0, 0.0, 0.0
@@ -353,7 +353,7 @@ def _box(parts: list[str]) -> list[tuple[float, float]] | None:
     return [cairn.to_world(px, py) for px, py in ((x1, y1), (x2, y1), (x2, y2), (x1, y2))]
 
 
-def parse_pose(text: str | None) -> Pose | None:
+def parse_pose(text: str | None) -> MapPose | None:
     """`X,Y,TH` (mm, mm, degrees: three finite numbers, as `sim --start` takes them) as the command
     line gives it; None for nothing given."""
     if text is None or not text.strip():

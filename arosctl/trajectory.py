@@ -31,7 +31,7 @@ from collections.abc import Iterable
 from dataclasses import dataclass, field
 
 from arosctl.io.records import CaptureEvent
-from arosctl.maps import Placed, Pose
+from arosctl.maps import MapPose, Placed
 from arosctl.protocol.decode import decode_packet
 from arosctl.protocol.models import DEFAULT_MODEL, RobotModel, get_model, model_for_subclass
 from arosctl.protocol.odometry import Odometry
@@ -126,8 +126,8 @@ class Track:
         return (min(self.x), min(self.y), max(self.x), max(self.y))
 
 
-def read_track(events: Iterable[CaptureEvent], *, model: str | None = None, start: Pose | None = None,
-               fallback_start: Pose | None = None, t_from: float | None = None, t_to: float | None = None) -> Track:
+def read_track(events: Iterable[CaptureEvent], *, model: str | None = None, start: MapPose | None = None,
+               fallback_start: MapPose | None = None, t_from: float | None = None, t_to: float | None = None) -> Track:
     forced = get_model(model) if model else None
     current = forced or get_model(DEFAULT_MODEL)
     odometry = Odometry(current)
@@ -165,11 +165,11 @@ def read_track(events: Iterable[CaptureEvent], *, model: str | None = None, star
 class _Placer:
     """Puts each SIP's pose (and its sonar) on the map, once it knows where the odometry origin is."""
 
-    def __init__(self, track: Track, start: Pose | None, fallback: Pose | None, t_from: float | None,
+    def __init__(self, track: Track, start: MapPose | None, fallback: MapPose | None, t_from: float | None,
                  t_to: float | None) -> None:
         self.track, self.start, self.fallback, self.t_from, self.t_to = track, start, fallback, t_from, t_to
         self.model = track.model or get_model(DEFAULT_MODEL)
-        self.origin: Pose | None = start
+        self.origin: MapPose | None = start
         self.decided = start is not None  # an explicit --start is the origin, SIMSTATs or not
         track.placed_by = "--start" if self.decided else None
         self.waiting: list[tuple[float, OdometryPose, TruePose | None, Sip]] = []
@@ -191,7 +191,7 @@ class _Placer:
         if not self.decided:
             self._decide(self.fallback, "the map's start" if self.fallback is not None else None)
 
-    def _decide(self, origin: Pose | None, how: str | None) -> None:
+    def _decide(self, origin: MapPose | None, how: str | None) -> None:
         self.origin, self.decided, self.track.placed_by = origin, True, how
         waiting, self.waiting = self.waiting, []
         for item in waiting:
@@ -217,7 +217,7 @@ class _Placer:
                 track.add_echo(t, *seen_from.to_world(*echo))
 
 
-def _placed(origin: Pose | None, x: float, y: float, th_deg: float) -> Placed:
+def _placed(origin: MapPose | None, x: float, y: float, th_deg: float) -> Placed:
     if origin is None:
         return Placed(x, y, math.radians(th_deg))
     ox, oy, oth = origin

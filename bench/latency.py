@@ -13,7 +13,7 @@ import time
 
 import arosctl.sim.firmware as firmware
 from arosctl.links.base import LinkClosed
-from arosctl.links.listen import Listener
+from arosctl.links.listen import Acceptor
 from arosctl.protocol.commands import encode
 from arosctl.protocol.models import get_model
 from arosctl.protocol.packet import Packet, PacketParser
@@ -40,7 +40,7 @@ class _TimedRobot:
 
     def __init__(self) -> None:
         self.fw = SimFirmware(get_model("p3dx-sh"), builtin_world(), seed=1)
-        self.listener = Listener("127.0.0.1:0")
+        self.listener = Acceptor("127.0.0.1:0")
         self.port = self.listener.url
         self.received: list[tuple[float, bytes]] = []
         self.sip_sent: list[tuple[float, bytes]] = []
@@ -100,10 +100,10 @@ def run(quick: bool = False) -> list[Row]:
 def _measure(quick: bool) -> list[Row]:
     from arosctl.links.resolve import open_link, parse_port
     from arosctl.protocol import session as s
-    from arosctl.runtime.robot import Robot
+    from arosctl.runtime.robot import LiveRobot
 
     peer = _TimedRobot()
-    robot = Robot(open_link(parse_port(peer.port)), s.SessionOptions())
+    robot = LiveRobot(open_link(parse_port(peer.port)), s.SessionOptions())
     heard: list[tuple[float, bytes]] = []
     # Listening from before OPEN: every SIP sent is heard, so pairing the same bytes in order
     # (a still robot's SIPs are all alike) cannot slip by one.

@@ -34,7 +34,7 @@ class _Serve:
     """serve's hub around a sim:// robot, in this process, listening on a free port."""
 
     def __init__(self, port: str = "sim://?seed=1") -> None:
-        from arosctl.links.listen import Listener
+        from arosctl.links.listen import Acceptor
         from arosctl.runtime.connect import ConnectSettings, start_robot
         from arosctl.serve.hub import ServeHub
 
@@ -42,7 +42,7 @@ class _Serve:
         self.first_seen: dict[bytes, float] = {}
         self.robot.add_listener(self._seen)  # before the hub's: the time serve has the SIP
         self.hub = ServeHub(self.robot, lambda _note: None)
-        listener = Listener.tcp("127.0.0.1", 0, backlog=32, send_timeout=0.0)
+        listener = Acceptor.tcp("127.0.0.1", 0, backlog=32, send_timeout=0.0)
         self.hub.add_listener(listener)
         self.address = listener.address
         self.hub.start()
@@ -62,13 +62,13 @@ class _Serve:
 def _handshake(quick: bool) -> list[Row]:
     from arosctl.links.resolve import open_link, parse_port
     from arosctl.protocol.session import SessionOptions
-    from arosctl.runtime.robot import Robot
+    from arosctl.runtime.robot import LiveRobot
 
     served = _Serve()
     times = []
     try:
         for _ in range(10 if quick else 40):
-            client = Robot(open_link(parse_port(served.address)), SessionOptions())
+            client = LiveRobot(open_link(parse_port(served.address)), SessionOptions())
             t0 = time.perf_counter()
             client.connect(timeout=5)  # SYNC0/1/2, OPEN, CONFIG: connected
             times.append(time.perf_counter() - t0)

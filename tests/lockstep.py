@@ -1,8 +1,8 @@
-"""The runtime's `Robot` over the simulated firmware in memory, on a fake clock that moves only
+"""The runtime's `LiveRobot` over the simulated firmware in memory, on a fake clock that moves only
 while the test's thread waits (h11's ConnectionPair, with the runtime's I/O thread between).
 
 `LockstepLink` is a `Link` whose far end is a `SimFirmware`, and whose `clock` is the one the
-`Robot` is given. Simulated time moves in the I/O thread's `read`, and only once the thread
+`LiveRobot` is given. Simulated time moves in the I/O thread's `read`, and only once the thread
 driving the robot (the test's) has looked at the clock since the last step and is blocked in a
 wait: so a motion sees every SIP as it would in real time, however loaded the machine, and a
 30 s drive takes what computing it takes. No socket, no subprocess, no sleep.
@@ -19,7 +19,7 @@ import arosctl
 from arosctl.links.base import LinkClosed
 from arosctl.protocol.models import get_model
 from arosctl.protocol.session import SessionOptions
-from arosctl.runtime.robot import Robot
+from arosctl.runtime.robot import LiveRobot
 from arosctl.sim.firmware import SimFirmware
 from arosctl.sim.world import World, builtin_world
 
@@ -101,11 +101,11 @@ def firmware(model: str = "p3dx-sh", world: World | None = None,
 
 
 @contextmanager
-def runtime_robot(far_end: SimFirmware | LockstepLink | None = None, *, open_session: bool = True) -> Iterator[Robot]:
-    """A connected runtime `Robot` over `far_end` (a firmware, or a link to one, to look at what it
+def runtime_robot(far_end: SimFirmware | LockstepLink | None = None, *, open_session: bool = True) -> Iterator[LiveRobot]:
+    """A connected runtime `LiveRobot` over `far_end` (a firmware, or a link to one, to look at what it
     received; default: a p3dx-sh in the built-in room), closed after."""
     link = far_end if isinstance(far_end, LockstepLink) else LockstepLink(far_end or firmware())
-    robot = Robot(link, SessionOptions(open_session=open_session), clock=link.clock, wall=link.clock)
+    robot = LiveRobot(link, SessionOptions(open_session=open_session), clock=link.clock, wall=link.clock)
     with robot:
         robot.connect(timeout=5.0)
         yield robot

@@ -10,7 +10,7 @@ import time
 from dataclasses import dataclass, field
 
 from arosctl.links.base import LinkClosed
-from arosctl.links.listen import Listener
+from arosctl.links.listen import Acceptor
 from arosctl.protocol.models import get_model
 from arosctl.protocol.packet import Packet, PacketParser
 from arosctl.protocol.server_session import Closed
@@ -56,7 +56,7 @@ class ScriptedRobot:
         if self.start_open:
             self.firmware.receive_data(b"".join(_sync_script()), 0.0)
             self.firmware.data_to_send()
-        self._listener = Listener("127.0.0.1:0" if self.transport == "tcp" else "pty")
+        self._listener = Acceptor("127.0.0.1:0" if self.transport == "tcp" else "pty")
         self.port = self._listener.address
         self._pty = self._listener.accept() if self.transport == "pty" else None  # a pty's one client, at once
         if self._pty is not None:

@@ -11,11 +11,11 @@ from test_shell import ESC, Terminal
 
 from arosctl.links.resolve import open_link, parse_port
 from arosctl.protocol.session import SessionOptions
-from arosctl.runtime.robot import Robot
+from arosctl.runtime.robot import LiveRobot
 from arosctl.sim.world import parse_map
 from arosctl.ui.dashboard import Dashboard, prompt_rows
 from arosctl.ui.render_ansi import render_ansi
-from arosctl.ui.teleop import Limits, TeleopController
+from arosctl.ui.teleop import TeleopController, TeleopLimits
 from conftest import arosctl_exe
 from peers import ScriptedRobot
 
@@ -98,7 +98,7 @@ def sim_robot(request):
     """A robot on the project's simulated firmware; `request.param`: (model, world text or None)."""
     model, world = getattr(request, "param", ("p3dx-sh", None))
     with ScriptedRobot(model=model, world=parse_map(world.splitlines()) if world else None) as peer:
-        robot = Robot(open_link(parse_port(peer.port)), SessionOptions())
+        robot = LiveRobot(open_link(parse_port(peer.port)), SessionOptions())
         robot.connect(timeout=3)
         robot.wait_for_sip(timeout=3)
         board = Dashboard(robot)
@@ -183,7 +183,7 @@ def test_the_laser_view_on_a_real_robot_names_no_simulator_command():
     real_config = robot.firmware.config
     robot.firmware.config = lambda: real_config()._replace(serial="X1")  # nor one by its serial
     with robot as peer:
-        r = Robot(open_link(parse_port(peer.port)), SessionOptions())
+        r = LiveRobot(open_link(parse_port(peer.port)), SessionOptions())
         r.connect(timeout=3)
         board = Dashboard(r)
         try:
@@ -245,7 +245,7 @@ def test_a_view_taller_than_its_rows_is_cut_and_says_so():
     """The sonar table of a 32-transducer robot at 80 columns takes 17 lines: under the prompt of
     an 80x24 terminal the board has 10."""
     with ScriptedRobot(model="peoplebot-sh") as peer:
-        robot = Robot(open_link(parse_port(peer.port)), SessionOptions())
+        robot = LiveRobot(open_link(parse_port(peer.port)), SessionOptions())
         robot.connect(timeout=3)
         board = Dashboard(robot)
         try:
@@ -261,7 +261,7 @@ def test_a_view_taller_than_its_rows_is_cut_and_says_so():
 
 def test_the_teleop_help_fits_80_columns():
     for ros in (False, True):
-        controller = TeleopController(lambda *_a: None, Limits(400, 24), ros=ros)
+        controller = TeleopController(lambda *_a: None, TeleopLimits(400, 24), ros=ros)
         lines = controller.help_line().splitlines()
         assert len(lines) >= 2 and all(len(line) <= 80 for line in lines), lines
         assert "Esc: leave" in lines[-1] and "Space: E-STOP" in "\n".join(lines)

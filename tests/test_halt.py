@@ -16,7 +16,7 @@ from arosctl.cli.session import close_outcome
 from arosctl.links.resolve import open_link, parse_port
 from arosctl.protocol.commands import encode
 from arosctl.protocol.session import SessionOptions
-from arosctl.runtime.robot import Robot
+from arosctl.runtime.robot import LiveRobot
 from conftest import arosctl_exe
 from peers import ScriptedRobot
 
@@ -75,7 +75,7 @@ def test_ctrl_c_during_a_shell_drive_stops_the_robot_before_saying_so(tmp_path):
 
 def test_a_robot_that_never_reports_standing_still_is_not_said_to_have_stopped():
     with ScriptedRobot() as peer:
-        robot = Robot(open_link(parse_port(peer.port)), SessionOptions(link_timeout=30.0))
+        robot = LiveRobot(open_link(parse_port(peer.port)), SessionOptions(link_timeout=30.0))
         robot.connect(timeout=5)
         try:
             peer.mute = True  # it takes the stop and says nothing more

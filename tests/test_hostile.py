@@ -17,7 +17,7 @@ from arosctl.protocol.decode import decode_payload
 from arosctl.protocol.models import MODELS, get_model
 from arosctl.protocol.packet import Packet, PacketParser, parse_hex
 from arosctl.protocol.session import SessionOptions
-from arosctl.runtime.robot import Robot
+from arosctl.runtime.robot import LiveRobot
 from arosctl.sim.clock import SimClock
 from arosctl.sim.factory import SimSpec, make_robot
 from arosctl.sim.server import SimServer
@@ -95,7 +95,7 @@ def test_bit_errors_at_1e_4_keep_the_session_up_and_95_percent_of_sips():
     ep = server.add_tcp(fw, "127.0.0.1", 0)
     with server:
         link = FaultyLink(open_link(parse_port(f"tcp://{ep.label}")), Faults(bit_error_rate=1e-4, seed=42))
-        robot = Robot(link, SessionOptions(link_timeout=2.0))
+        robot = LiveRobot(link, SessionOptions(link_timeout=2.0))
         robot.connect(timeout=5)
         robot.send("SONAR", 0)
         robot.wait_for_sip(lambda sip: sip.sonar_arrays == 0, timeout=3)
@@ -126,7 +126,7 @@ def test_dropped_duplicated_delayed_and_stalled_bytes_do_not_break_the_session()
         inner = open_link(parse_port(peer.port))
         link = FaultyLink(inner, Faults(drop_rate=2e-4, duplicate_rate=2e-4, delay_s=0.01, stall_every_s=1.0,
                                         stall_for_s=0.3, seed=7), affect_writes=False)
-        robot = Robot(link, SessionOptions(link_timeout=2.0))
+        robot = LiveRobot(link, SessionOptions(link_timeout=2.0))
         robot.connect(timeout=5)
         first = robot.sip_count
         assert not robot.wait_closed_or_lost(3.0)

@@ -202,7 +202,7 @@ LISTEN = ROOT / "links" / "listen.py"
 
 def _listens_by_hand(tree: ast.AST) -> list[int]:
     """Lines that listen or accept without `links.listen`: a socket's `.listen(…)`, a socket-style
-    accept (`conn, peer = s.accept()` or `s.accept()[0]`; `Listener.accept` gives one link),
+    accept (`conn, peer = s.accept()` or `s.accept()[0]`; `Acceptor.accept` gives one link),
     `os.openpty`/`pty.openpty`, a `create_server`/`start_server`, or `socketserver`."""
     found = []
     for node in ast.walk(tree):
@@ -236,5 +236,5 @@ def test_only_links_listen_accepts_clients():
                "m, s = pty.openpty()", "from os import openpty", "import socketserver",
                "srv = socket.create_server(('', 0))")
     assert all(_listens_by_hand(ast.parse(code)) for code in samples)
-    fine = ("link = listener.accept(0)", "Listener(listen)", "pid, fd = pty.fork()", "with Listener('pty') as l: pass")
+    fine = ("link = listener.accept(0)", "Acceptor(listen)", "pid, fd = pty.fork()", "with Acceptor('pty') as l: pass")
     assert not any(_listens_by_hand(ast.parse(code)) for code in fine)

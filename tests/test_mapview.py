@@ -17,13 +17,13 @@ from test_shell import Terminal
 from arosctl import maps
 from arosctl.links.resolve import open_link, parse_port
 from arosctl.protocol.session import SessionOptions
-from arosctl.runtime.robot import Robot
+from arosctl.runtime.robot import LiveRobot
 from arosctl.sim.world import load_map, parse_map
 from arosctl.ui.braille import Canvas
 from arosctl.ui.dashboard import VIEWS, Dashboard
 from arosctl.ui.mapview import Frame, MapView, for_session, parse_span, scale_bar
 from arosctl.ui.render_ansi import render_ansi
-from arosctl.ui.teleop import DIGIT_VIEWS, VIEW_KEYS, Limits, TeleopController, run_teleop
+from arosctl.ui.teleop import DIGIT_VIEWS, VIEW_KEYS, TeleopController, TeleopLimits, run_teleop
 from conftest import MAPS
 from peers import ScriptedRobot
 
@@ -72,7 +72,7 @@ def test_spans_and_scale_bars():
 def corridor_robot():
     world = parse_map(CORRIDOR.splitlines())
     with ScriptedRobot(world=world) as peer:
-        robot = Robot(open_link(parse_port(peer.port)), SessionOptions())
+        robot = LiveRobot(open_link(parse_port(peer.port)), SessionOptions())
         robot.connect(timeout=3)
         try:
             yield robot
@@ -140,7 +140,7 @@ def test_a_scan_is_drawn_from_the_models_laser_mount():
     the return straight ahead on the end wall, not 125 mm short of it."""
     world = parse_map(CORRIDOR.splitlines())
     with ScriptedRobot(world=world, model="p3at-sh") as peer:
-        robot = Robot(open_link(parse_port(peer.port)), SessionOptions())
+        robot = LiveRobot(open_link(parse_port(peer.port)), SessionOptions())
         robot.connect(timeout=3)
         view = for_session(robot, walls=maps.parse_map(CORRIDOR.splitlines(), "corridor"))
         try:
@@ -190,7 +190,7 @@ def test_teleop_opens_on_the_map_m_shows_it_and_plus_minus_zoom(corridor_robot):
         zoomed.set()
 
     board.map.zoom = zoom
-    controller = TeleopController(robot.send, Limits(500, 60), latched=True)
+    controller = TeleopController(robot.send, TeleopLimits(500, 60), latched=True)
     with create_pipe_input() as inp:
         def typist():
             inp.send_text("+")
@@ -218,7 +218,7 @@ def test_teleop_shows_the_laser_on_0_and_on_l_in_the_arrow_layout(corridor_robot
     the ROS layout l turns, so there only 0)."""
     robot = corridor_robot
     board = Dashboard(robot)
-    controller = TeleopController(robot.send, Limits(500, 60), latched=True, ros=ros)
+    controller = TeleopController(robot.send, TeleopLimits(500, 60), latched=True, ros=ros)
     with create_pipe_input() as inp:
         inp.send_text(keys + "\x1b")
         run_teleop(robot, board, controller, input=inp, output=DummyOutput())

@@ -18,7 +18,7 @@ from arosctl.protocol.commands import encode
 from arosctl.protocol.packet import Packet
 from arosctl.protocol.session import SessionOptions
 from arosctl.runtime.connect import ConnectSettings, start_robot
-from arosctl.runtime.robot import Robot
+from arosctl.runtime.robot import LiveRobot
 from peers import ScriptedRobot
 
 PULSE, CLOSE, VEL, RVEL, ENABLE = 0, 2, 11, 21, 4
@@ -30,9 +30,9 @@ def peer(request):
         yield p
 
 
-def robot_on(peer: ScriptedRobot, **options) -> Robot:
+def robot_on(peer: ScriptedRobot, **options) -> LiveRobot:
     link = open_link(parse_port(peer.port))
-    robot = Robot(link, SessionOptions(**options))
+    robot = LiveRobot(link, SessionOptions(**options))
     robot.connect(timeout=3.0)
     return robot
 
@@ -143,7 +143,7 @@ def test_robot_left_open_is_recovered():
 def test_silent_peer_gives_no_sync():
     with ScriptedRobot(mute=True) as peer:
         link = open_link(parse_port(peer.port))
-        robot = Robot(link, SessionOptions(sync_timeout=0.2))
+        robot = LiveRobot(link, SessionOptions(sync_timeout=0.2))
         with pytest.raises(NoSync) as info:
             robot.connect(timeout=1.0)
         robot.close()
@@ -185,7 +185,7 @@ def test_listeners_see_the_events_in_wire_order_while_one_is_slow():
             both.set()
 
     with ScriptedRobot(transport="tcp") as peer:
-        robot = Robot(open_link(parse_port(peer.port)), SessionOptions())
+        robot = LiveRobot(open_link(parse_port(peer.port)), SessionOptions())
         robot.add_listener(slow)
         with robot:
             robot.connect(timeout=3.0)
@@ -215,7 +215,7 @@ def test_close_does_not_wait_out_a_read_on_a_robot_quiet_after_close():
     """A serial robot stays on the line and falls silent at CLOSE: the I/O thread's read is cut
     short, not waited out (which each one-shot command paid on the way out)."""
     with ScriptedRobot(transport="pty") as peer:
-        robot = Robot(LongReads(open_link(parse_port(peer.port))), SessionOptions())
+        robot = LiveRobot(LongReads(open_link(parse_port(peer.port))), SessionOptions())
         robot.connect(timeout=3.0)
         t0 = time.monotonic()
         robot.close()
@@ -255,9 +255,9 @@ def _cancelled_at_once(thread: threading.Thread, got: list, cancel) -> bool:
 
 
 def test_a_tcp_read_returns_at_once_when_cancelled():
-    from arosctl.links.listen import Listener
+    from arosctl.links.listen import Acceptor
 
-    with Listener("127.0.0.1:0") as listener:
+    with Acceptor("127.0.0.1:0") as listener:
         link = open_link(parse_port(listener.url))
         peer = listener.accept(timeout=5.0)
         assert peer is not None

@@ -14,7 +14,7 @@ from arosctl.errors import LinkLost
 from arosctl.links.base import LinkClosed
 from arosctl.links.resolve import open_link, parse_port
 from arosctl.protocol.commands import encode
-from arosctl.runtime.robot import Life, Robot
+from arosctl.runtime.robot import Life, LiveRobot
 from peers import ScriptedRobot
 
 ROBOT = Path(__file__).resolve().parent.parent / "arosctl" / "runtime" / "robot.py"
@@ -48,7 +48,7 @@ def assignments(tree: ast.AST, names: set[str]) -> list[tuple[int, str, str]]:
 def test_no_lifecycle_field_is_assigned_outside_its_one_method():
     inside = assignments(ast.parse(ROBOT.read_text()), LIFECYCLE)
     outside = [f"{line} in {fn}: {attr}" for line, fn, attr in inside if fn not in ("__init__", "_change")]
-    assert not outside, "the runtime's lifecycle changes only in Robot._change; assigned at " + ", ".join(outside)
+    assert not outside, "the runtime's lifecycle changes only in LiveRobot._change; assigned at " + ", ".join(outside)
     assert {attr for _l, fn, attr in inside if fn == "_change"} == LIFECYCLE
     elsewhere = [f"{p.name}:{line}" for p in ALL_MODULES if p != ROBOT
                  for line, _fn, _a in assignments(ast.parse(p.read_text()), {"_life", "_link_dead", "_lost"})]
@@ -67,7 +67,7 @@ def test_the_one_method_changes_the_lifecycle_under_the_lock():
 
 def test_a_closed_robot_refuses_everything_and_a_second_close_does_nothing():
     with ScriptedRobot() as peer:
-        robot = Robot(open_link(parse_port(peer.port)))
+        robot = LiveRobot(open_link(parse_port(peer.port)))
         robot.connect(timeout=5)
         assert robot.life is Life.OPEN
         robot.close()
@@ -97,7 +97,7 @@ class CloseRefused:
 
 def test_the_close_line_says_what_was_recorded_not_what_was_meant():
     with ScriptedRobot() as peer:
-        robot = Robot(CloseRefused(open_link(parse_port(peer.port))))  # type: ignore[arg-type]
+        robot = LiveRobot(CloseRefused(open_link(parse_port(peer.port))))  # type: ignore[arg-type]
         robot.connect(timeout=5)
         robot.close()
         assert robot.life is Life.CLOSED and robot.stop_sent and not robot.close_sent

@@ -1,6 +1,6 @@
 """`arosctl serve` as its users run it: a real serve process in front of the in-process simulator
 (sim://) or of a TCP `arosctl sim`, real arosctl commands as its clients over TCP and a pty, a
-watcher in this process (a runtime `Robot`) as the witness of what the robot does."""
+watcher in this process (a runtime `LiveRobot`) as the witness of what the robot does."""
 
 from __future__ import annotations
 
@@ -18,7 +18,7 @@ from arosctl.io.aroslog import open_text, read_records
 from arosctl.protocol.packet import Packet, PacketParser
 from arosctl.protocol.session import SessionOptions
 from arosctl.runtime.connect import ConnectSettings, open_port
-from arosctl.runtime.robot import Robot, at_rest
+from arosctl.runtime.robot import LiveRobot, at_rest
 from conftest import CAPTURES, arosctl_exe
 
 MOVING = 190  # mm/s: a robot told VEL 200 is under way
@@ -87,9 +87,9 @@ def served(request):
         yield s
 
 
-def watcher(address: str) -> Robot:
+def watcher(address: str) -> LiveRobot:
     link, _spec = open_port(ConnectSettings(port=address), lambda _m: None)
-    robot = Robot(link, SessionOptions())
+    robot = LiveRobot(link, SessionOptions())
     robot.connect(timeout=10.0)
     return robot
 
@@ -103,7 +103,7 @@ def driving(port: str, seconds: float = 30) -> subprocess.Popen[str]:
                              str(seconds)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
-def speeds(robot: Robot) -> list[tuple[float, float]]:
+def speeds(robot: LiveRobot) -> list[tuple[float, float]]:
     """(arrival, vel mm/s) of every SIP from now on, as they come."""
     seen: list[tuple[float, float]] = []
     from arosctl.protocol import session as s
@@ -250,12 +250,12 @@ def test_over_a_pty_a_driver_holds_and_a_frozen_one_gets_the_robot_stopped():
 
 
 def test_serving_on_the_robots_own_address_or_a_taken_port_is_a_usage_error_that_suggests_listen():
-    from arosctl.links.listen import Listener
+    from arosctl.links.listen import Acceptor
 
     itself = arosctl("serve", "--port", "127.0.0.1:8101")
     assert itself.returncode == 2 and "where serve would listen" in itself.stderr and "--listen" in itself.stderr
     assert itself.stderr.count("\n") <= 2 and "Traceback" not in itself.stderr
-    with Listener("127.0.0.1:0") as taken:
+    with Acceptor("127.0.0.1:0") as taken:
         busy = arosctl("serve", "--port", "sim://", "--listen", taken.address)
     assert busy.returncode == 2 and f"cannot listen on {taken.address}" in busy.stderr and "--listen" in busy.stderr
     assert "connected" not in busy.stderr  # refused before any handshake

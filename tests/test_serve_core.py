@@ -32,7 +32,7 @@ class Shared:
         self.robot.receive_data(b"".join(encode(n) for n in ("SYNC0", "SYNC1", "SYNC2")) + encode("OPEN", 1), 0.0)
         self.robot.data_to_send()  # serve's own handshake, done
         m = self.robot.model
-        self.core = sc.ServeCore(ss.Identity(self.robot.options.name, m.robot_class, m.subclass), simulator=True,
+        self.core = sc.ServeCore(ss.ServerIdentity(self.robot.options.name, m.robot_class, m.subclass), simulator=True,
                                  config=encode_config(self.robot.config(), upto=None))
         self.parser = PacketParser()
         self.clients: dict[int, s.ClientSession] = {}

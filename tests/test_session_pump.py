@@ -165,7 +165,7 @@ def test_the_session_keeps_the_odometry():
 
 # ---- the answering side: ServerSession, which SimFirmware and serve build on --------------------
 
-IDENTITY = ss.Identity("pump-robot", "Pioneer", "p3dx-sh")
+IDENTITY = ss.ServerIdentity("pump-robot", "Pioneer", "p3dx-sh")
 
 
 class ServerPair:

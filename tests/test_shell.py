@@ -19,10 +19,10 @@ from prompt_toolkit.output import DummyOutput
 from arosctl.links.resolve import open_link, parse_port
 from arosctl.protocol.commands import encode
 from arosctl.protocol.session import SessionOptions
-from arosctl.runtime.robot import Robot
+from arosctl.runtime.robot import LiveRobot
 from arosctl.ui.dashboard import Dashboard
 from arosctl.ui.render_ansi import render_ansi
-from arosctl.ui.teleop import Limits, TeleopController, run_teleop
+from arosctl.ui.teleop import TeleopController, TeleopLimits, run_teleop
 from conftest import arosctl_exe
 from peers import ScriptedRobot
 
@@ -36,7 +36,7 @@ def vel_packets(peer: ScriptedRobot) -> list[bytes]:
 @pytest.fixture
 def robot_and_peer():
     with ScriptedRobot() as peer:
-        robot = Robot(open_link(parse_port(peer.port)), SessionOptions())
+        robot = LiveRobot(open_link(parse_port(peer.port)), SessionOptions())
         robot.connect(timeout=3)
         try:
             yield robot, peer
@@ -47,7 +47,7 @@ def robot_and_peer():
 def drive_keys(robot, peer, script, *, deadman=0.6, latched=False, ros=False):
     """Run the teleop screen headless; `script(send)` types keys from another thread."""
     board = Dashboard(robot)
-    controller = TeleopController(robot.send, Limits(500, 60), deadman_s=deadman, latched=latched, ros=ros)
+    controller = TeleopController(robot.send, TeleopLimits(500, 60), deadman_s=deadman, latched=latched, ros=ros)
     with create_pipe_input() as inp:
         def typist():
             script(inp.send_text)
@@ -97,7 +97,7 @@ def test_a_bug_under_a_key_ends_teleop_with_the_robot_stopped_not_behind_press_e
             raise RuntimeError("a bug under the key")
         return robot.send(name, *args)
 
-    controller = TeleopController(send, Limits(500, 60), deadman_s=5.0)
+    controller = TeleopController(send, TeleopLimits(500, 60), deadman_s=5.0)
     ended = threading.Event()
     needed_enter: list[bool] = []
     with create_pipe_input() as inp:
@@ -485,7 +485,7 @@ def test_a_profile_sets_teleop_limits(tmp_path, monkeypatch):
         class model:
             max_vel_mm_s, max_rvel_deg_s = 2200, 500
 
-    lim = Limits.for_robot(FakeRobot, conn.limits["max_vel"], conn.limits["max_rvel"])
+    lim = TeleopLimits.for_robot(FakeRobot, conn.limits["max_vel"], conn.limits["max_rvel"])
     assert (lim.max_vel, lim.max_rvel) == (250, 20)
 
 

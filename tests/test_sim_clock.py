@@ -92,7 +92,7 @@ def test_a_sim_url_too_fast_for_the_host_still_answers_its_writer(slow_world):
 def test_a_sim_server_too_fast_for_the_host_still_serves_its_client(slow_world):
     from arosctl.links.resolve import open_link, parse_port
     from arosctl.protocol.session import SessionOptions
-    from arosctl.runtime.robot import Robot
+    from arosctl.runtime.robot import LiveRobot
     from arosctl.sim.factory import SimSpec, make_robot
     from arosctl.sim.server import SimServer
 
@@ -100,7 +100,7 @@ def test_a_sim_server_too_fast_for_the_host_still_serves_its_client(slow_world):
     server = SimServer(SimClock(100.0))
     ep = server.add_tcp(make_robot(SimSpec("p3dx-sh", seed=1), now=0.0), "127.0.0.1", 0)
     with server:
-        robot = Robot(open_link(parse_port(f"tcp://{ep.label}")), SessionOptions())
+        robot = LiveRobot(open_link(parse_port(f"tcp://{ep.label}")), SessionOptions())
         try:
             assert _done_within(lambda: robot.connect(timeout=20.0), 30.0)
             assert robot.identity is not None

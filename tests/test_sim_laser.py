@@ -277,13 +277,13 @@ def test_status_laser_on_a_robot_that_is_not_a_simulator_is_refused():
 def test_dashboard_laser_view_and_log_name_the_laser_commands():
     from arosctl.links.resolve import open_link, parse_port
     from arosctl.protocol.session import SessionOptions
-    from arosctl.runtime.robot import Robot
+    from arosctl.runtime.robot import LiveRobot
     from arosctl.ui.dashboard import Dashboard
     from arosctl.ui.render_ansi import render_ansi
     from peers import ScriptedRobot
 
     with ScriptedRobot() as peer:
-        robot = Robot(open_link(parse_port(peer.port)), SessionOptions())
+        robot = LiveRobot(open_link(parse_port(peer.port)), SessionOptions())
         robot.connect(timeout=3)
         board = Dashboard(robot)
         try:

@@ -14,7 +14,7 @@ from arosctl.links.resolve import open_link, parse_port
 from arosctl.protocol.models import MODELS, get_model
 from arosctl.protocol.session import SessionOptions
 from arosctl.runtime.connect import ConnectSettings, open_port
-from arosctl.runtime.robot import Robot
+from arosctl.runtime.robot import LiveRobot
 from arosctl.sim.clock import SimClock
 from arosctl.sim.factory import SimSpec, make_robot
 from arosctl.sim.server import SimServer
@@ -53,14 +53,14 @@ def endpoint(request, tmp_path):
         yield f"tcp://{ep.label}" if request.param == "tcp" else ep.pty_path
 
 
-def connect(port: str) -> Robot:
+def connect(port: str) -> LiveRobot:
     link, _spec = open_port(ConnectSettings(port=port), lambda _message: None)  # the way every command opens
-    robot = Robot(link, SessionOptions())
+    robot = LiveRobot(link, SessionOptions())
     robot.connect(timeout=3.0)
     return robot
 
 
-def settle(robot: Robot, timeout: float = 15.0):
+def settle(robot: LiveRobot, timeout: float = 15.0):
     """Wait until a SIP shows the robot at rest after having moved."""
     robot.wait_for_sip(lambda s: s.moving, timeout=3.0)
     return robot.wait_for_sip(lambda s: not s.moving and s.vel_mm_s == 0, timeout=timeout)
@@ -85,7 +85,7 @@ def test_rotate_90_degrees(endpoint):
 
 
 def test_sonar_matches_known_walls(endpoint):
-    # Robot at the origin of a 6 m × 4 m room: sonar 0 looks left at the wall y = 2000 from
+    # LiveRobot at the origin of a 6 m × 4 m room: sonar 0 looks left at the wall y = 2000 from
     # y = 136; sonars 3 and 4 look ±10° ahead at x = 3000 from x = 166; 7 looks right.
     poses = get_model("p3dx-sh").sonar_poses
     expected = {0: 2000 - poses[0].y_mm, 7: 2000 + poses[7].y_mm, 3: 3000 - poses[3].x_mm,
@@ -126,7 +126,7 @@ def test_a_client_that_leaves_without_close_leaves_the_simulator_serving():
     ep = server.add_tcp(make_robot(SimSpec(), now=0.0), "127.0.0.1", 0)
     with server:
         link = open_link(parse_port(f"tcp://{ep.label}"))
-        robot = Robot(link, SessionOptions())
+        robot = LiveRobot(link, SessionOptions())
         robot.connect(timeout=3.0)
         robot.send("ENABLE", 1)
         robot.send("VEL", 300)
@@ -273,10 +273,10 @@ def test_a_listener_polled_from_a_loop_takes_one_client_and_turns_the_next_away(
     import select
 
     from arosctl.links.base import LinkBusy
-    from arosctl.links.listen import Listener
+    from arosctl.links.listen import Acceptor
     from arosctl.links.tcp import TcpLink
 
-    with Listener.tcp("127.0.0.1", 0) as listener:
+    with Acceptor.tcp("127.0.0.1", 0) as listener:
         assert listener.accept(0) is None and listener.turn_away("nobody") is None
         first = TcpLink("127.0.0.1", listener.port)
         assert select.select([listener], [], [], 3.0)[0], "a waiting client makes the listener readable"
@@ -299,10 +299,10 @@ def test_a_client_that_reads_nothing_is_dropped_not_waited_for():
     """The simulator's listeners give their clients `send_timeout=0`: one stuck client must not
     stall the loop that serves every robot."""
     from arosctl.links.base import LinkClosed
-    from arosctl.links.listen import Listener
+    from arosctl.links.listen import Acceptor
     from arosctl.links.tcp import TcpLink
 
-    with Listener.tcp("127.0.0.1", 0, send_timeout=0.0) as listener:
+    with Acceptor.tcp("127.0.0.1", 0, send_timeout=0.0) as listener:
         stuck = TcpLink("127.0.0.1", listener.port)  # connects, then never reads
         served = listener.accept(3.0)
         assert served is not None

@@ -16,9 +16,9 @@ from arosctl.links.base import LinkClosed
 from arosctl.links.listen import open_pty
 from arosctl.links.resolve import open_link, parse_port
 from arosctl.protocol.session import SessionOptions
-from arosctl.runtime.robot import Robot
+from arosctl.runtime.robot import LiveRobot
 from arosctl.ui.dashboard import Dashboard
-from arosctl.ui.teleop import Limits, TeleopController, run_teleop
+from arosctl.ui.teleop import TeleopController, TeleopLimits, run_teleop
 from peers import ScriptedRobot
 
 
@@ -45,10 +45,10 @@ def test_a_link_that_dies_under_a_command_leaves_teleop(capfd, by):
     and stops the screen behind "Press ENTER to continue", every key ignored but Enter."""
     with ScriptedRobot() as peer:
         link = DyingLink(open_link(parse_port(peer.port)))
-        robot = Robot(link, SessionOptions())
+        robot = LiveRobot(link, SessionOptions())
         robot.connect(timeout=3)
         board = Dashboard(robot)
-        controller = TeleopController(robot.send, Limits(500, 60), deadman_s=0.3)
+        controller = TeleopController(robot.send, TeleopLimits(500, 60), deadman_s=0.3)
         left = threading.Event()
         try:
             with create_pipe_input() as inp:
@@ -130,7 +130,7 @@ def test_teleop_holds_the_echo_until_the_prompt_after_it_has_read_a_line(monkeyp
     termios.tcsetattr(slave, termios.TCSANOW, attrs)
     seen = {}
 
-    class Robot:
+    class LiveRobot:
         config = None
         lost = None
 
@@ -147,7 +147,7 @@ def test_teleop_holds_the_echo_until_the_prompt_after_it_has_read_a_line(monkeyp
         monkeypatch.setattr(sys, "stdin", tty)
         monkeypatch.setattr("arosctl.ui.teleop.run_teleop", fake_teleop)
         shell = Shell(types.SimpleNamespace(port="sim://"))
-        shell.interactive, shell.robot = True, Robot()
+        shell.interactive, shell.robot = True, LiveRobot()
         try:
             assert termios.tcgetattr(slave)[3] & termios.ECHO
             assert shell.teleop([]) == 0

@@ -14,7 +14,7 @@ from test_teleop_race import wait_gone
 from arosctl.cli.shell_words import PROMPT_KEYS, SHELL_WORD_HELP, usage_of
 from arosctl.docgen import _esc
 from arosctl.ui.keys import ARROW_LAYOUT, GROUP_SEP, ROS_LAYOUT, STEP_RVEL_DEG_S, STEP_VEL_MM_S, described
-from arosctl.ui.teleop import Limits, TeleopController
+from arosctl.ui.teleop import TeleopController, TeleopLimits
 from conftest import ROOT, arosctl_exe
 
 BRAILLE = tuple(chr(c) for c in range(0x2801, 0x2900))
@@ -41,7 +41,7 @@ def header_says(state: str):
 def test_the_shell_man_page_help_and_question_mark_come_from_one_table():
     page = (ROOT / "man" / "arosctl-shell.1").read_text()
     for ros, layout in ((False, ARROW_LAYOUT), (True, ROS_LAYOUT)):
-        shown = TeleopController(lambda *_a: None, Limits(400, 24), ros=ros).help_line()
+        shown = TeleopController(lambda *_a: None, TeleopLimits(400, 24), ros=ros).help_line()
         groups = [g for line in shown.splitlines() for g in line.split(GROUP_SEP)]
         assert groups == [f"{key.keys}: {key.does}" for key in layout]  # `?`: every key, nothing else
         for key in layout:
@@ -57,7 +57,7 @@ def test_the_shell_man_page_help_and_question_mark_come_from_one_table():
 
 def test_the_step_sizes_are_in_the_help_the_readme_and_the_man_page():
     steps = (f"±{STEP_VEL_MM_S} mm/s", f"±{STEP_RVEL_DEG_S}°/s")
-    shown = TeleopController(lambda *_a: None, Limits(400, 24)).help_line()
+    shown = TeleopController(lambda *_a: None, TeleopLimits(400, 24)).help_line()
     readme = (ROOT / "README.md").read_text()
     groff = subprocess.run(["groff", "-man", "-Tutf8", "-ww", str(ROOT / "man" / "arosctl-shell.1")],
                            capture_output=True, text=True).stdout

@@ -208,12 +208,12 @@ def test_a_shell_connect_to_a_port_that_cannot_be_right_keeps_the_robot_it_has()
 
 def test_an_unexpected_exception_is_an_internal_error_not_a_robot_error(monkeypatch, capsys):
     from arosctl.cli.main import main
-    from arosctl.runtime.robot import Robot
+    from arosctl.runtime.robot import LiveRobot
 
     def broken(self, timeout=5.0):
         raise AssertionError("ident is None")
 
-    monkeypatch.setattr(Robot, "connect", broken)
+    monkeypatch.setattr(LiveRobot, "connect", broken)
     with ScriptedRobot() as peer:
         code = main(["status", "--port", peer.port])
     err = capsys.readouterr().err.splitlines()

@@ -130,10 +130,10 @@ def _to_client(conn: Connection, serve: str, events: list[Any], speed: float, pr
     """Wait for one client, then send it the recorded robot packets at their timing."""
     from arosctl.io.records import CaptureEvent
     from arosctl.links.base import LinkClosed
-    from arosctl.links.listen import Listener
+    from arosctl.links.listen import Acceptor
     from arosctl.protocol.packet import PacketParser
 
-    with Listener(serve) as listener:
+    with Acceptor(serve) as listener:
         print(listener.url, flush=True)
         conn.say(f"arosctl: replay: waiting for a client on {listener.address}")
         client = listener.accept()

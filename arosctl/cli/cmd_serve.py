@@ -14,7 +14,7 @@ from arosctl.cli.output import emit_json, emit_line, info
 from arosctl.errors import BadArgument
 
 if TYPE_CHECKING:
-    from arosctl.links.listen import Listener
+    from arosctl.links.listen import Acceptor
     from arosctl.serve.core import Note
     from arosctl.serve.hub import Network
 
@@ -76,12 +76,12 @@ def serve(
 
             hub = ServeHub(robot, _logger(conn, json_out), allow=networks)
             for listener in listeners:
-                hub.add_listener(listener)
+                hub.add_acceptor(listener)
             listeners = []
             if pty:
                 device = hub.add_pty(link)
                 _served(device.symlink or device.path, json_out)
-            for served in hub.listeners:
+            for served in hub.acceptors:
                 _served(served.address, json_out)
             ident = robot.identity
             name = f"{ident.name!r} ({ident.robot_class} {ident.subclass})" if ident else "the robot"
@@ -132,15 +132,15 @@ def _refuse_the_robot_itself(port: str | None, where: list[tuple[str, int]]) -> 
             raise BadArgument(f"the robot is at {spec.target}:{spec.tcp_port}, where serve would listen", LISTEN_HINT)
 
 
-def _listen(where: list[tuple[str, int]]) -> list[Listener]:
+def _listen(where: list[tuple[str, int]]) -> list[Acceptor]:
     """Every address bound before the robot is connected: a taken one costs no handshake."""
-    from arosctl.links.listen import Listener
+    from arosctl.links.listen import Acceptor
 
-    listeners: list[Listener] = []
+    listeners: list[Acceptor] = []
     try:
         for host, port in where:
             try:
-                listeners.append(Listener.tcp(host, port, backlog=16, send_timeout=0.0))
+                listeners.append(Acceptor.tcp(host, port, backlog=16, send_timeout=0.0))
             except OSError as exc:
                 raise BadArgument(f"cannot listen on {host}:{port}: {exc.strerror or exc}",
                                   f"is a simulator or another serve there? {LISTEN_HINT}") from None

@@ -81,7 +81,7 @@ def shell(
                     code = code or sh.run_piped(sys.stdin)
         except (KeyboardInterrupt, Terminated):
             if sh.robot is not None:
-                sh.robot.halt()  # the panic stop before the close, as Robot.leave gives a session
+                sh.robot.halt()  # the panic stop before the close, as LiveRobot.leave gives a session
             raise
         finally:
             sh.disconnect()

@@ -165,11 +165,11 @@ def _proxy(conn: Connection, printer: Any, listen: str, duration: float | None, 
     closed safely here (`_leave`), since the client can no longer do it."""
     import time
 
-    from arosctl.links.listen import Listener
+    from arosctl.links.listen import Acceptor
     from arosctl.runtime.signals import terminate_on_signals
 
     end = None if duration is None else time.monotonic() + duration
-    with Listener(listen) as listener:
+    with Acceptor(listen) as listener:
         if listener.port_chosen_here:
             emit_line(listener.url)
         with terminate_on_signals(ctrl_z=False):

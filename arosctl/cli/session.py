@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING, Any
 
 from arosctl.cli.options import Connection
 from arosctl.cli.session_handle import SessionHandle
-from arosctl.runtime.robot import Robot, RobotEvent
+from arosctl.runtime.robot import LiveRobot, RobotEvent
 
 if TYPE_CHECKING:
     from arosctl.protocol.models import RobotModel
@@ -51,19 +51,19 @@ def known_model(conn: Connection) -> RobotModel | None:
 STOPPED_AND_CLOSED = "the robot was stopped and the session closed"
 
 
-def watchdog_s(robot: Robot) -> float:
+def watchdog_s(robot: LiveRobot) -> float:
     """The robot's motion watchdog, from CONFIG when it said (PROTOCOL.md: 2 s by default)."""
     cfg = robot.config
     return cfg.watchdog_ms / 1000 if cfg is not None and cfg.watchdog_ms else 2.0
 
 
-def lost_outcome(robot: Robot) -> str:
+def lost_outcome(robot: LiveRobot) -> str:
     """After a loss: a closed link carries nothing; a silent one took our stop, unanswered."""
     done = "could not send stop" if robot.link_dead else "stop sent, not confirmed"
     return f"link lost: {done}; the robot's watchdog stops it within {watchdog_s(robot):g} s"
 
 
-def close_outcome(robot: Robot) -> str:
+def close_outcome(robot: LiveRobot) -> str:
     """What closing `robot` did, built from what the session recorded (nothing reaches a robot over
     a lost link): the stop sent and seen, and whether the CLOSE went out."""
     if robot.lost is not None:
@@ -76,14 +76,14 @@ def close_outcome(robot: Robot) -> str:
     return STOPPED_AND_CLOSED
 
 
-def halt_on_interrupt(robot: Robot) -> str:
-    """The shell's Ctrl-C during a command: the panic stop (`Robot.halt`), the session kept; returns
+def halt_on_interrupt(robot: LiveRobot) -> str:
+    """The shell's Ctrl-C during a command: the panic stop (`LiveRobot.halt`), the session kept; returns
     what was done, as the interrupt line says it."""
     robot.halt()
     return lost_outcome(robot) if robot.lost is not None else halt_outcome(robot)
 
 
-def halt_outcome(robot: Robot) -> str:
+def halt_outcome(robot: LiveRobot) -> str:
     from arosctl.runtime.robot import HALT_CONFIRM_S
 
     if robot.stop_confirmed is False:
@@ -91,12 +91,12 @@ def halt_outcome(robot: Robot) -> str:
     return "the robot was stopped"
 
 
-def note_closed(robot: Robot, handle: SessionHandle) -> None:
+def note_closed(robot: LiveRobot, handle: SessionHandle) -> None:
     note_outcome(close_outcome(robot), handle)
 
 
 def note_outcome(done: str, handle: SessionHandle) -> None:
-    """What a command that leaves a robot by itself (no `Robot`: a replay, a proxy) did about it."""
+    """What a command that leaves a robot by itself (no `LiveRobot`: a replay, a proxy) did about it."""
     handle.closed.append(done)
 
 
@@ -124,7 +124,7 @@ def offline() -> SessionHandle:
 
 
 @contextmanager
-def robot_session(conn: Connection, **overrides: Any) -> Iterator[Robot]:
+def robot_session(conn: Connection, **overrides: Any) -> Iterator[LiveRobot]:
     """`with robot_session(conn) as robot:` — every way out stops the robot and closes the session.
     Under a batch's or the shell's handle (`conn.handle`) that is their robot, and closing it is theirs."""
     handle = conn.handle
@@ -136,7 +136,7 @@ def robot_session(conn: Connection, **overrides: Any) -> Iterator[Robot]:
 
         raise ScriptChecked
     if shared is not None:
-        check_link(shared)  # a batch's or the shell's link that is gone shows nothing as current
+        require_link(shared)  # a batch's or the shell's link that is gone shows nothing as current
         yield shared
         return
     from arosctl.protocol import session as s
@@ -166,7 +166,7 @@ def robot_session(conn: Connection, **overrides: Any) -> Iterator[Robot]:
 SESSION_OPTIONS = ("port", "baud", "model", "capture", "profile")
 
 
-def _refuse_session_options(shared: Robot | None) -> None:
+def _refuse_session_options(shared: LiveRobot | None) -> None:
     """A line of a batch or the shell runs on the session already open. An option that would
     choose another robot, or change how the session is opened or recorded, cannot apply to it:
     refused, instead of the line quietly running on the robot that is open."""
@@ -189,9 +189,9 @@ def _refuse_session_options(shared: Robot | None) -> None:
 
 
 @contextmanager
-def _noting_close(robot: Robot, handle: SessionHandle) -> Iterator[Robot]:
+def _noting_close(robot: LiveRobot, handle: SessionHandle) -> Iterator[LiveRobot]:
     try:
-        with robot:  # a signal: the panic stop, then the close (Robot.leave)
+        with robot:  # a signal: the panic stop, then the close (LiveRobot.leave)
             yield robot
     finally:
         note_closed(robot, handle)
@@ -199,14 +199,14 @@ def _noting_close(robot: Robot, handle: SessionHandle) -> Iterator[Robot]:
             say_lost(robot)
 
 
-def say_lost(robot: Robot) -> None:
+def say_lost(robot: LiveRobot) -> None:
     """The one line after a loss, -q or not: what could (not) be done about the robot."""
     from arosctl.cli.output import info
 
     info(f"arosctl: {close_outcome(robot)}")
 
 
-def check_link(robot: Robot) -> None:
+def require_link(robot: LiveRobot) -> None:
     """`LinkLost` (exit 5) once the link is gone: its last SIP is history, not the robot's state."""
     if robot.lost is not None:
         from arosctl.errors import LinkLost
@@ -215,11 +215,11 @@ def check_link(robot: Robot) -> None:
         raise LinkLost(f"link lost: {robot.lost}")
 
 
-def first_sip(robot: Robot, timeout: float = 2.0) -> Any:
+def first_sip(robot: LiveRobot, timeout: float = 2.0) -> Any:
     """The first SIP of the session (waits for one)."""
     from arosctl.errors import LinkLost
 
-    check_link(robot)
+    require_link(robot)
     if robot.latest_sip is not None:
         return robot.latest_sip
     try:

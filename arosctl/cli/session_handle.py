@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
     from arosctl.protocol.models import RobotModel
-    from arosctl.runtime.robot import Robot
+    from arosctl.runtime.robot import LiveRobot
 
 
 class SessionHandle:
@@ -30,14 +30,14 @@ class SessionHandle:
 
     __slots__ = ("batch_verbose", "check_model", "checking", "closed", "offline", "shared")
 
-    def __init__(self, *, shared: Robot | None = None, offline: bool = False, checking: bool = False,
+    def __init__(self, *, shared: LiveRobot | None = None, offline: bool = False, checking: bool = False,
                  check_model: RobotModel | None = None, batch_verbose: int | None = None) -> None:
         self.shared, self.offline, self.checking, self.check_model = shared, offline, checking, check_model
         self.batch_verbose = batch_verbose
         self.closed: list[str] = []
 
     @classmethod
-    def over(cls, robot: Robot, batch_verbose: int | None = None) -> SessionHandle:
+    def over(cls, robot: LiveRobot, batch_verbose: int | None = None) -> SessionHandle:
         """A line of a batch or the shell: it runs on `robot`, the session already open
         (`batch_verbose`: of `run` or the piped shell, with their -v count)."""
         return cls(shared=robot, batch_verbose=batch_verbose)

@@ -77,7 +77,7 @@ class Shell:
 
             remember(new, self.walls, origin_from_start(self.start, new.pose))
         if self.port is None or self.port.strip().lower() == "auto":  # one was found: from now on, that one
-            self.port = port if port is not None else self.robot.link.description.split(" @ ")[0]
+            self.port = port if port is not None else self.robot.link.target
         ident = self.robot.identity
         self.conn.say(f"arosctl: connected to {ident.name!r} ({ident.subclass}) on {self.robot.link.description}")
         if self.interactive:
@@ -97,7 +97,7 @@ class Shell:
         from arosctl.links.resolve import parse_port
 
         new = parse_port(port)
-        now = parse_port(self.robot.link.description.split(" @ ")[0])
+        now = parse_port(self.robot.link.target)
         if new.auto:
             return True
         if new.kind != now.kind or new.kind == "sim":
@@ -128,7 +128,7 @@ class Shell:
             else:
                 self.conn.say(f"arosctl: disconnected ({close_outcome(robot)})")
 
-    def check_link(self) -> None:
+    def close_if_lost(self) -> None:
         """A lost link ends the session: whatever can still be sent goes out, the port is closed,
         and the user is told what could not be done."""
         if self.robot is not None and self.robot.lost:
@@ -140,9 +140,9 @@ class Shell:
         r = self.robot
         if r is None:
             return "aros[disconnected]> "
-        scheme, _, rest = r.link.description.rpartition("://")
+        scheme, _, rest = r.link.target.rpartition("://")
         # A simulator's URL says the model and options, which the prompt shows already or not at all.
-        where = "sim" if scheme == "sim" else rest.split(" @")[0] or scheme
+        where = "sim" if scheme == "sim" else rest or scheme
         state = "LOST " if r.lost else ""
         return f"aros[{state}{r.model.subclass}@{where}]> "
 
@@ -270,7 +270,7 @@ class Shell:
         return ExitStatus.OK
 
     def teleop(self, rest: list[str]) -> int:
-        from arosctl.ui.teleop import Limits, TeleopController, run_teleop
+        from arosctl.ui.teleop import TeleopController, TeleopLimits, run_teleop
 
         if not self.interactive:
             error("teleop needs a terminal")
@@ -283,7 +283,7 @@ class Shell:
             o["ros"] = True
         if "--latched" in rest:
             o["latched"] = True
-        limits = Limits.for_robot(self.robot, o.pop("max_vel"), o.pop("max_rvel"))
+        limits = TeleopLimits.for_robot(self.robot, o.pop("max_vel"), o.pop("max_rvel"))
         controller = TeleopController(self.robot.send, limits, **o)
         self.hold_echo()
         run_teleop(self.robot, self.board, controller)
@@ -293,7 +293,7 @@ class Shell:
             # arrow would browse the history at the prompt, one Enter from running a recalled line).
             self.drop_teleop_keys = True
             _discard_typed_input()
-        if self.robot.lost is not None:  # said once: check_link then closes the session without repeating it
+        if self.robot.lost is not None:  # said once: close_if_lost then closes the session without repeating it
             error(f"link lost: {self.robot.lost}")
             return ExitStatus.LINK_LOST
         print(controller.message or "left teleop (stopped)")
@@ -340,7 +340,7 @@ class Shell:
 
         def execute(line: str) -> int:
             code = self.execute(line)
-            self.check_link()
+            self.close_if_lost()
             return code
 
         echo = (lambda line: self.conn.say(f"arosctl> {line}")) if self.conn.verbose else None
@@ -417,12 +417,12 @@ class Shell:
             for line in initial:
                 print(f"{self.prompt_text()}{line}")
                 self.execute_interruptible(line)
-                self.check_link()
+                self.close_if_lost()
         except ExitRequested as req:
             return req.code
         last_ctrl_c = 0.0
         while True:
-            self.check_link()
+            self.close_if_lost()
             try:
                 line = session.prompt(self.prompt_text, bottom_toolbar=toolbar)
                 self.after_teleop = self.drop_teleop_keys = False

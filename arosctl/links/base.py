@@ -24,6 +24,7 @@ class Link(Protocol):
     out its read's timeout on a robot that has gone quiet after CLOSE."""
 
     description: str  # what was opened, for messages and `--json` output
+    target: str  # what `--port` opens this link again (a shell reconnects by it; never parsed from the description)
     baud_matters: bool
     no_sync_hint: str
 

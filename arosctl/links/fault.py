@@ -41,6 +41,7 @@ class FaultyLink:
         self.faults = faults
         self.affect_writes = affect_writes
         self.description = f"{inner.description} (with faults)"
+        self.target = inner.target
         self.baud_matters = inner.baud_matters
         self.no_sync_hint = inner.no_sync_hint
         self.stats = FaultStats()

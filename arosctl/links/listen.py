@@ -1,11 +1,11 @@
 """The other end of a link, and the only place that listens: wait for clients on HOST:PORT or on a
 new pty, and give each back as a `Link`.
 
-`Listener("127.0.0.1:8102")` or `Listener("pty")` (what `sniff --listen` and `replay --serve`
-take), or, for a server that names its own addresses, `Listener.tcp(host, port)`. A listener can
+`Acceptor("127.0.0.1:8102")` or `Acceptor("pty")` (what `sniff --listen` and `replay --serve`
+take), or, for a server that names its own addresses, `Acceptor.tcp(host, port)`. An acceptor can
 be waited on (`accept(timeout)`) or polled: its `fileno()` goes into a selector and `accept(0)`
 takes the client that made it readable. The simulator's server serves many robots this way from
-one loop (one listener per robot, on consecutive ports), the tests' robots one client at a time.
+one loop (one acceptor per robot, on consecutive ports), the tests' robots one client at a time.
 
 One client per robot: a server that already has one calls `turn_away(holder)` for the next, who
 reads at once `AROS-BUSY another client holds HOST:PORT` (`busy_line`; the client side knows it as
@@ -67,7 +67,7 @@ class PtyLink:
 
     def __init__(self, symlink: str | None = None) -> None:
         self._master, self._slave, self.path = open_pty()
-        self.description = self.path
+        self.description = self.target = self.path
         self._closed = False
         self.symlink: str | None = None
         if symlink:
@@ -124,7 +124,7 @@ class PtyLink:
         self.symlink = None
 
 
-class Listener:
+class Acceptor:
     """Clients come here: TCP connections on HOST:PORT, or the one client of a new pty.
 
     `address` is what a client connects to (HOST:PORT, or the pty's path), `url` the same as a
@@ -151,7 +151,7 @@ class Listener:
                              "choose another port to listen on") from None
 
     @classmethod
-    def tcp(cls, host: str, port: int, *, backlog: int = 1, send_timeout: float | None = None) -> Listener:
+    def tcp(cls, host: str, port: int, *, backlog: int = 1, send_timeout: float | None = None) -> Acceptor:
         """Listen on HOST:PORT (port 0: any free port); OSError if the address is taken or not ours.
         Each client's link gets `send_timeout` (`TcpLink.send_timeout`: 0 drops a client the
         moment it falls behind, for a server that must not wait on one)."""
@@ -237,7 +237,7 @@ class Listener:
             self._pty.close()
             self._pty = None
 
-    def __enter__(self) -> Listener:
+    def __enter__(self) -> Acceptor:
         return self
 
     def __exit__(self, *exc: object) -> None:

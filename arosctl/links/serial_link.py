@@ -27,6 +27,7 @@ class SerialLink:
         self._port = port
         self.kind = kind
         self.description = description
+        self.target: str = getattr(port, "port", None) or description  # the device or the URL
         self.baud_matters = kind == "serial"
         self.no_sync_hint = SERIAL_HINT if kind == "serial" else SERVER_HINT
         # What the far end said as it opened (a URL handler's own lines: sim:// says where its robot starts).

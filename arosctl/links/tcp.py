@@ -20,7 +20,7 @@ class TcpLink:
         a listener accepted from HOST:PORT."""
         self.host, self.port = host, port
         self.address = f"{host}:{port}"
-        self.description = f"tcp://{self.address}"
+        self.description = self.target = f"tcp://{self.address}"
         # Nothing read yet from a robot we connected to: its first bytes may be a simulator's
         # refusal. A client we accepted never refuses us.
         self._fresh = sock is None

@@ -16,7 +16,7 @@ Phases and what moves between them::
       │   of order, is ignored, as on the real controller)
       └──── CLOSE, `reset()` (RESET, MAINTENANCE), `connection_lost()` ◀── READY / OPEN
 
-Each SYNC is echoed; SYNC2 is answered with the robot's name, class and subclass (`Identity`).
+Each SYNC is echoed; SYNC2 is answered with the robot's name, class and subclass (`ServerIdentity`).
 From READY on, every packet is a command: OPEN, CLOSE and PULSE are handled here (they change
 the phase or only touch the watchdog); every other command comes out as `CommandReceived`, for
 the caller to carry out (the simulator) or pass on (serve). Every command touches the watchdog:
@@ -55,7 +55,7 @@ _NEXT_SYNC = {ServerPhase.SYNC0: (0, ServerPhase.SYNC1), ServerPhase.SYNC1: (1, 
               ServerPhase.SYNC2: (2, ServerPhase.READY)}
 
 
-class Identity(NamedTuple):
+class ServerIdentity(NamedTuple):
     """What SYNC2 is answered with."""
 
     name: str
@@ -116,7 +116,7 @@ _ALWAYS_HANDLED = ("OPEN", "CLOSE", "PULSE")
 class ServerSession:
     """One client's session with a robot, seen from the robot; see the module docstring."""
 
-    def __init__(self, identity: Identity, *, watchdog_s: float = WATCHDOG_S, simulator: bool = False,
+    def __init__(self, identity: ServerIdentity, *, watchdog_s: float = WATCHDOG_S, simulator: bool = False,
                  now: float = 0.0) -> None:
         self.identity = identity
         self.watchdog_s = watchdog_s

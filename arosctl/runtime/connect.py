@@ -1,4 +1,4 @@
-"""Open the link a `--port` names and bring up a `Robot` session on it, saying what happened."""
+"""Open the link a `--port` names and bring up a `LiveRobot` session on it, saying what happened."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ from arosctl.protocol.commands import encode
 from arosctl.protocol.packet import Packet, PacketParser
 from arosctl.protocol.packet_types import SYNC0_ECHO
 from arosctl.protocol.session import STILL_OPEN_TYPES, SessionOptions
-from arosctl.runtime.robot import Robot, capture_listener
+from arosctl.runtime.robot import LiveRobot, capture_listener
 
 AUTO_DETECTED = "(auto-detected)"
 
@@ -43,8 +43,7 @@ def open_port(settings: ConnectSettings, say: Callable[[str], None], *, passive:
     detected = f" {AUTO_DETECTED}" if spec.auto else ""  # last: -q still says it (Connection.say)
     if baud is None and link.baud_matters:
         # Its rate is not known yet: the link's own description would name the first one tried.
-        where = link.description.split(" @ ")[0]
-        say(f"arosctl: link {where}: searching for the baud rate ({', '.join(map(str, BAUD_RATES))}){detected}")
+        say(f"arosctl: link {link.target}: searching for the baud rate ({', '.join(map(str, BAUD_RATES))}){detected}")
         rate = hear_baud(link) if passive else find_baud(link)
         if rate is None:
             link.close()
@@ -111,14 +110,14 @@ def _scan_baud(link: Link, per_rate: float, send: bytes | None, wanted: Callable
 
 
 def start_robot(settings: ConnectSettings, say: Callable[[str], None],
-                on_warning: Callable[[Warning], None] | None = None) -> Robot:
-    """Open, handshake, OPEN and CONFIG; the caller owns the returned Robot (use it in `with`).
+                on_warning: Callable[[Warning], None] | None = None) -> LiveRobot:
+    """Open, handshake, OPEN and CONFIG; the caller owns the returned LiveRobot (use it in `with`).
     `say` takes the progress lines; `on_warning` the session's warnings, as values (by default
     they are said, as `arosctl: warning: …`)."""
     link, _spec = open_port(settings, say)
     options = SessionOptions(open_session=settings.open_session, model=settings.model,
                              link_timeout=settings.link_timeout, keepalive=settings.keepalive)
-    robot = Robot(link, options, on_message=lambda m: say(f"arosctl: {m}"), on_warning=on_warning)
+    robot = LiveRobot(link, options, on_message=lambda m: say(f"arosctl: {m}"), on_warning=on_warning)
     if settings.capture:
         from arosctl.io.aroslog import CaptureWriter  # only when --capture is given
 

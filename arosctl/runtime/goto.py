@@ -1,4 +1,4 @@
-"""Go to a point: `drive --to X,Y[,TH]`, the shell's and `run`'s, and `Robot.drive_to` of the API.
+"""Go to a point: `drive --to X,Y[,TH]`, the shell's and `run`'s, and `LiveRobot.drive_to` of the API.
 
 The goal is in the odometry frame (that of `status`'s pose). With a map known (`placement`),
 the route is planned around its walls (`arosctl.route`) with the robot's radius plus a margin,
@@ -36,7 +36,7 @@ if TYPE_CHECKING:
     from arosctl.protocol.sip import Sip
     from arosctl.route import Route
     from arosctl.runtime.placement import MapFrame
-    from arosctl.runtime.robot import Robot
+    from arosctl.runtime.robot import LiveRobot
 
 Point = tuple[float, float]
 ARRIVED_MM = 50.0  # the robot stops this close to the goal, or closer
@@ -105,7 +105,7 @@ def check_goal(x: float, y: float, heading: float | None = None) -> None:
             raise BadArgument(f"the goal must be finite numbers, not {v!r}")
 
 
-def plan(robot: Robot, x: float, y: float, frame: MapFrame | None, margin: float = MARGIN_MM) -> Plan:
+def plan(robot: LiveRobot, x: float, y: float, frame: MapFrame | None, margin: float = MARGIN_MM) -> Plan:
     """The route from where the robot is to (x, y): on the map of `frame`, else straight.
     `NoRoute` when the map has none."""
     pose = robot.pose
@@ -124,7 +124,7 @@ def plan(robot: Robot, x: float, y: float, frame: MapFrame | None, margin: float
     return Plan((here, *odometry[1:-1], (x, y)), True, route.waypoints, route.length_mm)
 
 
-def drive_to(robot: Robot, x: float, y: float, heading: float | None = None, *, frame: MapFrame | None = None,
+def drive_to(robot: LiveRobot, x: float, y: float, heading: float | None = None, *, frame: MapFrame | None = None,
              route: Plan | None = None, timeout: float | None = None, on_sip: Callable[[Sip], None] | None = None,
              warn: Callable[[str], None] | None = None, margin: float = MARGIN_MM) -> Arrival:
     """Plan (refusing an unreachable goal before anything moves; `route`: planned already),
@@ -146,7 +146,7 @@ def drive_to(robot: Robot, x: float, y: float, heading: float | None = None, *, 
     return arrival._replace(motion=motion, goal=(x, y, heading))
 
 
-def _drive_to(robot: Robot, x: float, y: float, frame: MapFrame | None, route: Plan | None, timeout: float | None,
+def _drive_to(robot: LiveRobot, x: float, y: float, frame: MapFrame | None, route: Plan | None, timeout: float | None,
               on_sip: Callable[[Sip], None] | None, warn: Callable[[str], None] | None, margin: float) -> Arrival:
     refuse_unless_ready(robot.latest_sip or robot.wait_for_sip(timeout=2.0, newer_than=0))
     waypoints, planned, on_map, length = route if route is not None else plan(robot, x, y, frame, margin)
@@ -174,7 +174,7 @@ def _drive_to(robot: Robot, x: float, y: float, frame: MapFrame | None, route: P
 class _Follower:
     """Velocity set-points, renewed with every SIP, along the waypoints."""
 
-    def __init__(self, robot: Robot, waypoints: tuple[Point, ...], speed: float, decel: float,
+    def __init__(self, robot: LiveRobot, waypoints: tuple[Point, ...], speed: float, decel: float,
                  on_sip: Callable[[Sip], None] | None) -> None:
         self.robot, self.waypoints, self.speed, self.decel, self.on_sip = robot, waypoints, speed, decel, on_sip
         self.seen = robot.sip_count

@@ -1,4 +1,4 @@
-"""A velocity set-point the caller holds (`Robot.set_velocity` of the Python API): VEL and RVEL,
+"""A velocity set-point the caller holds (`LiveRobot.set_velocity` of the Python API): VEL and RVEL,
 re-sent with the SIPs at least every `motion.RESEND_S`, as ARIA does and as a motion does, until
 it is changed or released (a stop, a motion, any other motion command, the session's close).
 
@@ -19,11 +19,11 @@ from arosctl.protocol.sip import Sip
 from arosctl.runtime.motion import RESEND_S, Goal, limited
 
 if TYPE_CHECKING:
-    from arosctl.runtime.robot import Robot, RobotEvent
+    from arosctl.runtime.robot import LiveRobot, RobotEvent
 
 
 class HeldVelocity:
-    def __init__(self, robot: Robot, clock: Callable[[], float] = time.monotonic) -> None:
+    def __init__(self, robot: LiveRobot, clock: Callable[[], float] = time.monotonic) -> None:
         self._robot, self._clock = robot, clock
         # Re-entrant: a send from the listener may deliver events, and so call the listener again.
         # Held across each check-and-send, so that once `release` returns no resend can follow it

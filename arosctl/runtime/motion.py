@@ -17,7 +17,7 @@ A position goal is done only at its goal, within `DISTANCE_TOLERANCE_MM` or
 for a turn or a heading. A robot that comes to rest short of it without a stall is watched on
 until the time limit, and then ends as `timeout`, not `done`.
 
-Time is the robot's own clock (`Robot.now`), so a test can drive a motion on a fake one.
+Time is the robot's own clock (`LiveRobot.now`), so a test can drive a motion on a fake one.
 
 Bumpers stop a motion only on the side it is driving towards: a robot backing away from the
 wall it touched is not blocked by its front bumper.
@@ -43,7 +43,7 @@ from arosctl.runtime.robot import at_rest
 if TYPE_CHECKING:
     from arosctl.protocol.config_packet import Config
     from arosctl.protocol.models import RobotModel
-    from arosctl.runtime.robot import Robot
+    from arosctl.runtime.robot import LiveRobot
 
 __all__ = ["Goal", "Motion", "StopReason", "perform"]
 
@@ -185,7 +185,7 @@ def limited(goal: Goal, config: Config | None) -> tuple[Goal, list[str]]:
     return Goal(goal.kind, tuple(out), goal.duration_s), notes
 
 
-def perform(robot: Robot, goal: Goal, *, timeout: float | None = None,
+def perform(robot: LiveRobot, goal: Goal, *, timeout: float | None = None,
             on_sip: Callable[[Sip], None] | None = None, warn: Callable[[str], None] | None = None,
             until: Callable[[Sip], bool] | None = None) -> Motion:
     """Run `goal` on a connected `robot`, stop it, and say how it ended.
@@ -204,7 +204,7 @@ def perform(robot: Robot, goal: Goal, *, timeout: float | None = None,
         return _perform(robot, goal, timeout, on_sip, warn or (lambda _m: None), until)
 
 
-def _perform(robot: Robot, goal: Goal, timeout: float | None, on_sip: Callable[[Sip], None] | None,
+def _perform(robot: LiveRobot, goal: Goal, timeout: float | None, on_sip: Callable[[Sip], None] | None,
              say: Callable[[str], None], until: Callable[[Sip], bool] | None = None) -> Motion:
     goal, notes = limited(goal, robot.config)
     for note in notes:
@@ -237,7 +237,7 @@ def _perform(robot: Robot, goal: Goal, timeout: float | None, on_sip: Callable[[
 
 
 @contextmanager
-def stopping(robot: Robot, say: Callable[[str], None]) -> Iterator[None]:
+def stopping(robot: LiveRobot, say: Callable[[str], None]) -> Iterator[None]:
     """Around a motion's commands: the robot is stopped at the end whatever happens, then waited
     for at rest (said if it does not report so in STOP_WAIT_S); a lost link is `LinkLost`."""
     try:
@@ -272,7 +272,7 @@ def tolerance_mm(distance_mm: float) -> float:
     return max(DISTANCE_TOLERANCE_MM, DISTANCE_TOLERANCE_FRACTION * abs(distance_mm))
 
 
-def _reached(robot: Robot, goal: Goal, start: Pose) -> Callable[[], bool]:
+def _reached(robot: LiveRobot, goal: Goal, start: Pose) -> Callable[[], bool]:
     """Whether the robot, by odometry, is within the goal's tolerance now."""
     (_name, value), = goal.commands
     th0 = math.radians(start.th_deg)
@@ -290,12 +290,12 @@ def _reached(robot: Robot, goal: Goal, start: Pose) -> Callable[[], bool]:
     return reached
 
 
-_RUNNING: weakref.WeakSet[Robot] = weakref.WeakSet()  # the robots a motion is running on
+_RUNNING: weakref.WeakSet[LiveRobot] = weakref.WeakSet()  # the robots a motion is running on
 _RUNNING_LOCK = threading.Lock()
 
 
 @contextmanager
-def _only_motion(robot: Robot) -> Iterator[None]:
+def _only_motion(robot: LiveRobot) -> Iterator[None]:
     with _RUNNING_LOCK:
         if robot in _RUNNING:
             raise UsageError("a motion is already running",
@@ -334,10 +334,10 @@ def bumper_names(sip: Sip, model: RobotModel) -> set[str]:
 class _Watch:
     """Sends the goal's commands and reads each new SIP for the end of the motion."""
 
-    def __init__(self, robot: Robot, goal: Goal, on_sip: Callable[[Sip], None] | None,
+    def __init__(self, robot: LiveRobot, goal: Goal, on_sip: Callable[[Sip], None] | None,
                  until: Callable[[Sip], bool] | None = None) -> None:
         self.robot, self.on_sip, self.until = robot, on_sip, until
-        self.seen = self.sent_at = robot.sip_count  # SIPs counted from the start of the motion
+        self.seen = self.sent_at_sip = robot.sip_count  # SIPs counted from the start of the motion
         self.stalled = False
         self.bumpers: set[str] = set()
         moves = dict(goal.commands).get("VEL", dict(goal.commands).get("MOVE", 0))
@@ -429,7 +429,7 @@ class _Watch:
                 return reason
             if not at_rest(sip):
                 moved = True
-            elif (settled(moved) if settled else moved or self.seen - self.sent_at > ALREADY_THERE_SIPS) and reached():
+            elif (settled(moved) if settled else moved or self.seen - self.sent_at_sip > ALREADY_THERE_SIPS) and reached():
                 return "done"
             if next_setpoint is not None and next_setpoint():
                 moved = False

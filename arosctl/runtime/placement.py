@@ -5,7 +5,7 @@ the pose of the odometry origin on it (x mm, y mm, heading degrees), and convert
 the two. Where that pose comes from, first found first:
 
 * `--start X,Y,TH` given with the map: it *is* the odometry origin's pose;
-* a simulator's true pose (its SIMSTAT, `Robot.true_pose`) beside odometry of the same moment;
+* a simulator's true pose (its SIMSTAT, `LiveRobot.true_pose`) beside odometry of the same moment;
 * otherwise the map's RobotHome or Dock, where a robot switched on at home has its origin.
 
 The map is the one given (`--map`), else the one a shell was started with (`remember`), else
@@ -21,19 +21,19 @@ from typing import TYPE_CHECKING, NamedTuple
 from arosctl.protocol.sim_status import TruePose, odometry_origin
 
 if TYPE_CHECKING:  # maps loads only where a map is used: a one-shot status waits for a true pose here too
-    from arosctl.maps import MapFile, Pose
+    from arosctl.maps import MapFile, MapPose
     from arosctl.protocol.odometry import Pose as OdometryPose
-    from arosctl.runtime.robot import Robot
+    from arosctl.runtime.robot import LiveRobot
 
 TRUE_POSE_SIPS = 3  # a simulator asked for SIMSTATs sends one before each SIP: this many SIPs are plenty
 
-_REMEMBERED: weakref.WeakKeyDictionary[Robot, tuple[MapFile | None, Pose | None]] = weakref.WeakKeyDictionary()
-_ROUTES: weakref.WeakKeyDictionary[Robot, tuple[tuple[float, float], ...]] = weakref.WeakKeyDictionary()
+_REMEMBERED: weakref.WeakKeyDictionary[LiveRobot, tuple[MapFile | None, MapPose | None]] = weakref.WeakKeyDictionary()
+_ROUTES: weakref.WeakKeyDictionary[LiveRobot, tuple[tuple[float, float], ...]] = weakref.WeakKeyDictionary()
 
 
 class MapFrame(NamedTuple):
     walls: MapFile
-    origin: Pose  # the odometry origin's pose on the map: mm, mm, degrees
+    origin: MapPose  # the odometry origin's pose on the map: mm, mm, degrees
     source: str  # how the origin was found: "--start", "true pose" or the map's "RobotHome"/"Dock"
 
     def to_map(self, x: float, y: float) -> tuple[float, float]:
@@ -48,12 +48,12 @@ class MapFrame(NamedTuple):
         return c * dx + s * dy, -s * dx + c * dy
 
 
-def remember(robot: Robot, walls: MapFile | None, start: Pose | None) -> None:
+def remember(robot: LiveRobot, walls: MapFile | None, start: MapPose | None) -> None:
     """The map (and start) a shell was given, for the commands it runs on `robot`."""
     _REMEMBERED[robot] = (walls, start)
 
 
-def origin_from_start(start: Pose | None, pose: OdometryPose | None) -> Pose | None:
+def origin_from_start(start: MapPose | None, pose: OdometryPose | None) -> MapPose | None:
     """The odometry origin's pose on a map, from the robot's pose on it now (`start`, the shell's
     --start: where the robot stands at connect) and its odometry pose now."""
     if start is None:
@@ -64,19 +64,19 @@ def origin_from_start(start: Pose | None, pose: OdometryPose | None) -> Pose | N
     return (o.x_mm, o.y_mm, o.th_deg)
 
 
-def note_route(robot: Robot, waypoints: tuple[tuple[float, float], ...]) -> None:
+def note_route(robot: LiveRobot, waypoints: tuple[tuple[float, float], ...]) -> None:
     """The route a `drive --to` follows (odometry frame), for the map view to draw."""
     _ROUTES[robot] = waypoints
 
 
-def last_route(robot: Robot) -> tuple[tuple[float, float], ...]:
+def last_route(robot: LiveRobot) -> tuple[tuple[float, float], ...]:
     try:
         return _ROUTES.get(robot, ())
     except TypeError:  # something standing in for a robot that cannot be weakly referred to: no route of its own
         return ()
 
 
-def wait_for_true_pose(robot: Robot) -> TruePose | None:
+def wait_for_true_pose(robot: LiveRobot) -> TruePose | None:
     """A simulator's true pose, waiting a few SIPs for its first SIMSTAT; None from a real robot
     (or a simulator that sends none)."""
     if not robot.is_simulator or not robot.session.options.true_pose:
@@ -93,7 +93,7 @@ def wait_for_true_pose(robot: Robot) -> TruePose | None:
     return robot.true_pose
 
 
-def simulator_map(robot: Robot) -> MapFile | None:
+def simulator_map(robot: LiveRobot) -> MapFile | None:
     """The map the simulator said it uses (SIM_MAP_CHANGED), when that file can be read here."""
     name = robot.session.simulator.map_file
     if not name:
@@ -107,7 +107,7 @@ def simulator_map(robot: Robot) -> MapFile | None:
         return None
 
 
-def known_map(robot: Robot, walls: MapFile | None = None) -> MapFile | None:
+def known_map(robot: LiveRobot, walls: MapFile | None = None) -> MapFile | None:
     """The map given, else the shell's, else the simulator's own."""
     if walls is not None:
         return walls
@@ -115,7 +115,7 @@ def known_map(robot: Robot, walls: MapFile | None = None) -> MapFile | None:
     return remembered if remembered is not None else simulator_map(robot)
 
 
-def map_frame(robot: Robot, walls: MapFile | None = None, start: Pose | None = None) -> MapFrame | None:
+def map_frame(robot: LiveRobot, walls: MapFile | None = None, start: MapPose | None = None) -> MapFrame | None:
     """The map known for this session and where its odometry origin lies on it; None without a map."""
     remembered_walls, remembered_start = _REMEMBERED.get(robot, (None, None))
     if walls is None and start is None:

@@ -14,7 +14,7 @@ from arosctl.protocol.session import Phase
 
 if TYPE_CHECKING:
     from arosctl.protocol.sip import Sip
-    from arosctl.runtime.robot import Robot
+    from arosctl.runtime.robot import LiveRobot
 
 ESTOP_HINT = "release the STOP button, then try again"
 
@@ -32,7 +32,7 @@ def refuse_unless_ready(sip: Sip) -> None:
         raise RobotRefused("the motors are disabled", "enable the motors first")
 
 
-def refuse_unless_opened(robot: Robot) -> None:
+def refuse_unless_opened(robot: LiveRobot) -> None:
     """A session that only identified the robot (`open_session=False`, `--no-open`) cannot move it."""
     if robot.session.phase is Phase.IDENTIFIED:
         raise UsageError("the session was not opened (identified only): the robot cannot be moved",

@@ -1,4 +1,4 @@
-"""`Robot`: one live session over a link — the I/O thread, keep-alive, listeners and safe close.
+"""`LiveRobot`: one live session over a link — the I/O thread, keep-alive, listeners and safe close.
 
 The protocol work is all in `ClientSession`; this class only moves bytes and time to and from
 it. One thread ("arosctl-io") reads the link, feeds the session, runs its timers (so keep-alive
@@ -22,7 +22,7 @@ never runs in the caller's thread, and one rule covers every callback:
 The runtime's own lifecycle is one `Life` (open, closing, closed) and one fact, whether the link
 itself is dead, beside the session's phase; both change only in `_change`, under the lock.
 
-`with Robot(...) as robot:` guarantees the safe close on every way out — normal return,
+`with LiveRobot(...) as robot:` guarantees the safe close on every way out — normal return,
 exception, Ctrl-C, SIGTERM/SIGHUP/SIGTSTP (see `signals.py`) and a lost link: VEL 0 and RVEL 0,
 ENABLE 0 if this session enabled the motors, CLOSE, then the port is closed. After a signal the
 panic stop comes first, and the whole way out (stop, wait for rest, ENABLE 0, CLOSE) goes out
@@ -58,7 +58,7 @@ if TYPE_CHECKING:
     from arosctl.protocol.laser_scan import LaserScan  # only when a laser scan comes
     from arosctl.protocol.sim_status import TruePose
 
-Listener = Callable[["RobotEvent"], None]
+EventHandler = Callable[["RobotEvent"], None]  # a listener of the session's events, called on the I/O thread
 WarningSink = Callable[[Warning], None]
 
 
@@ -94,7 +94,7 @@ class RobotEvent(NamedTuple):
 
 
 class LinkStats(NamedTuple):
-    """A snapshot of the link's counters (`Robot.stats()`)."""
+    """A snapshot of the link's counters (`LiveRobot.stats()`)."""
 
     packets_by_type: Mapping[str, int] = MappingProxyType({})  # each stats() gives its own dict
     checksum_failures: int = 0
@@ -108,7 +108,7 @@ class LinkStats(NamedTuple):
     bytes_out: int = 0
 
 
-class Robot:
+class LiveRobot:
     def __init__(self, link: Link, options: s.SessionOptions | None = None, *,
                  on_message: Callable[[str], None] | None = None, on_warning: WarningSink | None = None,
                  clock: Callable[[], float] = time.monotonic, wall: Callable[[], float] = time.time) -> None:
@@ -120,7 +120,7 @@ class Robot:
         self._clock, self._wall = clock, wall
         self._lock = threading.RLock()
         self._changed = threading.Condition(self._lock)
-        self._listeners: list[Listener] = []
+        self._listeners: list[EventHandler] = []
         self._undelivered: deque[RobotEvent] = deque()  # recorded, not yet handed to the listeners
         self._delivering = threading.Lock()
         self._thread: threading.Thread | None = None
@@ -142,7 +142,7 @@ class Robot:
 
     # ---- lifecycle -----------------------------------------------------------------------
 
-    def __enter__(self) -> Robot:
+    def __enter__(self) -> LiveRobot:
         return self
 
     def __exit__(self, _type: object, exc: BaseException | None, _tb: object) -> None:
@@ -404,7 +404,7 @@ class Robot:
             return LinkStats(dict(st.packets_by_type), p.checksum_failures, p.junk_bytes, p.resyncs, st.sips, rate,
                              st.commands_sent, st.pulses_sent, self._bytes_in, self._bytes_out)
 
-    def add_listener(self, listener: Listener) -> Callable[[], None]:
+    def add_listener(self, listener: EventHandler) -> Callable[[], None]:
         with self._lock:
             self._listeners.append(listener)
 
@@ -556,7 +556,7 @@ class Robot:
         finally:
             self._delivering.release()
 
-    def _call(self, listener: Listener, ev: RobotEvent) -> None:
+    def _call(self, listener: EventHandler, ev: RobotEvent) -> None:
         try:
             listener(ev)
         except Exception as exc:  # a broken printer must not stop the session
@@ -581,7 +581,7 @@ def at_rest(sip: Sip) -> bool:
     return sip.vel_mm_s == 0 and abs(sip.rotvel_deg_s) < 0.05
 
 
-def capture_listener(capture: CaptureWriter) -> Listener:
+def capture_listener(capture: CaptureWriter) -> EventHandler:
     """Write every packet and junk both ways to `capture` (an `io.aroslog.CaptureWriter`)."""
 
     def write(ev: RobotEvent) -> None:

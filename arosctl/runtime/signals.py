@@ -2,14 +2,14 @@
 
 SIGTERM and SIGHUP become `Terminated`, Ctrl-C stays `KeyboardInterrupt`, and Ctrl-Z (SIGTSTP)
 becomes `Suspended`: every termination a user or a terminal can cause unwinds through the
-`with Robot(...)` blocks, and the robot is stopped and the session closed on the way out.
+`with LiveRobot(...)` blocks, and the robot is stopped and the session closed on the way out.
 
 In a command (`terminate_on_signals`) the first signal latches: from then on, until `release()`
 says the interruption was survived (the shell's prompt), every further SIGINT, SIGTERM, SIGHUP
 or SIGTSTP is noted and not raised. So `timeout` (SIGTERM to the command, then to its group) or
 an impatient second Ctrl-C cannot land between the panic stop and the CLOSE. A library script
 may catch a KeyboardInterrupt and go on, so there nothing latches: the way out itself
-(`Robot.leave`, inside `signals_blocked`) holds what comes while it runs. Holding is done in the Python handler, not with
+(`LiveRobot.leave`, inside `signals_blocked`) holds what comes while it runs. Holding is done in the Python handler, not with
 `pthread_sigmask`: the kernel hands a process-wide signal to any thread that does not block it
 (the I/O thread among them), so a mask on the main thread alone holds nothing. The way out is
 bounded (the wait for rest, then the close), so no third signal is needed to force it; SIGKILL

@@ -18,7 +18,7 @@ from arosctl.protocol.sip import Sip
 
 if TYPE_CHECKING:
     from arosctl.protocol.models import RobotModel
-    from arosctl.runtime.robot import Robot, RobotEvent
+    from arosctl.runtime.robot import LiveRobot, RobotEvent
 
 
 class Range(NamedTuple):
@@ -35,7 +35,7 @@ class Range(NamedTuple):
 class SonarRing:
     """Listens to `robot` from construction until `close()`."""
 
-    def __init__(self, robot: Robot, clock: Callable[[], float] = time.monotonic) -> None:
+    def __init__(self, robot: LiveRobot, clock: Callable[[], float] = time.monotonic) -> None:
         self._model: RobotModel = robot.model
         self._clock = clock
         self._lock = threading.Condition()

@@ -25,7 +25,7 @@ from arosctl.protocol.packet import Packet, PacketParser
 from arosctl.protocol.session import enables_motors, safe_close_packets
 
 if TYPE_CHECKING:
-    from arosctl.links.listen import Listener
+    from arosctl.links.listen import Acceptor
 
 RELAY = "arosctl"  # who sent the safe close `stop()` sends for a client that left (`Record.by`)
 
@@ -142,7 +142,7 @@ class LiveTraffic:
         self.close()
 
 
-def proxy(client: Link, robot: Link, listener: Listener | None = None) -> LiveTraffic:
+def proxy(client: Link, robot: Link, listener: Acceptor | None = None) -> LiveTraffic:
     """Relay `client` <-> `robot` byte for byte, untouched, recording both directions. Meanwhile
     another client of `listener` (the one `client` came from) is refused at once."""
     live = LiveTraffic()
@@ -192,7 +192,7 @@ def holder_name(client: Link) -> str:
     return client.description.removeprefix("tcp://")
 
 
-def _turn_away_while(listener: Listener, holder: str, stop: threading.Event) -> None:
+def _turn_away_while(listener: Acceptor, holder: str, stop: threading.Event) -> None:
     """One client at a time, as the simulator serves: a second one reads the simulator's busy line
     (`AROS-BUSY`; an arosctl client exits 3) at once, rather than waiting in the backlog to be
     reset when the relay ends."""

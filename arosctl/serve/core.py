@@ -41,7 +41,7 @@ from arosctl.protocol.packet_types import CONFIG_TYPE
 
 ANYONE_STOPS = frozenset({"ESTOP", "QSTOP", "STOP"})
 REFUSED = frozenset({"RESET", "MAINTENANCE", "HOSTBAUD", "SIM_EXIT"})
-# What serve sends for a holder that left or went silent: the set-points to zero, as `Robot.stop`.
+# What serve sends for a holder that left or went silent: the set-points to zero, as `LiveRobot.stop`.
 STOP_FOR_HOLDER = (("VEL", encode("VEL", 0)), ("RVEL", encode("RVEL", 0)))
 # The watchdog trips strictly after its time: look a little after the deadline, not at it.
 _WATCHDOG_MARGIN_S = 0.01
@@ -114,7 +114,7 @@ def described(spec: CommandSpec, argument: object) -> str:
 
 
 class ServeCore:
-    def __init__(self, identity: ss.Identity, *, simulator: bool = False, watchdog_s: float = ss.WATCHDOG_S,
+    def __init__(self, identity: ss.ServerIdentity, *, simulator: bool = False, watchdog_s: float = ss.WATCHDOG_S,
                  config: bytes | None = None) -> None:
         self.identity, self.simulator, self.watchdog_s = identity, simulator, watchdog_s
         self.config = config  # the robot's last CONFIG packet, as it came

@@ -1,9 +1,9 @@
 """The threads and sockets around the serve core: clients in through `links.listen`, the robot
-through a runtime `Robot`.
+through a runtime `LiveRobot`.
 
 One loop (`serve_forever`, on the caller's thread, so that a signal ends it) accepts clients on
-every listener, reads them, feeds the core, runs its timers and carries out its actions. What
-the robot sends comes in on the `Robot`'s own I/O thread, as a listener's events, and is fanned
+every acceptor, reads them, feeds the core, runs its timers and carries out its actions. What
+the robot sends comes in on the `LiveRobot`'s own I/O thread, as a listener's events, and is fanned
 out from there at once. Both go through one lock, so the core sees one event at a time. A client
 that reads nothing of what it is sent is dropped (`send_timeout=0`), never waited for; a pty is
 a serial line, which stays up for whoever opens it next, so what nobody reads there is lost, as
@@ -20,13 +20,13 @@ from collections.abc import Callable, Sequence
 
 from arosctl.errors import LinkLost
 from arosctl.links.base import LinkClosed
-from arosctl.links.listen import Listener, PtyLink
+from arosctl.links.listen import Acceptor, PtyLink
 from arosctl.links.loop import SelectorLoop
 from arosctl.links.tcp import TcpLink
 from arosctl.protocol import session as s
 from arosctl.protocol.commands import encode
-from arosctl.protocol.server_session import WATCHDOG_S, Identity
-from arosctl.runtime.robot import Robot, RobotEvent
+from arosctl.protocol.server_session import WATCHDOG_S, ServerIdentity
+from arosctl.runtime.robot import LiveRobot, RobotEvent
 from arosctl.serve.core import HangUp, Note, ServeCore, ToClient, ToRobot
 
 Network = ipaddress.IPv4Network | ipaddress.IPv6Network
@@ -42,7 +42,7 @@ def allowed(host: str, networks: Sequence[Network]) -> bool:
     return address.is_loopback or any(address in net for net in networks)
 
 
-def robot_watchdog_s(robot: Robot) -> float:
+def robot_watchdog_s(robot: LiveRobot) -> float:
     config = robot.config
     return config.watchdog_ms / 1000 if config is not None and config.watchdog_ms else WATCHDOG_S
 
@@ -50,13 +50,13 @@ def robot_watchdog_s(robot: Robot) -> float:
 class ServeHub(SelectorLoop):
     thread_name = "arosctl-serve"
 
-    def __init__(self, robot: Robot, on_note: Callable[[Note], None], *, allow: Sequence[Network] = (),
+    def __init__(self, robot: LiveRobot, on_note: Callable[[Note], None], *, allow: Sequence[Network] = (),
                  clock: Callable[[], float] = time.monotonic) -> None:
         ident = robot.identity
         if ident is None:
             raise ValueError("serve needs a robot that has been identified")
         super().__init__()
-        self.core = ServeCore(Identity(ident.name, ident.robot_class, ident.subclass), simulator=robot.is_simulator,
+        self.core = ServeCore(ServerIdentity(ident.name, ident.robot_class, ident.subclass), simulator=robot.is_simulator,
                               watchdog_s=robot_watchdog_s(robot))
         self.robot = robot
         self.allow = tuple(allow)
@@ -64,17 +64,17 @@ class ServeHub(SelectorLoop):
         self._note, self._clock = on_note, clock
         self._lock = threading.RLock()
         self._links: dict[int, TcpLink | PtyLink] = {}
-        self.listeners: list[Listener] = []
+        self.acceptors: list[Acceptor] = []
         self._remove = robot.add_listener(self._on_robot_event)
         # The handshake's CONFIG came before this listener: ask again, for the clients' CONFIG.
         self._to_robot(encode("CONFIG", 1))
 
     # ---- clients' ways in ----------------------------------------------------------------------
 
-    def add_listener(self, listener: Listener) -> None:
-        """Serve the clients of `listener` (a TCP one: `Listener.tcp(..., send_timeout=0)`)."""
-        self.listeners.append(listener)
-        self.register(listener.fileno(), ("accept", listener))
+    def add_acceptor(self, acceptor: Acceptor) -> None:
+        """Serve the clients of `acceptor` (a TCP one: `Acceptor.tcp(..., send_timeout=0)`)."""
+        self.acceptors.append(acceptor)
+        self.register(acceptor.fileno(), ("accept", acceptor))
 
     def add_pty(self, symlink: str | None = None) -> PtyLink:
         """A pty whose path (or `symlink`) a client opens as a serial port."""
@@ -117,8 +117,8 @@ class ServeHub(SelectorLoop):
 
     # ---- I/O -----------------------------------------------------------------------------------
 
-    def _accept(self, listener: Listener) -> None:
-        link = listener.accept(0)
+    def _accept(self, acceptor: Acceptor) -> None:
+        link = acceptor.accept(0)
         if not isinstance(link, TcpLink):
             return
         if not allowed(link.host, self.allow):
@@ -212,8 +212,8 @@ class ServeHub(SelectorLoop):
         with self._lock:
             for cid in list(self._links):
                 self._close_link(cid)
-            for listener in self.listeners:
-                self.unregister(listener.fileno())
-                listener.close()
-            self.listeners.clear()
+            for acceptor in self.acceptors:
+                self.unregister(acceptor.fileno())
+                acceptor.close()
+            self.acceptors.clear()
         self.close_selector()

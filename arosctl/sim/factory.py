@@ -23,12 +23,12 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from arosctl.errors import BadArgument
+from arosctl.maps import MapPose
 from arosctl.protocol.models import DEFAULT_MODEL, get_model
 from arosctl.sim.compat import AMRISIM
 from arosctl.sim.firmware import SimFirmware, SimOptions
 from arosctl.sim.world import World, builtin_world, load_map
 
-Pose = tuple[float, float, float]
 START_MODES = ("outside", "random")
 OUTSIDE_MM = 2000.0
 RANDOM_TRIES = 2000
@@ -39,7 +39,7 @@ NEAR_AHEAD_MM = 2000.0  # the start line names an obstacle straight ahead this n
 class SimSpec:
     model: str = DEFAULT_MODEL
     map_file: str | None = None
-    start: Pose | str | None = None  # a pose, "outside" or "random"
+    start: MapPose | str | None = None  # a pose, "outside" or "random"
     seed: int | None = None
     name: str | None = None
     robots: int = 1
@@ -69,7 +69,7 @@ def parse_compat(text: str | None) -> str | None:
     return AMRISIM
 
 
-def parse_start(text: str | None) -> Pose | str | None:
+def parse_start(text: str | None) -> MapPose | str | None:
     """`X,Y,TH`, `outside` or `random`; anything else is a `BadArgument`."""
     if text is None or not text.strip():
         return None
@@ -100,11 +100,11 @@ def robot_name(spec: SimSpec, index: int) -> str:
     return f"{base}-{index + 1}" if spec.robots > 1 else base
 
 
-def start_pose(spec: SimSpec, world: World, index: int, radius: float) -> Pose:
+def start_pose(spec: SimSpec, world: World, index: int, radius: float) -> MapPose:
     return start_and_reason(spec, world, index, radius)[0]
 
 
-def start_and_reason(spec: SimSpec, world: World, index: int, radius: float) -> tuple[Pose, str]:
+def start_and_reason(spec: SimSpec, world: World, index: int, radius: float) -> tuple[MapPose, str]:
     """Where robot `index` starts, and why there, in words (for the simulator's log)."""
     if spec.start == "random":
         rng = random.Random(None if spec.seed is None else f"start {spec.seed} {index}")
@@ -112,7 +112,7 @@ def start_and_reason(spec: SimSpec, world: World, index: int, radius: float) -> 
         return random_free_pose(world, rng, radius), f"--start random: a free place drawn at random{seeded}"
     if spec.start == "outside":
         x0, _y0, _x1, y1 = world.bounds
-        base: Pose = (x0 - OUTSIDE_MM, y1, 0.0)
+        base: MapPose = (x0 - OUTSIDE_MM, y1, 0.0)
         why = "--start outside: 2 m beyond the map's left edge, level with its top"
     elif isinstance(spec.start, tuple):
         base, why = spec.start, "--start"
@@ -138,7 +138,7 @@ def start_lines(robot: SimFirmware, label: str, why: str) -> list[str]:
     return lines
 
 
-def random_free_pose(world: World, rng: random.Random, radius: float) -> Pose:
+def random_free_pose(world: World, rng: random.Random, radius: float) -> MapPose:
     """A place in the map's bounds where the robot touches no wall, point or other robot."""
     x0, y0, x1, y1 = world.bounds
     if x1 - x0 < 2 * radius or y1 - y0 < 2 * radius:

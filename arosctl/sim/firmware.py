@@ -50,8 +50,8 @@ from arosctl.protocol.sip import (
     encode_sip,
 )
 from arosctl.sim.compat import AMRISIM, amrisim_config
-from arosctl.sim.laser import SimLaser
-from arosctl.sim.physics import STEP_S, DiffDrive, Limits, wrap_pi
+from arosctl.sim.laser import SimulatedLaser
+from arosctl.sim.physics import STEP_S, DiffDrive, DriveLimits, wrap_pi
 from arosctl.sim.world import Body, World
 
 SIP_CYCLE_S = 0.1
@@ -91,7 +91,7 @@ class SimFirmware:
         self.start_pose = start
         self.start_reason = "given"  # why it starts there, in words (the factory says)
         self.rng = random.Random(seed)
-        limits = Limits(
+        limits = DriveLimits(
             trans_max=float(self.options.trans_max or model.max_vel_mm_s),
             trans_accel=300.0, trans_decel=300.0,
             rot_max=math.radians(self.options.rot_max_deg or min(model.max_rvel_deg_s, 300)),
@@ -105,7 +105,7 @@ class SimFirmware:
         self._neighbours: list[Body] = []
         self._echoes: dict[int, tuple[tuple[float, ...], float | None]] = {}  # per transducer: (pose, range)
         self._neighbours_at = -math.inf
-        self.laser = SimLaser(laser_mount(model.subclass))
+        self.laser = SimulatedLaser(laser_mount(model.subclass))
         self.log: list[str] = []
         self.on_exit: Callable[[int], None] | None = None
         self.said: list[bytes] = []
@@ -116,7 +116,7 @@ class SimFirmware:
         self.estop_button = False  # the red STOP button on the robot (tests and --estop press it)
         self._t = now
         self._next_sip = now
-        self.session = ss.ServerSession(ss.Identity(self.options.name, model.robot_class, model.subclass),
+        self.session = ss.ServerSession(ss.ServerIdentity(self.options.name, model.robot_class, model.subclass),
                                         simulator=True, now=now)
         self._battery_dv = 250.0 if model.subclass.startswith("powerbot") else 130.0
         self._battest = 0

@@ -30,7 +30,7 @@ FLAG_MOVED = 0x01
 MAX_READINGS = 1441  # 0.25° over 360°: far beyond any real scanner, keeps a typo from stalling the loop
 
 
-class SimLaser:
+class SimulatedLaser:
     """The laser's settings and its scans; the firmware asks for packets once per SIP cycle."""
 
     def __init__(self, mount: LaserMount | None) -> None:

@@ -28,7 +28,7 @@ def wrap_pi(a: float) -> float:
 
 
 @dataclass
-class Limits:
+class DriveLimits:
     trans_max: float  # mm/s
     trans_accel: float  # mm/s²
     trans_decel: float
@@ -40,7 +40,7 @@ class Limits:
 
 
 class DiffDrive:
-    def __init__(self, limits: Limits, x: float = 0.0, y: float = 0.0, th: float = 0.0) -> None:
+    def __init__(self, limits: DriveLimits, x: float = 0.0, y: float = 0.0, th: float = 0.0) -> None:
         self.limits = limits
         self.x, self.y, self.th = x, y, th  # true pose in the world (mm, rad)
         self.odo_x = self.odo_y = self.odo_th = 0.0  # what the encoders integrate

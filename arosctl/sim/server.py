@@ -8,7 +8,7 @@ away at once with a `listen.busy_line` naming the first. A client that disconnec
 the robot stopped and ready for the next one. A TCP client that has not completed the handshake
 within 5 s of connecting is hung up on (one that connects and says nothing, or a byte a second,
 would hold the robot for good); a client that has a session keeps the robot as long as it stays,
-as on a real serial port, where the robot has one end. Listeners bind 127.0.0.1 unless told
+as on a real serial port, where the robot has one end. Acceptors bind 127.0.0.1 unless told
 otherwise.
 """
 
@@ -20,7 +20,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from arosctl.links.base import HungUp, LinkClosed
-from arosctl.links.listen import Listener, PtyLink
+from arosctl.links.listen import Acceptor, PtyLink
 from arosctl.links.loop import SelectorLoop
 from arosctl.links.tcp import TcpLink
 from arosctl.protocol.server_session import HANDSHAKE_TIMEOUT_S, Closed
@@ -37,7 +37,7 @@ class Endpoint:
 
     robot: SimFirmware
     label: str
-    listener: Listener | None = None
+    listener: Acceptor | None = None
     client: TcpLink | PtyLink | None = None
     serial_line: bool = False
     pty_path: str | None = None
@@ -62,7 +62,7 @@ class SimServer(SelectorLoop):
     def add_tcp(self, robot: SimFirmware, host: str = "127.0.0.1", port: int = 8101) -> Endpoint:
         """Serve `robot` on HOST:PORT (port 0: any free port); OSError if the address is taken."""
         # One loop serves every robot: a client that reads nothing is dropped, not waited for.
-        listener = Listener.tcp(host, port, backlog=4, send_timeout=0.0)
+        listener = Acceptor.tcp(host, port, backlog=4, send_timeout=0.0)
         ep = Endpoint(robot, f"{host}:{listener.port}", listener=listener)
         self.register(listener.fileno(), ("accept", ep))
         self._add(ep)

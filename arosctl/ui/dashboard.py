@@ -1,6 +1,6 @@
 """The live dashboard: rich renderables built from a robot's decoded SIPs.
 
-`Dashboard` listens to a `Robot`, keeps the latest values (and when each changed, so fresh
+`Dashboard` listens to a `LiveRobot`, keeps the latest values (and when each changed, so fresh
 changes can be highlighted, and how old each sonar reading is) and renders one of its views:
 all, position, sonar, laser, bumpers, io, flags, config, log, and map when a `MapView` is attached
 (`board.map`, see `mapview.py`). The same object drives `status --watch`,

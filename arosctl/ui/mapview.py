@@ -1,6 +1,6 @@
 """The map view: a top-down braille map centred on the robot, drawn for rich.
 
-`MapView` listens to a `Robot` and keeps, in world coordinates (mm, y up):
+`MapView` listens to a `LiveRobot` and keeps, in world coordinates (mm, y up):
 
 * the path so far (a point whenever the robot has moved a little);
 * the sonar returns, each placed at its transducer's pose from the model table, fresh ones bright,
@@ -29,7 +29,7 @@ from typing import Any
 
 from rich.text import Text
 
-from arosctl.maps import Frame, MapFile, Placed, Pose
+from arosctl.maps import Frame, MapFile, MapPose, Placed
 from arosctl.protocol import session as s
 from arosctl.protocol.laser_scan import LASER_MAX_MM
 from arosctl.protocol.sip import Sip
@@ -55,7 +55,7 @@ NICE_LENGTHS_M = (0.1, 0.2, 0.5, 1, 2, 5, 10, 20, 50, 100, 200)
 
 
 class MapView:
-    def __init__(self, robot: Any = None, *, walls: MapFile | None = None, start: Pose | None = None,
+    def __init__(self, robot: Any = None, *, walls: MapFile | None = None, start: MapPose | None = None,
                  clock: Callable[[], float] = time.monotonic, span_m: float = DEFAULT_SPAN_M) -> None:
         self.robot = robot
         self.walls = walls
@@ -69,7 +69,7 @@ class MapView:
         self.sonar: deque[tuple[float, float, float]] = deque(maxlen=SONAR_MAX_POINTS)  # x, y, time
         self.scan: list[tuple[float, float]] = []
         self.scan_at = -1e9
-        self.laser_mount: Pose = (0.0, 0.0, 0.0)  # the laser on the robot (x forward, y left; mm, degrees)
+        self.laser_mount: MapPose = (0.0, 0.0, 0.0)  # the laser on the robot (x forward, y left; mm, degrees)
         self._buckets = _bucket_points(walls.points) if walls else {}
         self._lock = threading.Lock()
         self._remove: Callable[[], None] | None = None
@@ -300,7 +300,7 @@ def parse_span(text: str) -> float:
     raise ValueError(text)  # pragma: no cover - the empty suffix always matches
 
 
-def for_session(robot: Any, walls: MapFile | None = None, start: Pose | None = None) -> MapView:
+def for_session(robot: Any, walls: MapFile | None = None, start: MapPose | None = None) -> MapView:
     """The map view for a session: the `walls` given, or those the in-process simulator uses.
 
     A `sim://` robot's map is the URL's `map=` (else the simulator's built-in room) and it starts at

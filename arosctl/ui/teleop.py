@@ -46,12 +46,12 @@ HELP, HELP_ROS = help_text(ros=False), help_text(ros=True)  # from the table the
 
 
 @dataclass
-class Limits:
+class TeleopLimits:
     max_vel: float
     max_rvel: float
 
     @classmethod
-    def for_robot(cls, robot: Any, max_vel: float | None = None, max_rvel: float | None = None) -> Limits:
+    def for_robot(cls, robot: Any, max_vel: float | None = None, max_rvel: float | None = None) -> TeleopLimits:
         cfg, model = robot.config, robot.model
         vel = float(model.max_vel_mm_s)
         rvel = float(model.max_rvel_deg_s)
@@ -64,7 +64,7 @@ class Limits:
 class TeleopController:
     """What each key does. `send(name, value)` goes to the robot; `now` comes from the caller."""
 
-    def __init__(self, send: Callable[..., Any], limits: Limits, *, step_vel: float = STEP_VEL_MM_S,
+    def __init__(self, send: Callable[..., Any], limits: TeleopLimits, *, step_vel: float = STEP_VEL_MM_S,
                  step_rvel: float = STEP_RVEL_DEG_S,
                  deadman_s: float = DEADMAN_S, latched: bool = False, ros: bool = False) -> None:
         self.send = send
