@@ -483,7 +483,7 @@ class Robot:
             n += 1
             yield sip
 
-    def on_sip(self, callback: Callable[[Sip], None]) -> Callable[[], None]:
+    def on_sip(self, callback: Callable[[Sip], object]) -> Callable[[], None]:
         """Call `callback(sip)` for every SIP from now on; returns a function that unsubscribes.
 
         Callbacks get the SIPs in the order they came, one at a time, always from the session's I/O

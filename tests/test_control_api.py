@@ -135,3 +135,22 @@ def test_every_public_field_is_typed_exactly(tmp_path):
     revealed = [line for line in r.stdout.splitlines() if "Revealed type" in line]
     assert len(revealed) == 12, r.stdout
     assert not [line for line in revealed if "Any" in line], revealed
+
+
+def test_a_callback_may_return_a_value_and_type_checks(tmp_path):
+    """`on_sip` ignores what its callback returns, so a function that returns something (a logger
+    that returns what it wrote) is a callback too; it was refused by the type checker."""
+    script = tmp_path / "callback_returns.py"
+    script.write_text(textwrap.dedent('''
+        import arosctl
+
+        def log(sip: arosctl.Sip) -> float:
+            print(sip.x_mm)
+            return sip.x_mm
+
+        with arosctl.connect("sim://") as robot:
+            robot.on_sip(log)
+    '''))
+    r = subprocess.run([sys.executable, "-m", "mypy", "--strict", "--no-incremental", str(script)],
+                       capture_output=True, text=True, timeout=300, cwd=ROOT)
+    assert r.returncode == 0, r.stdout
