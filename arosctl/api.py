@@ -41,6 +41,7 @@ from arosctl.runtime.sonar_ring import Range, SonarRing
 if TYPE_CHECKING:
     from arosctl.protocol.command_view import CommandView
     from arosctl.protocol.packet import Junk
+    from arosctl.protocol.sim_status import TruePose
     from arosctl.runtime import robot as rt
 
 __all__ = ["Captured", "Identity", "Range", "Robot", "connect", "decode", "encode", "read_capture"]
@@ -225,7 +226,7 @@ class Robot:
     on; `stop()` is always allowed. Bad values (a negative, infinite or NaN timeout, a wrong type)
     are `UsageError`s, raised before anything is sent."""
 
-    def __init__(self, runtime: rt.Robot, restore_signals: Callable[[], None] = lambda: None) -> None:
+    def __init__(self, runtime: rt.LiveRobot, restore_signals: Callable[[], None] = lambda: None) -> None:
         self._rt = runtime
         self._restore = restore_signals
         self._closed = False
@@ -259,7 +260,7 @@ class Robot:
             self._restore()
             self._restore = lambda: None
 
-    def _live(self) -> rt.Robot:
+    def _live(self) -> rt.LiveRobot:
         """The runtime session, or `LinkLost` once this handle is closed."""
         if self._closed:
             raise LinkLost("the session is closed")
@@ -293,6 +294,12 @@ class Robot:
     def pose(self) -> Pose | None:
         """The odometry pose (mm, degrees; unbounded distance and turn totals), None before the first SIP."""
         return self._rt.pose
+
+    @property
+    def true_pose(self) -> TruePose | None:
+        """A simulator's true pose (x_mm, y_mm, th_deg in its map's frame), from the SIMSTAT it sends
+        with every SIP; None on a real robot."""
+        return self._rt.true_pose
 
     @property
     def link_lost(self) -> str | None:
@@ -392,6 +399,35 @@ class Robot:
         self._held.release()
         return self._move(Goal.heading(degrees), timeout, check)
 
+    def drive_to(self, x: float, y: float, heading: float | None = None, *, map: str | Path | None = None,
+                 start: tuple[float, float, float] | None = None, timeout: float | None = None,
+                 check: bool = True) -> Motion:
+        """Go to the point (`x`, `y`) mm of the odometry frame (that of `pose`), stop within 50 mm
+        of it, then turn to `heading` (degrees) if given; as `drive` for the result and errors.
+
+        With a map known the route goes round its walls: `map` (a .map file, with `start` the
+        pose of the odometry origin on it), else the simulator's own map. A goal in a wall or with
+        no route to it raises `MotionIncomplete` before the robot moves; bad numbers, as `drive`'s,
+        a `UsageError`."""
+        from arosctl.runtime.goto import check_goal, drive_to, plan
+        from arosctl.runtime.placement import map_frame
+
+        check_goal(x, y, heading)
+        check_seconds(timeout, "timeout")
+        robot = self._live()
+        walls = None
+        if map is not None:
+            from arosctl.maps import load_map
+
+            walls = load_map(map)
+        elif start is not None:
+            raise UsageError("start goes with map (the pose of the odometry origin on that map)")
+        frame = map_frame(robot, walls, start)
+        route = plan(robot, x, y, frame)
+        arrival = drive_to(robot, x, y, heading, frame=frame, route=route, timeout=timeout,
+                           warn=lambda m: warnings.warn(m, RuntimeWarning, stacklevel=4))
+        return arrival.motion.check() if check else arrival.motion
+
     def _move(self, goal: Goal, timeout: float | None, check: bool,
               until: Callable[[Sip], bool] | None = None) -> Motion:
         from arosctl.runtime.motion import perform
@@ -432,7 +468,7 @@ class Robot:
         return self._sips(runtime, count, timeout)
 
     @staticmethod
-    def _sips(runtime: rt.Robot, count: int | None, timeout: float | None) -> Iterator[Sip]:
+    def _sips(runtime: rt.LiveRobot, count: int | None, timeout: float | None) -> Iterator[Sip]:
         end = None if timeout is None else runtime.now() + timeout
         seen, n = runtime.sip_count, 0
         while count is None or n < count:
@@ -447,7 +483,7 @@ class Robot:
             n += 1
             yield sip
 
-    def on_sip(self, callback: Callable[[Sip], None]) -> Callable[[], None]:
+    def on_sip(self, callback: Callable[[Sip], object]) -> Callable[[], None]:
         """Call `callback(sip)` for every SIP from now on; returns a function that unsubscribes.
 
         Callbacks get the SIPs in the order they came, one at a time, always from the session's I/O

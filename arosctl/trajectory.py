@@ -2,8 +2,20 @@
 
 `read_track` takes capture events (`io.records.capture_events`, any format `sniff` reads) and
 integrates every SIP's position as the client library does (`protocol.odometry`), with the robot
-model from the SYNC2 reply (or the one given). Times are seconds from the first packet. With a
-start pose the whole track is moved onto a map: the first SIP's pose becomes that pose.
+model from the SYNC2 reply (or the one given). Times are seconds from the first packet.
+
+Placed on a map, by the first of these the capture allows:
+
+* its SIMSTATs (a simulator's true pose, recorded before each SIP): the odometry path is put
+  where the first true pose says, and the true path is kept beside it (`true`); the sonar
+  returns are placed from the true pose, where the simulator really fired them;
+* `start`: the pose of the **odometry origin** on the map (the odometry's 0, 0, 0), so that a
+  capture that begins mid-session lands where the robot had driven to by then;
+* `fallback_start` (a map's RobotHome or Dock): the same, when nothing better is known.
+
+Until the first SIMSTAT the SIPs wait (at most `SIMSTAT_WAIT_SIPS` of them: a simulator asked for
+SIMSTATs sends one with the next SIP); a capture without any is placed by the start.
+A SIM_MAP_CHANGED in the capture names the simulator's map (`map_file`).
 
 A long capture (hours of SIPs) is thinned while it is read, to what a figure can show: the path
 keeps its start, its end and every pose where it leaves a straight line by more than
@@ -19,17 +31,21 @@ from collections.abc import Iterable
 from dataclasses import dataclass, field
 
 from arosctl.io.records import CaptureEvent
-from arosctl.maps import Frame, Pose
+from arosctl.maps import MapPose, Placed
 from arosctl.protocol.decode import decode_packet
 from arosctl.protocol.models import DEFAULT_MODEL, RobotModel, get_model, model_for_subclass
 from arosctl.protocol.odometry import Odometry
+from arosctl.protocol.odometry import Pose as OdometryPose
 from arosctl.protocol.packet import Packet
 from arosctl.protocol.server_packets import Sync2
+from arosctl.protocol.sim_status import SimMapChanged, SimStat, TruePose, odometry_origin
 from arosctl.protocol.sip import Sip
 
 PATH_TOLERANCE_MM = 5.0  # under a pixel of a figure spanning 4 m
 TURN_TOLERANCE_RAD = math.radians(5.0)
 SONAR_CELL_MM = 20.0
+PATHS_DIFFER_MM = 50.0  # the true and odometry paths farther apart than this somewhere: both are drawn
+SIMSTAT_WAIT_SIPS = 50  # SIPs held back for a first SIMSTAT to place the track by
 
 
 @dataclass
@@ -47,6 +63,15 @@ class Track:
     _anchor: int = -1  # the last pose kept for good (the one after it may be replaced)
     _direction: tuple[float, float] | None = field(default=None, repr=False)  # of the run from the anchor
     _reach: float = field(default=0.0, repr=False)  # how far along it the run has come
+    true: Track | None = None  # a simulator's true path (SIMSTAT), thinned as this one, when recorded
+    apart_mm: float = 0.0  # the farthest the odometry path was from the true path at one SIP
+    placed_by: str | None = None  # "true pose", "--start", "the map's start", or None (odometry's own frame)
+    map_file: str | None = None  # the simulator's map, as its SIM_MAP_CHANGED named it
+
+    @property
+    def paths_differ(self) -> bool:
+        """The true path is recorded and somewhere more than PATHS_DIFFER_MM off the odometry path."""
+        return self.true is not None and self.apart_mm > PATHS_DIFFER_MM
 
     def add_pose(self, t: float, x: float, y: float, th: float) -> None:
         """Another pose of the path. The poses kept end with the anchor (the last kept for good)
@@ -101,13 +126,14 @@ class Track:
         return (min(self.x), min(self.y), max(self.x), max(self.y))
 
 
-def read_track(events: Iterable[CaptureEvent], *, model: str | None = None, start: Pose | None = None,
-               t_from: float | None = None, t_to: float | None = None) -> Track:
+def read_track(events: Iterable[CaptureEvent], *, model: str | None = None, start: MapPose | None = None,
+               fallback_start: MapPose | None = None, t_from: float | None = None, t_to: float | None = None) -> Track:
     forced = get_model(model) if model else None
     current = forced or get_model(DEFAULT_MODEL)
     odometry = Odometry(current)
-    frame = Frame(start)
     track = Track(model=current)
+    placer = _Placer(track, start, fallback_start, t_from, t_to)
+    true: TruePose | None = None  # the SIMSTAT since the last SIP: the true pose at the next
     t0: float | None = None
     for ev in events:
         t0 = ev.t if t0 is None else t0
@@ -117,21 +143,83 @@ def read_track(events: Iterable[CaptureEvent], *, model: str | None = None, star
         if isinstance(decoded, Sync2) and forced is None:
             found, _ = model_for_subclass(decoded.subclass)
             if found is not current:
-                current = track.model = found
+                current = track.model = placer.model = found
                 odometry = Odometry(current)
+            continue
+        if isinstance(decoded, SimStat):
+            true = decoded.true_pose
+            continue
+        if isinstance(decoded, SimMapChanged):
+            if decoded.filename and decoded.status >= 0:
+                track.map_file = decoded.filename
             continue
         if not isinstance(decoded, Sip):
             continue
-        t = ev.t - t0
-        pose = odometry.update(decoded.raw)  # every SIP, so wraps are followed across the window
-        frame.anchor(pose.x_mm, pose.y_mm, pose.th_deg)  # the start pose is where the capture starts
-        if (t_from is not None and t < t_from) or (t_to is not None and t > t_to):
-            continue
-        placed = frame.pose(pose.x_mm, pose.y_mm, pose.th_deg)
+        # Every SIP is integrated, so wraps are followed across the time window.
+        placer.sip(ev.t - t0, odometry.update(decoded.raw), true, decoded)
+        true = None
+    placer.flush()
+    return track
+
+
+class _Placer:
+    """Puts each SIP's pose (and its sonar) on the map, once it knows where the odometry origin is."""
+
+    def __init__(self, track: Track, start: MapPose | None, fallback: MapPose | None, t_from: float | None,
+                 t_to: float | None) -> None:
+        self.track, self.start, self.fallback, self.t_from, self.t_to = track, start, fallback, t_from, t_to
+        self.model = track.model or get_model(DEFAULT_MODEL)
+        self.origin: MapPose | None = start
+        self.decided = start is not None  # an explicit --start is the origin, SIMSTATs or not
+        track.placed_by = "--start" if self.decided else None
+        self.waiting: list[tuple[float, OdometryPose, TruePose | None, Sip]] = []
+
+    def sip(self, t: float, pose: OdometryPose, true: TruePose | None, sip: Sip) -> None:
+        if not self.decided:
+            if true is not None:
+                o = odometry_origin(true, pose.x_mm, pose.y_mm, pose.th_deg)
+                self._decide((o.x_mm, o.y_mm, o.th_deg), "true pose")
+            else:
+                self.waiting.append((t, pose, true, sip))
+                if len(self.waiting) >= SIMSTAT_WAIT_SIPS:
+                    self.flush()
+                return
+        self._place(t, pose, true, sip)
+
+    def flush(self) -> None:
+        """No SIMSTAT came (soon enough): the start, else the fallback, places what waited."""
+        if not self.decided:
+            self._decide(self.fallback, "the map's start" if self.fallback is not None else None)
+
+    def _decide(self, origin: MapPose | None, how: str | None) -> None:
+        self.origin, self.decided, self.track.placed_by = origin, True, how
+        waiting, self.waiting = self.waiting, []
+        for item in waiting:
+            self._place(*item)
+
+    def _place(self, t: float, pose: OdometryPose, true: TruePose | None, sip: Sip) -> None:
+        if (self.t_from is not None and t < self.t_from) or (self.t_to is not None and t > self.t_to):
+            return
+        track = self.track
+        placed = _placed(self.origin, pose.x_mm, pose.y_mm, pose.th_deg)
         track.add_pose(t, *placed)
         track.sips += 1
-        for index, rng in decoded.sonar:
-            echo = current.sonar_echo(index, rng)
+        seen_from = placed
+        if true is not None:
+            if track.true is None:
+                track.true = Track(model=track.model)
+            seen_from = Placed(true.x_mm, true.y_mm, math.radians(true.th_deg))
+            track.true.add_pose(t, *seen_from)
+            track.apart_mm = max(track.apart_mm, math.hypot(placed.x - true.x_mm, placed.y - true.y_mm))
+        for index, rng in sip.sonar:
+            echo = self.model.sonar_echo(index, rng)
             if echo is not None:
-                track.add_echo(t, *placed.to_world(*echo))
-    return track
+                track.add_echo(t, *seen_from.to_world(*echo))
+
+
+def _placed(origin: MapPose | None, x: float, y: float, th_deg: float) -> Placed:
+    if origin is None:
+        return Placed(x, y, math.radians(th_deg))
+    ox, oy, oth = origin
+    wx, wy = Placed(ox, oy, math.radians(oth)).to_world(x, y)
+    return Placed(wx, wy, math.radians(th_deg + oth))

@@ -32,7 +32,7 @@ class Shared:
         self.robot.receive_data(b"".join(encode(n) for n in ("SYNC0", "SYNC1", "SYNC2")) + encode("OPEN", 1), 0.0)
         self.robot.data_to_send()  # serve's own handshake, done
         m = self.robot.model
-        self.core = sc.ServeCore(ss.Identity(self.robot.options.name, m.robot_class, m.subclass), simulator=True,
+        self.core = sc.ServeCore(ss.ServerIdentity(self.robot.options.name, m.robot_class, m.subclass), simulator=True,
                                  config=encode_config(self.robot.config(), upto=None))
         self.parser = PacketParser()
         self.clients: dict[int, s.ClientSession] = {}
@@ -45,7 +45,9 @@ class Shared:
 
     def connect(self, **options: object) -> int:
         cid = self.core.client_connected(f"client-{len(self.clients) + len(self.hung_up) + 1}", self.now)
-        session = s.ClientSession(s.SessionOptions(**options))  # type: ignore[arg-type]
+        # No SIM_STAT of the client's own (it asks a simulator for its true pose): what reaches the
+        # robot is then only what each test sends.
+        session = s.ClientSession(s.SessionOptions(**{"true_pose": False, **options}))  # type: ignore[arg-type]
         self.clients[cid] = session
         self.events[cid] = session.start(self.now)
         self.pump()

@@ -263,9 +263,9 @@ def test_status_laser_shows_the_nearest_return_per_sector():
 def test_status_laser_on_a_robot_that_is_not_a_simulator_is_refused():
     from peers import ScriptedRobot
 
-    robot = ScriptedRobot()
+    robot = ScriptedRobot(name="Pioneer")  # not named as a simulator in its SYNC2 reply
     real_config = robot.firmware.config
-    robot.firmware.config = lambda: real_config()._replace(serial="X1")  # a robot that is no simulator
+    robot.firmware.config = lambda: real_config()._replace(serial="X1")  # nor one by its serial
     with robot:
         r = run_cli("status", "--port", robot.port, "--laser")
     assert r.returncode == 2 and "--laser needs a simulator" in r.stderr
@@ -277,13 +277,13 @@ def test_status_laser_on_a_robot_that_is_not_a_simulator_is_refused():
 def test_dashboard_laser_view_and_log_name_the_laser_commands():
     from arosctl.links.resolve import open_link, parse_port
     from arosctl.protocol.session import SessionOptions
-    from arosctl.runtime.robot import Robot
+    from arosctl.runtime.robot import LiveRobot
     from arosctl.ui.dashboard import Dashboard
     from arosctl.ui.render_ansi import render_ansi
     from peers import ScriptedRobot
 
     with ScriptedRobot() as peer:
-        robot = Robot(open_link(parse_port(peer.port)), SessionOptions())
+        robot = LiveRobot(open_link(parse_port(peer.port)), SessionOptions())
         robot.connect(timeout=3)
         board = Dashboard(robot)
         try:

@@ -19,6 +19,9 @@ def status_json(robot: Any, sip: Any) -> dict[str, Any]:
     if pose is not None:
         out["pose"] = {"x_mm": round(pose.x_mm, 1), "y_mm": round(pose.y_mm, 1), "th_deg": round(pose.th_deg, 2),
                        "distance_mm": round(pose.distance_mm, 1)}
+    true = robot.true_pose
+    if true is not None:
+        out["true_pose"] = true.to_json()
     st = robot.stats()
     # A rate needs three SIPs; one SIP (a one-shot status) has none, which is not a rate of 0.
     rate = round(st.sip_rate_hz, 1) if st.sips > 2 else None
@@ -35,7 +38,7 @@ def start_laser(robot: Any) -> None:
     from arosctl.errors import BadArgument
 
     if not robot.is_simulator:
-        raise BadArgument("--laser needs a simulator (the robot did not report serial SIM)",
+        raise BadArgument("--laser needs a simulator (the robot reported no serial SIM, nor a simulator's name)",
                           "a real robot's laser is on its own port; this reads the simulator's laser packets")
     from arosctl.protocol.laser_mounts import laser_mount
 
@@ -70,7 +73,8 @@ def status(
 ) -> None:
     """Show one decoded SIP (pose, velocities, battery, flags, sonar)."""
     from arosctl.cli.session import first_sip, robot_session
-    from arosctl.render import laser_line, sip_line
+    from arosctl.render import laser_line, sip_line, true_pose_text
+    from arosctl.runtime.placement import wait_for_true_pose
 
     if count is not None and not watch:
         from arosctl.errors import BadArgument
@@ -82,7 +86,8 @@ def status(
         if json_out:
             emit_json(status_json(robot, sip))
             return
-        emit_line(sip_line(sip, robot.pose))
+        true = robot.true_pose
+        emit_line(sip_line(sip, robot.pose) + (f" {true_pose_text(true)}" if true is not None else ""))
         if laser and robot.latest_scan is not None:
             emit_line(laser_line(robot.latest_scan))
 
@@ -90,6 +95,8 @@ def status(
         if laser:
             start_laser(robot)
         sip = first_sip(robot)
+        if wait_for_true_pose(robot) is not None:
+            sip = robot.latest_sip  # the SIP beside the true pose
         if not watch:
             show(sip)
             return

@@ -1,4 +1,4 @@
-"""Open the link a `--port` names and bring up a `Robot` session on it, saying what happened."""
+"""Open the link a `--port` names and bring up a `LiveRobot` session on it, saying what happened."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ from arosctl.protocol.commands import encode
 from arosctl.protocol.packet import Packet, PacketParser
 from arosctl.protocol.packet_types import SYNC0_ECHO
 from arosctl.protocol.session import STILL_OPEN_TYPES, SessionOptions
-from arosctl.runtime.robot import Robot, capture_listener
+from arosctl.runtime.robot import LiveRobot, capture_listener
 
 AUTO_DETECTED = "(auto-detected)"
 
@@ -43,8 +43,7 @@ def open_port(settings: ConnectSettings, say: Callable[[str], None], *, passive:
     detected = f" {AUTO_DETECTED}" if spec.auto else ""  # last: -q still says it (Connection.say)
     if baud is None and link.baud_matters:
         # Its rate is not known yet: the link's own description would name the first one tried.
-        where = link.description.split(" @ ")[0]
-        say(f"arosctl: link {where}: searching for the baud rate ({', '.join(map(str, BAUD_RATES))}){detected}")
+        say(f"arosctl: link {link.target}: searching for the baud rate ({', '.join(map(str, BAUD_RATES))}){detected}")
         rate = hear_baud(link) if passive else find_baud(link)
         if rate is None:
             link.close()
@@ -54,9 +53,26 @@ def open_port(settings: ConnectSettings, say: Callable[[str], None], *, passive:
         say(f"arosctl: robot {'heard' if passive else 'answers'} at {rate} baud: link {link.description}")
         return link, spec
     say(f"arosctl: link {link.description}{detected}")
+    for note in warnings_of(link):  # (a serial line's far end has none: only a URL handler's)
+        say(f"arosctl: {note}")
     if baud is None:
         say("arosctl: --baud auto: not a serial line, ignored")
     return link, spec
+
+
+def notes_of(link: Link) -> tuple[str, ...]:
+    """The lines a link's far end said as it opened (sim://: where its robot starts, and why)."""
+    return tuple(getattr(link, "notes", ()))
+
+
+def warnings_of(link: Link) -> tuple[str, ...]:
+    """Those of its notes that are warnings: said whatever the verbosity (by `open_port`)."""
+    return tuple(n for n in notes_of(link) if "warning:" in n)
+
+
+def details_of(link: Link) -> tuple[str, ...]:
+    """The rest of its notes: said under -v."""
+    return tuple(n for n in notes_of(link) if "warning:" not in n)
 
 
 def find_baud(link: Link, per_rate: float = 0.3) -> int | None:
@@ -94,14 +110,14 @@ def _scan_baud(link: Link, per_rate: float, send: bytes | None, wanted: Callable
 
 
 def start_robot(settings: ConnectSettings, say: Callable[[str], None],
-                on_warning: Callable[[Warning], None] | None = None) -> Robot:
-    """Open, handshake, OPEN and CONFIG; the caller owns the returned Robot (use it in `with`).
+                on_warning: Callable[[Warning], None] | None = None) -> LiveRobot:
+    """Open, handshake, OPEN and CONFIG; the caller owns the returned LiveRobot (use it in `with`).
     `say` takes the progress lines; `on_warning` the session's warnings, as values (by default
     they are said, as `arosctl: warning: …`)."""
     link, _spec = open_port(settings, say)
     options = SessionOptions(open_session=settings.open_session, model=settings.model,
                              link_timeout=settings.link_timeout, keepalive=settings.keepalive)
-    robot = Robot(link, options, on_message=lambda m: say(f"arosctl: {m}"), on_warning=on_warning)
+    robot = LiveRobot(link, options, on_message=lambda m: say(f"arosctl: {m}"), on_warning=on_warning)
     if settings.capture:
         from arosctl.io.aroslog import CaptureWriter  # only when --capture is given
 

@@ -1,6 +1,6 @@
 """The live dashboard: rich renderables built from a robot's decoded SIPs.
 
-`Dashboard` listens to a `Robot`, keeps the latest values (and when each changed, so fresh
+`Dashboard` listens to a `LiveRobot`, keeps the latest values (and when each changed, so fresh
 changes can be highlighted, and how old each sonar reading is) and renders one of its views:
 all, position, sonar, laser, bumpers, io, flags, config, log, and map when a `MapView` is attached
 (`board.map`, see `mapview.py`). The same object drives `status --watch`,
@@ -209,7 +209,9 @@ class Dashboard:
     def _position(self, width: int) -> Table:
         sip = self.sip
         t = Table(show_header=True, header_style="bold", box=None, expand=False, padding=(0, 1))
-        # The pose is odometry's (the map view's is the map's): the row says which.
+        # The pose is odometry's (the map view's is the map's): the row says which, and a
+        # simulator's true pose has a row of its own beneath.
+        true = getattr(self.robot, "true_pose", None)
         t.add_column("", justify="left")
         for col in ("x mm", "y mm", "th °", "vel mm/s", "rot °/s", "battery"):
             t.add_column(col, justify="right")
@@ -224,6 +226,8 @@ class Dashboard:
                   self._hl("th_deg", f"{sip.th_deg:.1f}"),
                   self._hl("vel_mm_s", f"{sip.vel_mm_s:.0f}"), self._hl("rotvel_deg_s", f"{sip.rotvel_deg_s:.1f}"),
                   self._hl("battery_v", battery))
+        if true is not None:
+            t.add_row("true", f"{true.x_mm:.0f}", f"{true.y_mm:.0f}", f"{true.th_deg:.1f}", "", "", "")
         return t
 
     def _summary(self) -> Text:
