@@ -33,7 +33,8 @@ EXIT_CODES = [(0, "success"), (1, "other error"),
               (8, "the motion did not complete: a stall, a bumper, or a timeout before the goal (drive; its JSON "
                   "says which in stopped_by, stalled, bumpers) — the robot was stopped"),
               (130, "interrupted (Ctrl-C, SIGTERM, SIGHUP, Ctrl-Z) — the robot was given the emergency stop "
-                    "(ESTOP) and the session closed; the signal's line says what the session recorded: whether "
+                    "(ESTOP) and the session closed (a session that never moved the robot stops nothing: see the "
+                    "README); the signal's line says what the session recorded: whether "
                     "the robot reported standing still within 2 s, and whether the CLOSE went out. Ctrl-Z "
                     "(SIGTSTP) ends a one-shot command the same way and then suspends it for real; on fg "
                     "nothing moves and it exits 130 (interrupted (SIGTSTP, suspended))"),

@@ -132,6 +132,10 @@ def test_ctrl_z_at_the_shell_prompt_stops_the_robot_and_draws_the_prompt_again(h
     with ScriptedRobot() as peer:
         term = shell_at_prompt(tmp_path, peer.port)
         try:
+            term.type("send VEL 100\r")  # this shell sets the robot moving: Ctrl-Z has it to stop
+            assert peer.wait_until(lambda p: encode("VEL", 100) in [s.wire for s in p.received], timeout=15), \
+                term.text()
+            assert term.wait_for_raw_mode(), term.text()  # the prompt reads keys again
             if how == "key":
                 term.type("\x1a")  # the prompt's terminal is raw: a key
             else:

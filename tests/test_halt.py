@@ -78,6 +78,7 @@ def test_a_robot_that_never_reports_standing_still_is_not_said_to_have_stopped()
         robot = LiveRobot(open_link(parse_port(peer.port)), SessionOptions(link_timeout=30.0))
         robot.connect(timeout=5)
         try:
+            robot.send("VEL", 100)  # a session that moved the robot: it has something to stop
             peer.mute = True  # it takes the stop and says nothing more
             assert robot.halt(timeout=0.3) is False
             assert peer.wait_until(lambda p: encode("ESTOP") in [s.wire for s in p.received], timeout=5)

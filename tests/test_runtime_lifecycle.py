@@ -99,6 +99,7 @@ def test_the_close_line_says_what_was_recorded_not_what_was_meant():
     with ScriptedRobot() as peer:
         robot = LiveRobot(CloseRefused(open_link(parse_port(peer.port))))  # type: ignore[arg-type]
         robot.connect(timeout=5)
+        robot.send("VEL", 100)  # it moved the robot: its close has that to stop
         robot.close()
         assert robot.life is Life.CLOSED and robot.stop_sent and not robot.close_sent
         assert close_outcome(robot) == "the robot was stopped; the session was not closed (no CLOSE sent)"

@@ -151,6 +151,31 @@ def test_a_logger_and_a_driver_at_once_and_a_watcher_coming_and_going_does_not_c
         assert served.wait_log("became the holder (ENABLE 1)")
 
 
+def test_an_interrupted_watcher_leaves_the_drivers_motion_alone(served):
+    """`timeout` on a logger (SIGTERM) ends a session that never moved the robot: it sends no panic
+    stop, so another client's drive goes on, and its line says that nothing was stopped."""
+    with watcher(served.address) as logger:
+        seen = speeds(logger)
+        drive = driving(served.address, seconds=30)
+        log = subprocess.Popen([*arosctl_exe(), "sonar-poll", "--port", served.address, "--csv"],
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        try:
+            logger.wait_for_sip(lambda sip: sip.vel_mm_s >= MOVING, timeout=20)
+            assert log.stdout is not None and log.stdout.readline().startswith("t,")  # it is logging
+            log.send_signal(signal.SIGTERM)
+            _out, err = log.communicate(timeout=30)
+            after = len(seen)
+            logger.wait_for_sip(lambda _sip: len(seen) >= after + 10, timeout=20)  # a second of SIPs since
+            assert drive.poll() is None, drive.communicate()
+        finally:
+            end(log)
+            end(drive)
+        assert log.returncode == 130, err
+        assert "this session never moved the robot" in err or "it never moved the robot" in err, err
+        assert [v for _t, v in seen[after:]] and min(v for _t, v in seen[after:]) >= MOVING, seen[after:]
+        assert not [line for line in served.log if "ESTOP" in line], served.log
+
+
 def test_an_estop_from_a_watcher_stops_the_robot(served):
     with watcher(served.address) as logger:
         drive = driving(served.address)
@@ -373,7 +398,8 @@ def test_the_log_as_json_lines_and_the_robots_safe_close_on_sigterm():
                                                  "left"]
     assert "SIM_STAT" in lines[2]["detail"]
     assert all(set(line) == {"t", "client", "event", "detail"} for line in lines)
-    assert proc.returncode == 130 and "the robot was stopped and the session closed" in err
+    # No client moved the robot, so serve, on their behalf, had nothing to stop: it says so.
+    assert proc.returncode == 130 and "the session closed; it never moved the robot" in err
 
 
 def test_a_robot_that_goes_away_ends_serve_as_a_lost_link():

@@ -54,12 +54,12 @@ def test_a_line_run_from_another_thread_uses_the_handles_robot(capsys):
 def test_what_one_invocation_closed_is_not_said_by_the_next(capsys):
     first = SessionHandle()
     assert main(["status", "--port", "sim://", "--json", "-q"], handle=first) == 0
-    assert first.closed == ["the robot was stopped and the session closed"]
+    assert first.closed == ["the session closed; it never moved the robot"]  # status only reads
     later = SessionHandle()
     assert main(["decode", "FA FB 03 00 00 00"], handle=later) == 0
     assert interrupted_line(KeyboardInterrupt(), later) == "arosctl: interrupted (SIGINT); no robot session was open"
     assert interrupted_line(KeyboardInterrupt(), first) == \
-        "arosctl: interrupted (SIGINT); the robot was stopped and the session closed"
+        "arosctl: interrupted (SIGINT); the session closed; it never moved the robot"
 
 
 def test_a_disconnected_shells_handle_refuses_to_open_a_port(capsys):

@@ -433,14 +433,37 @@ def test_completion_offers_commands_protocol_names_views_and_fields():
     assert "--distance" in offered and not {"--port", "--baud", "--model", "--capture", "--profile"} & set(offered)
 
 
+def test_pty_shell_ctrl_c_of_a_shell_that_never_moved_the_robot_stops_nothing(tmp_path):
+    """A shell that only watches (through serve another program may be driving) sends no stop on
+    Ctrl-C: that motion is not its own. It says so, and how to stop any motion."""
+    os.environ["AROSCTL_TEST_HISTORY"] = str(tmp_path / "history")
+    with ScriptedRobot() as peer:
+        term = Terminal("shell", "--port", peer.port)
+        try:
+            assert term.wait_for("aros["), term.text()
+            assert term.wait_for_raw_mode(), term.text()
+            term.type("\x03")
+            assert term.wait_for("nothing was stopped"), term.text()
+            assert "send ESTOP" in term.text()
+            term.type("get battery_v\r")  # the line after it: the prompt is back
+            assert term.wait_for("battery_v = ", timeout=15), term.text()
+            assert vel_packets(peer) == [], vel_packets(peer)
+            term.type("exit\r")
+        finally:
+            term.close()
+
+
 def test_pty_shell_ctrl_c_stops_then_twice_exits(tmp_path):
     os.environ["AROSCTL_TEST_HISTORY"] = str(tmp_path / "history")
     with ScriptedRobot() as peer:
         term = Terminal("shell", "--port", peer.port)
         try:
             assert term.wait_for("aros["), term.text()
+            term.type("send VEL 100\r")  # this shell sets the robot moving: Ctrl-C has it to stop
+            assert peer.wait_until(lambda p: encode("VEL", 100) in vel_packets(p), timeout=10)
+            assert term.wait_for_raw_mode(), term.text()
             term.type("\x03")
-            assert term.wait_for("Ctrl-C again to exit"), term.text()
+            assert term.wait_for("robot stopped; Ctrl-C again to exit"), term.text()
             assert peer.wait_until(lambda p: vel_packets(p)[-2:] == [encode("VEL", 0), encode("RVEL", 0)], timeout=10)
             # The second Ctrl-C is a key for the prompt only once the prompt is reading keys again;
             # before that the line discipline makes it a SIGINT (exit 130, tested elsewhere).

@@ -97,7 +97,7 @@ def test_connect_to_another_robot_moves_the_session_there():
         assert r.returncode == 0, r.stderr
         assert json.loads(r.stdout)["link"]["port"] == f"tcp://{second.port}"
         assert first.wait_until(lambda p: wires(p)[-1] == encode("CLOSE", 1), timeout=10)
-        assert "arosctl: disconnected (the robot was stopped and the session closed)" in r.stderr.splitlines()
+        assert "arosctl: disconnected (the session closed; it never moved the robot)" in r.stderr.splitlines()
 
 
 def test_connect_again_to_the_same_robot_closes_first():

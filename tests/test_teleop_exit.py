@@ -158,3 +158,20 @@ def test_teleop_holds_the_echo_until_the_prompt_after_it_has_read_a_line(monkeyp
         finally:
             os.close(master)
             os.close(slave)
+
+
+def test_leaving_or_suspending_a_teleop_that_never_moved_the_robot_sends_no_stop():
+    """Teleop that only watched (another program drives, through serve) leaves that motion alone;
+    once its keys have moved the robot, Esc and Ctrl-Z are the panic stop. Space always is."""
+    sent: list[tuple[object, ...]] = []
+    controller = TeleopController(lambda *a: sent.append(a), TeleopLimits(500, 60))
+    controller.key("escape", 0.0)
+    controller.key("c-z", 0.0)
+    assert sent == [] and controller.leave and controller.suspend
+    controller.key("space", 0.0)  # a stop asked for
+    assert sent[0] == ("ESTOP",)
+    sent.clear()
+    moved = TeleopController(lambda *a: sent.append(a), TeleopLimits(500, 60))
+    moved.key("up", 0.0)
+    moved.key("escape", 0.1)
+    assert ("ESTOP",) in sent and sent[-2:] == [("VEL", 0), ("RVEL", 0)]

@@ -49,6 +49,9 @@ def known_model(conn: Connection) -> RobotModel | None:
 
 
 STOPPED_AND_CLOSED = "the robot was stopped and the session closed"
+# A session that sent nothing that moves the robot stops nothing on its way out: through serve its
+# stop would be another program's (the robot may well be moving, driven by someone else).
+NEVER_MOVED = "this session never moved the robot: nothing was stopped"
 
 
 def watchdog_s(robot: LiveRobot) -> float:
@@ -68,6 +71,9 @@ def close_outcome(robot: LiveRobot) -> str:
     a lost link): the stop sent and seen, and whether the CLOSE went out."""
     if robot.lost is not None:
         return lost_outcome(robot)
+    if not robot.moved_robot:
+        closed = "the session closed" if robot.close_sent else "the session was not closed (no CLOSE sent)"
+        return f"{closed}; it never moved the robot"
     if not robot.close_sent:
         stopped = halt_outcome(robot) if robot.stop_sent else "no stop could be sent"
         return f"{stopped}; the session was not closed (no CLOSE sent)"
@@ -80,7 +86,9 @@ def halt_on_interrupt(robot: LiveRobot) -> str:
     """The shell's Ctrl-C during a command: the panic stop (`LiveRobot.halt`), the session kept; returns
     what was done, as the interrupt line says it."""
     robot.halt()
-    return lost_outcome(robot) if robot.lost is not None else halt_outcome(robot)
+    if robot.lost is not None:
+        return lost_outcome(robot)
+    return halt_outcome(robot) if robot.moved_robot else NEVER_MOVED
 
 
 def halt_outcome(robot: LiveRobot) -> str:

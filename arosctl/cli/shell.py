@@ -427,13 +427,18 @@ class Shell:
                 line = session.prompt(self.prompt_text, bottom_toolbar=toolbar)
                 self.after_teleop = self.drop_teleop_keys = False
             except KeyboardInterrupt:
-                if self.robot is not None and self.robot.lost is None:
+                moved = self.robot is not None and self.robot.lost is None and self.robot.moved_robot
+                if moved:
                     self.robot.stop()
                 now = time.monotonic()
                 if now - last_ctrl_c < CTRL_C_WINDOW_S:
                     return ExitStatus.OK
                 last_ctrl_c = now
-                print("(robot stopped; Ctrl-C again to exit)")
+                if moved or self.robot is None:
+                    print(f"({'robot stopped; ' if moved else ''}Ctrl-C again to exit)")
+                else:  # a watcher (through serve, another program may drive): its motion is not ours to stop
+                    print("(this session never moved the robot, so nothing was stopped; 'send STOP' or 'send ESTOP' "
+                          "stops any motion; Ctrl-C again to exit)")
                 continue
             except EOFError:
                 return ExitStatus.OK

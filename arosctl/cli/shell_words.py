@@ -26,7 +26,7 @@ SHELL_WORD_HELP = {
 }
 
 # The prompt's own keys (prompt-toolkit's line editing aside).
-PROMPT_KEYS = ("Tab completes, Ctrl-R searches history, Ctrl-C stops the robot (twice: exit), "
+PROMPT_KEYS = ("Tab completes, Ctrl-R searches history, Ctrl-C stops what this shell set moving (twice: exit), "
                "Ctrl-Z stops it and suspends (fg: back here), Ctrl-D exits")
 
 

@@ -41,6 +41,7 @@ from arosctl.protocol.commands import decode_argument, encode
 from arosctl.protocol.decode import Decoded, decode_packet
 from arosctl.protocol.errors import LocalProtocolError
 from arosctl.protocol.models import DEFAULT_MODEL, RobotModel, get_model, model_for_subclass
+from arosctl.protocol.motion_rules import sets_motion
 from arosctl.protocol.odometry import Odometry
 from arosctl.protocol.packet import Junk, Packet, PacketParser
 from arosctl.protocol.packet_types import (
@@ -223,6 +224,10 @@ class ClientSession:
         self.last_scan: LaserScan | None = None
         self.simulator = SimulatorView()  # a simulator's true pose and map file, once it says them
         self.motors_enabled_by_us = False
+        # Whether this session ever sent a command that can move the robot (`motion_rules`): one
+        # that never did has nothing of its own to stop, and a panic stop on its way out would stop
+        # another program's motion (a watcher through `arosctl serve`).
+        self.moved_robot = False
         self._out: list[bytes] = []
         self._step = SYNC0
         self._attempts = 0
@@ -292,6 +297,8 @@ class ClientSession:
             raise LocalProtocolError(f"cannot send a command while {self.phase.value}")
         if enables_motors(wire):
             self.motors_enabled_by_us = True
+        if not self.moved_robot and self._sets_motion(wire):
+            self.moved_robot = True
         name = self._name_of(wire)
         if name.startswith(("SIM_LRF_SET_FOV", "SIM_LASER_FOV")):
             self.laser.note_command(name, decode_argument(lookup_number(wire[3], simulator=True), wire[4:-2]))
@@ -350,6 +357,13 @@ class ClientSession:
         self._last_sent = now
         self.stats.commands_sent += 1
         return CommandSent(wire, name, keepalive)
+
+    def _sets_motion(self, wire: bytes) -> bool:
+        try:
+            spec = lookup_number(wire[3], simulator=self.is_simulator)
+            return sets_motion(spec, decode_argument(spec, wire[4:-2]))
+        except Exception:  # not a command of the table (raw bytes): it may move the robot
+            return True
 
     def _name_of(self, wire: bytes) -> str:
         try:

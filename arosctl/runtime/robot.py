@@ -291,8 +291,12 @@ class LiveRobot:
         robot at rest: True when one came. `stop_confirmed` keeps the answer, for what is said of it.
         Signals are held meanwhile, as during the close; a lost or closed session is left alone
         (False): nothing can reach the robot. So is one never opened (identified only): no command
-        can be sent on it, so nothing of ours moves the robot."""
+        can be sent on it, so nothing of ours moves the robot. So, too, is a session that never sent a
+        command that can move the robot (`moved_robot`): it has nothing of its own to stop, and its
+        ESTOP would stop another program's motion (a watcher through `arosctl serve`)."""
         if self._lost is not None or self._life is not Life.OPEN or self.session.phase is s.Phase.IDENTIFIED:
+            return False
+        if not self.session.moved_robot:
             return False
         with signals_blocked():
             seen = self.sip_count
@@ -322,6 +326,11 @@ class LiveRobot:
                                "check the motor power switch") from None
 
     # ---- state -----------------------------------------------------------------------------
+
+    @property
+    def moved_robot(self) -> bool:
+        """Whether this session sent a command that can move the robot (VEL, MOVE, ENABLE 1, …)."""
+        return self.session.moved_robot
 
     def now(self) -> float:
         """The session's clock (monotonic seconds, or a test's fake clock): motions time themselves by it."""

@@ -38,6 +38,7 @@ from typing import NamedTuple
 from arosctl.protocol import server_session as ss
 from arosctl.protocol.command_table import CommandSpec
 from arosctl.protocol.commands import encode
+from arosctl.protocol.motion_rules import only_stops, sets_motion
 from arosctl.protocol.packet_types import CONFIG_TYPE
 
 ANYONE_STOPS = frozenset({"ESTOP", "QSTOP", "STOP"})
@@ -91,19 +92,6 @@ class _Client:
     def __init__(self, session: ss.ServerSession, label: str, arrived_at: float, serial_line: bool) -> None:
         self.session, self.label, self.arrived_at, self.serial_line = session, label, arrived_at, serial_line
         self.wants_config = False
-
-
-def is_motion(spec: CommandSpec, argument: object) -> bool:
-    return spec.moves or (spec.name == "ENABLE" and argument == 1)
-
-
-def is_way_out(spec: CommandSpec, argument: object) -> bool:
-    """A command that only stops what moves: what a client sends before its CLOSE."""
-    if spec.name == "ENABLE":
-        return argument == 0
-    if spec.name == "VEL2":
-        return argument == [0, 0]
-    return spec.moves and spec.name in ("VEL", "RVEL", "ROTATE", "LATVEL") and argument == 0
 
 
 def described(spec: CommandSpec, argument: object) -> str:
@@ -230,12 +218,12 @@ class ServeCore:
         elif spec.name in ANYONE_STOPS:
             self._forward(wire, spec.name)
             self._note(cid, "stop", what)
-        elif is_way_out(spec, argument):
+        elif only_stops(spec, argument):
             if cid == self.holder:
                 self._forward(wire, spec.name)
             else:
                 self._note(cid, "dropped", f"{what}: not the holder")
-        elif is_motion(spec, argument):
+        elif sets_motion(spec, argument):
             if cid != self.holder:
                 self.holder = cid
                 self._note(cid, "holder", what)

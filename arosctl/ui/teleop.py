@@ -81,6 +81,10 @@ class TeleopController:
         self.leave = False
         self.suspend = False  # Ctrl-Z: the robot stopped, the process to be suspended
         self.message = ""
+        # Whether these keys ever set the robot moving (a drive key, `e`). Leaving, or Ctrl-Z, stops
+        # only what they moved: a teleop that only watched (another program drives, through serve)
+        # must not stop that program's motion. Space is a stop asked for, and always goes out.
+        self.moved = False
 
     def key(self, name: str, now: float) -> None:
         """Handle one key (prompt-toolkit key names: 'up', 'left', 'space', 'escape', or a character)."""
@@ -88,14 +92,17 @@ class TeleopController:
             self.emergency_stop("E-STOP: stopped at maximum deceleration")
             return
         if name == "escape":
-            self.emergency_stop("left teleop")
+            if self.moved:
+                self.emergency_stop("left teleop")
             self.leave = True
             return
         if name == "c-z":
-            self.emergency_stop("Ctrl-Z: stopped, at zero")  # short: the teleop line must fit 120 columns
+            if self.moved:
+                self.emergency_stop("Ctrl-Z: stopped, at zero")  # short: the teleop line must fit 120 columns
             self.suspend = True
             return
         if name == "e":
+            self.moved = True
             self.send("ENABLE", 1)
             self.message = "motors enabled"
             return
@@ -150,6 +157,7 @@ class TeleopController:
         self.vel = max(-lim.max_vel, min(lim.max_vel, self.vel))
         self.rvel = max(-lim.max_rvel, min(lim.max_rvel, self.rvel))
         self.last_drive_key = now
+        self.moved = self.moved or bool(round(self.vel) or round(self.rvel))
         self.send("VEL", round(self.vel))
         self.send("RVEL", round(self.rvel))
         self.message = ""
@@ -325,7 +333,7 @@ def run_teleop(robot: Any, board: Any, controller: TeleopController, *, input: A
         if not board.view_chosen and controller.view is None:
             board.view = before
         board.teleop_line = ""
-        if robot.lost is None and not controller.leave:  # Esc and Ctrl-C have stopped it already
+        if robot.lost is None and not controller.leave and controller.moved:  # Esc and Ctrl-C have stopped it already
             controller.emergency_stop(controller.message)  # an error on the way out: the panic stop too
 
 
