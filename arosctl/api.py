@@ -298,15 +298,16 @@ class Robot:
     def send(self, command: str | int, *args: ArgValue, force: bool = False) -> bytes:
         """Send any protocol command by name or number, range-checked; returns the bytes sent.
 
-        The commands that reset the controller (RESET, 253; MAINTENANCE, 255) are sent only with
-        `force=True`, as the CLI's `send --force`. `UsageError` if the command or a value is
-        invalid, or such a command comes without `force` (nothing is sent then); `LinkLost` if
-        the link has gone."""
-        from arosctl.protocol.command_table import resets_controller
+        To a simulator the numbers 35–38 are its laser commands, with their ranges (`send(37, -90)`
+        sets the scan's end), as the CLI's `send` reads them. The commands that reset the
+        controller (RESET, 253; MAINTENANCE, 255) are sent only with `force=True`, as the CLI's
+        `send --force`. `UsageError` if the command or a value is invalid, or such a command comes
+        without `force` (nothing is sent then); `LinkLost` if the link has gone."""
+        from arosctl.protocol.command_table import lookup, resets_controller
         from arosctl.protocol.commands import encode as _encode
 
         runtime = self._live()
-        wire = _encode(command, *args)
+        wire = _encode(lookup(command, simulator=runtime.is_simulator), *args)
         if resets_controller(wire[3]) and force is not True:
             raise UsageError("that command resets the robot's controller (and aborts AMRISim/MobileSim)",
                              "pass force=True if you really mean it")

@@ -338,3 +338,20 @@ def test_send_gives_the_old_laser_numbers_their_own_ranges_on_a_simulator():
     assert r.returncode == 2 and "SIM_LASER_RES -5 is out of range" in r.stderr
     r = run_cli("send", "--dry-run", "37", "-90")  # no simulator: the firmware's command and range
     assert r.returncode == 2 and "GRIPPERPACREQUEST" in r.stderr
+
+
+def test_the_python_api_sends_the_old_laser_numbers_with_their_own_ranges_to_a_simulator():
+    import arosctl
+    from lockstep import LockstepLink, api_robot, firmware
+
+    link = LockstepLink(firmware())
+    with api_robot(link) as robot:
+        wire = robot.send(37, -90)  # to firmware GRIPPERPACREQUEST, whose range stops at 0
+        assert wire[3:7] == bytes((37, 0x1B, 90, 0))  # 37, a negative integer (0x1B), 90
+        robot.send(36, -120)
+        robot.send(38, 50)
+        list(robot.sips(count=1, timeout=5))  # the commands have reached the firmware
+        laser = link.firmware.laser
+        assert (laser.fov_start_deg, laser.fov_end_deg, laser.res_deg) == (-120.0, -90.0, 0.5)
+        with pytest.raises(arosctl.UsageError, match="SIM_LASER_RES -5 is out of range"):
+            robot.send(38, -5)
