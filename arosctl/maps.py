@@ -16,6 +16,7 @@ shell and `plot` can read a map cheaply.
 
 from __future__ import annotations
 
+import json
 import math
 from array import array
 from collections.abc import Iterable, Iterator, Sequence
@@ -29,6 +30,7 @@ Pose = tuple[float, float, float]  # x mm, y mm, heading degrees
 BOX_OBSTACLE = "Sim.BoxObstacle"  # a cairn the simulator makes a solid box
 ROWS_PIECE = 1 << 20  # characters of a section read at a time
 QUOTE_LIMIT = 200  # characters of a rejected line an error message quotes
+_NOT_NUMBERS = ',tf[{"'  # what JSON reads as anything but a number or null: a comma, true, false, a list…
 
 
 class Placed(NamedTuple):
@@ -192,18 +194,52 @@ def _rows(block: str, width: int) -> array[float] | None:
         end = len(block) if end < 0 else end + 1
         piece = block[start:end]
         start = end
-        rows = piece.split("\n")
-        if rows and not rows[-1]:
-            rows.pop()
-        try:
-            numbers = array("d", map(float, piece.split()))
-        except ValueError:
-            return None
-        if len(numbers) != width * len(rows) or not math.isfinite(sum(numbers)) \
-                or any(len(r.split()) != width for r in rows):
+        numbers = _plain_rows(piece, width)
+        if numbers is None:
+            numbers = _spaced_rows(piece, width)
+        if numbers is None or not math.isfinite(sum(numbers)):
             return None
         values.extend(numbers)
     return values
+
+
+def _plain_rows(piece: str, width: int) -> array[float] | None:
+    """The numbers of rows written as Mapper3 writes them (one space between numbers, no space at
+    either end): read by the JSON scanner, the fastest reader of numbers the standard library has,
+    each row's end made a `null` so that rows of the wrong width are seen; None for anything else
+    (another spacing, a word, a number JSON spells otherwise, such as `+1` or `.5`)."""
+    if any(c in piece for c in _NOT_NUMBERS):
+        return None
+    rows = piece.count("\n") + (not piece.endswith("\n"))
+    text = piece.rstrip("\n").replace("-0 ", "-0.0 ").replace("-0\n", "-0.0\n")  # JSON's -0 is the integer 0
+    try:
+        values = json.loads("[" + text.replace(" ", ",").replace("\n", ",null,") + (".0" if text.endswith("-0") else "")
+                            + ",null]")
+    except ValueError:
+        return None
+    if len(values) != rows * (width + 1) or values.count(None) != rows or values[width::width + 1].count(None) != rows:
+        return None
+    del values[width::width + 1]
+    try:
+        return array("d", values)
+    except OverflowError:  # an integer past a double's range
+        return None
+
+
+def _spaced_rows(piece: str, width: int) -> array[float] | None:
+    """The numbers of rows spaced any way (tabs, runs of spaces): each row's end made a word of its
+    own, which must come after every `width` numbers; None if a row is anything else."""
+    words = piece.replace("\n", " | ").split()
+    if piece and not piece.endswith("\n"):
+        words.append("|")
+    rows = len(words) // (width + 1)
+    if len(words) != rows * (width + 1) or words.count("|") != rows or words[width::width + 1].count("|") != rows:
+        return None
+    del words[width::width + 1]
+    try:
+        return array("d", map(float, words))
+    except ValueError:
+        return None
 
 
 def check_readable(path: str | Path) -> None:

@@ -23,10 +23,10 @@ import time
 from array import array
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
-from itertools import accumulate, count, repeat
-from operator import add, mul, sub
+from itertools import accumulate, compress, count, repeat
+from operator import add, and_, gt, le, lt, mul, not_, sub
 from pathlib import Path
-from typing import Any, Protocol
+from typing import Protocol
 
 from arosctl import maps
 from arosctl.errors import BadFile
@@ -42,7 +42,7 @@ BIG_MAP = 200_000  # primitives above which the grids' cells grow with the map's
 BIG_MAP_PER_CELL = 16  # primitives per ray cell a big map's cells are sized for
 BOX_CELLS = 2  # a segment whose box is at most this many cells across is filed in all of its box
 PROGRESS_AFTER_S = 1.0  # an index build taking longer says what it is doing
-PROGRESS_EVERY = 32_768  # lines indexed between two looks at the clock
+INDEX_PIECE = 1 << 17  # lines indexed between two looks at the clock
 
 
 Segment = maps.Line
@@ -88,34 +88,22 @@ class World:
         said = False
         self.cell_mm, self.ray_cell_mm = _cell_sizes(self.segments, self.points)
         size, ray_size = self.cell_mm, self.ray_cell_mm
-        ray_grid: dict[Cell, RayCell] = {}
         shared = size == ray_size  # a big map's one grid serves sonar, collisions and rays alike
-        grid: dict[Cell, RayCell] = ray_grid if shared else {}
         self._coords = coords = _flat_coords(self.segments)
-        self._long = []
-        n = len(coords) // 4
-        self._check_budget(coords, size, ray_size)
+        spans = _spans(coords)
+        self._check_budget(spans, size, ray_size)
+        self._long = self._long_walls(coords, spans)
+        del spans
+        skip = set(self._long)
         segments = self.segments
 
-        def sonar_cells(k: int) -> set[Cell]:
-            return _cells_of_segment(segments[k], size)
+        def tick(where: str) -> None:
+            nonlocal said
+            said = self._say_progress(started, said, where)
 
-        def ray_cells(k: int) -> set[Cell]:
-            return _cells_crossed(segments[k], ray_size)
-
-        for first in range(0, n, PROGRESS_EVERY):  # a piece at a time: its boxes are lists of ints
-            if first:
-                said = self._say_progress(started, said, f"{first:,} of {n:,} lines")
-            piece = coords[4 * first:4 * (first + PROGRESS_EVERY)]
-            reach = map(add, map(abs, map(sub, piece[2::4], piece[0::4])), map(abs, map(sub, piece[3::4], piece[1::4])))
-            long = {i for i, far in enumerate(reach, first) if far > LONG_MM and math.hypot(*_delta(coords, i)) > LONG_MM}
-            for i in sorted(long):
-                self._long.append(i)
-                if len(self._long) > MAX_LONG:
-                    raise self._refused(i, f"more than {MAX_LONG} walls longer than {LONG_MM / 1000:g} m")
-            if not shared:
-                _file_piece(grid, first, _boxes(piece, size, 0.0), long, sonar_cells)
-            _file_piece(ray_grid, first, _boxes(piece, ray_size, 0.5), long, ray_cells)
+        ray_grid = _grid(coords, ray_size, 0.5, skip, lambda k: _cells_crossed(segments[k], ray_size), tick)
+        grid = ray_grid if shared else _grid(coords, size, 0.0, skip,
+                                             lambda k: _cells_of_segment(segments[k], size), tick)
         r = POINT_RADIUS_MM
         for x, y in self.points:
             if not shared:
@@ -128,17 +116,30 @@ class World:
         if said:
             self._say(f"sim: {self.name}: indexed in {time.monotonic() - started:.1f} s")
 
-    def _check_budget(self, coords: array[float], size: float, ray_size: float) -> None:
+    def _check_budget(self, spans: array[float], size: float, ray_size: float) -> None:
         """Refuse, before filing anything, walls that would take more than `MAX_FILED` cells: their
         lengths tell (about 3 ray cells and 1 sonar cell per cell length, the half-millimetre copies
-        counted); walls long enough to be kept off the grid cost nothing."""
+        counted); walls long enough to be kept off the grid cost nothing. The whole map's sum is
+        taken first, by builtins; only a map near its budget is walked wall by wall, to name one."""
         per_mm = 3.0 / ray_size + (0.0 if size == ray_size else 1.0 / size)
-        spans = map(add, map(abs, map(sub, coords[2::4], coords[0::4])), map(abs, map(sub, coords[3::4], coords[1::4])))
+        filed = array("d", compress(spans, map(le, spans, repeat(2 * LONG_MM))))
+        if sum(filed) * per_mm + 4.0 * len(filed) < MAX_FILED * 0.999:
+            return
         total = accumulate(span * per_mm + 4.0 if span <= 2 * LONG_MM else 0.0 for span in spans)
         for i, cells in enumerate(total):
             if cells > MAX_FILED:
                 raise self._refused(i, f"its walls would fill more than {MAX_FILED:,} cells of the simulator's index "
                                     f"(walls over {LONG_MM / 1000:g} m long excepted)")
+
+    def _long_walls(self, coords: array[float], spans: array[float]) -> list[int]:
+        """The walls longer than `LONG_MM` (indices, in order); refused past `MAX_LONG` of them."""
+        out: list[int] = []
+        for i in compress(count(), map(gt, spans, repeat(LONG_MM))):  # |dx| + |dy| bounds the length
+            if math.hypot(*_delta(coords, i)) > LONG_MM:
+                out.append(i)
+                if len(out) > MAX_LONG:
+                    raise self._refused(i, f"more than {MAX_LONG} walls longer than {LONG_MM / 1000:g} m")
+        return out
 
     def _say_progress(self, started: float, said: bool, where: str) -> bool:
         if not said and time.monotonic() - started > PROGRESS_AFTER_S:
@@ -362,46 +363,73 @@ def _boxes(coords: array[float], size: float, margin: float) -> tuple[list[int],
     return out[0], out[1], out[2], out[3]
 
 
-def _file_piece(grid: dict[Cell, tuple[list[int], list[Any]]], first: int,
-                boxes: tuple[list[int], list[int], list[int], list[int]], skip: set[int],
-                crossed: Callable[[int], Iterable[Cell]]) -> None:
-    """File segments `first`, `first` + 1, … (their boxes given, those in `skip` left out). Most of
-    a big map's segments lie in one cell: those are filed here, in the loop, without a call."""
-    get = grid.get
-    for i, i0, i1, j0, j1 in zip(count(first), *boxes, strict=False):
-        if skip and i in skip:
-            continue
-        if i0 == i1 and j0 == j1:
-            cells: tuple[Cell, ...] = ((i0, j0),)
-        elif i0 == i1 and j1 - j0 == 1:
-            cells = ((i0, j0), (i0, j1))
-        elif j0 == j1 and i1 - i0 == 1:
-            cells = ((i0, j0), (i1, j0))
-        else:
-            _file(grid, i, (i0, i1, j0, j1), crossed)
-            continue
-        for cell in cells:
-            entry = get(cell)
+def _spans(coords: array[float]) -> array[float]:
+    """Each segment's |dx| + |dy| (mm), computed by builtins over the whole map."""
+    return array("d", map(add, map(abs, map(sub, coords[2::4], coords[0::4])),
+                          map(abs, map(sub, coords[3::4], coords[1::4]))))
+
+
+def _grid(coords: array[float], size: float, margin: float, skip: set[int],
+          crossed: Callable[[int], Iterable[Cell]], tick: Callable[[str], None]) -> dict[Cell, RayCell]:
+    """A grid of `size` cells holding the segments of the flat `coords` (those in `skip` left out).
+
+    A segment whose box (widened by `margin` mm) is under `BOX_CELLS` cells each way, as nearly
+    all of a big map's are, is filed in every cell of its box; the others in the cells `crossed`
+    gives. The boxes are computed a piece of the map at a time by builtins, and each cell is first
+    named by one integer (its column times the grid's row count, plus its row), so the loop that
+    files a million segments makes no tuple; the cells get their (column, row) names at the end."""
+    n = len(coords) // 4
+    if not n:
+        return {}
+    inv, floor = 1.0 / size, math.floor
+    # The least column and row of any box, and the rows' count: every box's cells have numbers >= 0.
+    col0 = floor((min(min(coords[0::4]), min(coords[2::4])) - margin) * inv)
+    row0 = floor((min(min(coords[1::4]), min(coords[3::4])) - margin) * inv)
+    rows = floor((max(max(coords[1::4]), max(coords[3::4])) + margin) * inv) - row0 + 1
+    numbered: dict[int, list[int]] = {}
+    walked: list[int] = []
+    for first in range(0, n, INDEX_PIECE):
+        tick(f"{first:,} of {n:,} lines")
+        i0, i1, j0, j1 = _boxes(coords[4 * first:4 * (first + INDEX_PIECE)], size, margin)
+        wide, high = list(map(sub, i1, i0)), list(map(sub, j1, j0))
+        small = list(map(and_, map(lt, wide, repeat(BOX_CELLS)), map(lt, high, repeat(BOX_CELLS))))
+        for k in skip:
+            if first <= k < first + len(small):
+                small[k - first] = False
+        walked += (k for k in compress(count(first), map(not_, small)) if k not in skip)
+        corner = list(map(add, map(mul, map(sub, i0, repeat(col0)), repeat(rows)), map(sub, j0, repeat(row0))))
+        del i0, i1, j0, j1
+        _file_numbered(numbered, compress(count(first), small), compress(corner, small))
+        # The box's other cells (it is at most 2 x 2): the next column, the next row, both.
+        right, up = list(map(and_, small, wide)), list(map(and_, small, high))
+        _file_numbered(numbered, compress(count(first), right), map(add, compress(corner, right), repeat(rows)))
+        _file_numbered(numbered, compress(count(first), up), map(add, compress(corner, up), repeat(1)))
+        both = list(map(and_, right, up))
+        _file_numbered(numbered, compress(count(first), both), map(add, compress(corner, both), repeat(rows + 1)))
+    grid: dict[Cell, RayCell] = {}
+    for number, segments in numbered.items():
+        column, row = divmod(number, rows)
+        grid[(column + col0, row + row0)] = (segments, [])
+    del numbered
+    for k in walked:
+        for cell in crossed(k):
+            entry = grid.get(cell)
             if entry is None:
-                grid[cell] = ([i], [])
+                grid[cell] = ([k], [])
             else:
-                entry[0].append(i)
+                entry[0].append(k)
+    return grid
 
 
-def _file(grid: dict[Cell, tuple[list[int], list[Any]]], i: int, box: tuple[int, int, int, int],
-          crossed: Callable[[int], Iterable[Cell]]) -> None:
-    """File segment `i` in every cell of its box if that is small (most of a big map's segments
-    are), else in the cells it crosses."""
-    i0, i1, j0, j1 = box
-    if i1 - i0 < BOX_CELLS and j1 - j0 < BOX_CELLS:
-        cells: Iterable[Cell] = [(ci, cj) for ci in range(i0, i1 + 1) for cj in range(j0, j1 + 1)]
-    else:
-        cells = crossed(i)
-    for cell in cells:
-        entry = grid.get(cell)
+def _file_numbered(numbered: dict[int, list[int]], segments: Iterable[int], cells: Iterable[int]) -> None:
+    """Each segment in its cell, cells named by one integer."""
+    get = numbered.get
+    for k, cell in zip(segments, cells, strict=True):
+        entry = get(cell)
         if entry is None:
-            entry = grid[cell] = ([], [])
-        entry[0].append(i)
+            numbered[cell] = [k]
+        else:
+            entry.append(k)
 
 
 def _cell_sizes(segments: Sequence[Segment], points: Sequence[tuple[float, float]]) -> tuple[float, float]:
