@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable
+from contextlib import AbstractContextManager, nullcontext
 from typing import NamedTuple
 
 from arosctl.errors import NoSync
@@ -39,7 +40,8 @@ def open_port(settings: ConnectSettings, say: Callable[[str], None], *, passive:
     SYNC0 echoes, or, for a `passive` listener that must never send, by hearing whole packets."""
     spec = parse_port(settings.port)
     baud = parse_baud(settings.baud)
-    link = open_link(spec, baud or 9600)
+    with _simulator_says(spec, say):
+        link = open_link(spec, baud or 9600)
     say(f"arosctl: link {link.description}" + (f" {AUTO_DETECTED}" if spec.auto else ""))
     if baud is None:
         if link.baud_matters:
@@ -53,6 +55,16 @@ def open_port(settings: ConnectSettings, say: Callable[[str], None], *, passive:
         else:
             say("arosctl: --baud auto: not a serial line, ignored")
     return link, spec
+
+
+def _simulator_says(spec: PortSpec, say: Callable[[str], None]) -> AbstractContextManager[object]:
+    """While a sim:// port opens, the simulator's progress lines (a big map's index) go to `say`:
+    the simulator itself writes nothing to stderr."""
+    if spec.kind != "sim":
+        return nullcontext()
+    from arosctl.sim.protocol_sim import progress_to
+
+    return progress_to(say)
 
 
 def find_baud(link: Link, per_rate: float = 0.3) -> int | None:

@@ -10,7 +10,9 @@ URL format::
 
 The simulated firmware runs inside `read()`/`write()`: time advances with the wall clock (times
 `speed`), a reader blocks until the firmware has bytes or the timeout passes, and a writer wakes
-it so replies are immediate. No thread is started.
+it so replies are immediate. No thread is started. A map whose index takes more than a second
+says so to the callback `progress_to` names while the port opens (the runtime's, which may write
+to stderr; the simulator does not).
 """
 
 from __future__ import annotations
@@ -18,12 +20,27 @@ from __future__ import annotations
 import threading
 import time
 import urllib.parse
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from typing import Any
 
 import serial
 from serial.serialutil import PortNotOpenError, SerialBase, SerialException
 
 from arosctl.errors import BadArgument
+
+_progress: Callable[[str], None] | None = None  # who hears of a slow map load, while a port opens
+
+
+@contextmanager
+def progress_to(say: Callable[[str], None]) -> Iterator[None]:
+    """Within this block a sim:// port that opens tells `say` of a map index that takes a while."""
+    global _progress
+    before, _progress = _progress, say
+    try:
+        yield
+    finally:
+        _progress = before
 
 
 class Serial(SerialBase):  # type: ignore[misc]
@@ -129,13 +146,13 @@ class Serial(SerialBase):  # type: ignore[misc]
 
 
 def _build(url: str) -> tuple[Any, float]:
-    from arosctl.sim.factory import make_robot
+    from arosctl.sim.factory import load_world, make_robot
 
     parts = urllib.parse.urlsplit(url)
     if parts.scheme != "sim":
         raise SerialException(f"expected sim://, got {url!r}")
     spec, speed = parse_sim_url(url)
-    return make_robot(spec, now=0.0), speed
+    return make_robot(spec, now=0.0, world=load_world(spec.map_file, _progress)), speed
 
 
 def parse_sim_url(url: str) -> tuple[Any, float]:
