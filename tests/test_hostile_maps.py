@@ -131,3 +131,22 @@ def test_the_simulator_refuses_walls_its_index_cannot_hold_naming_the_line(tmp_p
     assert len(refusal) == 1 and f"{map_file}: line " in refusal[0] and why in refusal[0], err
     line = int(refusal[0].split(f"{map_file}: line ")[1].split(":")[0])
     assert 3 <= line <= len(walls) + 2
+
+
+@pytest.mark.parametrize("quiet", [False, True], ids=["said", "quiet"])
+def test_status_on_a_sim_url_says_that_a_big_maps_index_is_being_built(tmp_path, capsys, monkeypatch, quiet):
+    """The simulator writes nothing to stderr itself: its line reaches the CLI's progress lines
+    through the runtime. (The second's threshold is made 0 here, so the test needs no big map.)"""
+    from arosctl.cli.main import main
+    from arosctl.sim import world
+
+    monkeypatch.setattr(world, "PROGRESS_AFTER_S", 0.0)
+    map_file = tmp_path / "room.map"
+    map_file.write_text(ROOM)
+    assert main(["status", "--port", f"sim://p3dx-sh?map={map_file}", "--json", *(["-q"] if quiet else [])]) == 0
+    err = capsys.readouterr().err
+    if quiet:
+        assert "indexing" not in err
+    else:
+        assert f"sim: {map_file}: indexing 4 lines and 0 points for sonar and laser" in err
+        assert f"sim: {map_file}: indexed in" in err
