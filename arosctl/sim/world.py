@@ -21,6 +21,7 @@ from __future__ import annotations
 import math
 import time
 from array import array
+from collections import defaultdict
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from itertools import accumulate, compress, count, repeat
@@ -43,6 +44,7 @@ BIG_MAP_PER_CELL = 16  # primitives per ray cell a big map's cells are sized for
 BOX_CELLS = 2  # a segment whose box is at most this many cells across is filed in all of its box
 PROGRESS_AFTER_S = 1.0  # an index build taking longer says what it is doing
 INDEX_PIECE = 1 << 17  # lines indexed between two looks at the clock
+DENSE_CELLS = 1 << 16  # cells a grid may list whole beyond a quarter of its walls' number
 
 
 Segment = maps.Line
@@ -386,7 +388,11 @@ def _grid(coords: array[float], size: float, margin: float, skip: set[int],
     col0 = floor((min(min(coords[0::4]), min(coords[2::4])) - margin) * inv)
     row0 = floor((min(min(coords[1::4]), min(coords[3::4])) - margin) * inv)
     rows = floor((max(max(coords[1::4]), max(coords[3::4])) + margin) * inv) - row0 + 1
-    numbered: dict[int, list[int]] = {}
+    columns = floor((max(max(coords[0::4]), max(coords[2::4])) + margin) * inv) - col0 + 1
+    # A table of every cell when there are not too many (a list is indexed twice as fast as a
+    # dict); a far-flung wall's map, whose cells are mostly empty, keeps only those it fills.
+    numbered: list[list[int]] | defaultdict[int, list[int]] = \
+        [[] for _ in range(columns * rows)] if columns * rows <= n // 4 + DENSE_CELLS else defaultdict(list)
     walked: list[int] = []
     for first in range(0, n, INDEX_PIECE):
         tick(f"{first:,} of {n:,} lines")
@@ -396,20 +402,26 @@ def _grid(coords: array[float], size: float, margin: float, skip: set[int],
         for k in skip:
             if first <= k < first + len(small):
                 small[k - first] = False
-        walked += (k for k in compress(count(first), map(not_, small)) if k not in skip)
-        corner = list(map(add, map(mul, map(sub, i0, repeat(col0)), repeat(rows)), map(sub, j0, repeat(row0))))
+        every = all(small)  # as in a big map of short walls: no segment to leave out or walk
+        if not every:
+            walked += (k for k in compress(count(first), map(not_, small)) if k not in skip)
+        corner = list(map(add, map(mul, i0, repeat(rows)), map(sub, j0, repeat(col0 * rows + row0))))
         del i0, i1, j0, j1
-        _file_numbered(numbered, compress(count(first), small), compress(corner, small))
+        if every:
+            _file_numbered(numbered, range(first, first + len(corner)), corner)
+        else:
+            _file_numbered(numbered, compress(count(first), small), compress(corner, small))
         # The box's other cells (it is at most 2 x 2): the next column, the next row, both.
-        right, up = list(map(and_, small, wide)), list(map(and_, small, high))
+        right, up = (wide, high) if every else (list(map(and_, small, wide)), list(map(and_, small, high)))
         _file_numbered(numbered, compress(count(first), right), map(add, compress(corner, right), repeat(rows)))
         _file_numbered(numbered, compress(count(first), up), map(add, compress(corner, up), repeat(1)))
         both = list(map(and_, right, up))
         _file_numbered(numbered, compress(count(first), both), map(add, compress(corner, both), repeat(rows + 1)))
     grid: dict[Cell, RayCell] = {}
-    for number, segments in numbered.items():
-        column, row = divmod(number, rows)
-        grid[(column + col0, row + row0)] = (segments, [])
+    for number, segments in enumerate(numbered) if isinstance(numbered, list) else numbered.items():
+        if segments:
+            column, row = divmod(number, rows)
+            grid[(column + col0, row + row0)] = (segments, [])
     del numbered
     for k in walked:
         for cell in crossed(k):
@@ -421,15 +433,11 @@ def _grid(coords: array[float], size: float, margin: float, skip: set[int],
     return grid
 
 
-def _file_numbered(numbered: dict[int, list[int]], segments: Iterable[int], cells: Iterable[int]) -> None:
+def _file_numbered(numbered: list[list[int]] | defaultdict[int, list[int]], segments: Iterable[int],
+                   cells: Iterable[int]) -> None:
     """Each segment in its cell, cells named by one integer."""
-    get = numbered.get
     for k, cell in zip(segments, cells, strict=True):
-        entry = get(cell)
-        if entry is None:
-            numbered[cell] = [k]
-        else:
-            entry.append(k)
+        numbered[cell].append(k)
 
 
 def _cell_sizes(segments: Sequence[Segment], points: Sequence[tuple[float, float]]) -> tuple[float, float]:
