@@ -150,8 +150,8 @@ class Frame:
 def load_map(path: str | Path) -> MapFile:
     """Read a `.map` file; raises `BadFile` naming the line on malformed content.
 
-    A well-formed file's LINES and DATA sections are read whole, each number by one C loop
-    (a million lines in a second or two); anything unusual in them (a comment, a blank line, a
+    A well-formed file's LINES and DATA sections are read whole, a piece at a time, by the JSON
+    scanner (rows spaced otherwise: by one split; a million lines in about a second); anything unusual in them (a comment, a blank line, a
     bad or missing number) sends the file through the line-by-line reader, which names the line."""
     try:
         with open(path, encoding="latin-1") as f:
