@@ -124,8 +124,8 @@ class World:
         counted); walls long enough to be kept off the grid cost nothing. The whole map's sum is
         taken first, by builtins; only a map near its budget is walked wall by wall, to name one."""
         per_mm = 3.0 / ray_size + (0.0 if size == ray_size else 1.0 / size)
-        filed = array("d", compress(spans, map(le, spans, repeat(2 * LONG_MM))))
-        if sum(filed) * per_mm + 4.0 * len(filed) < MAX_FILED * 0.999:
+        filed = map(le, spans, repeat(2 * LONG_MM))
+        if sum(compress(spans, filed)) * per_mm + 4.0 * sum(map(le, spans, repeat(2 * LONG_MM))) < MAX_FILED * 0.999:
             return
         total = accumulate(span * per_mm + 4.0 if span <= 2 * LONG_MM else 0.0 for span in spans)
         for i, cells in enumerate(total):
@@ -286,8 +286,9 @@ class World:
 
     @property
     def bounds(self) -> tuple[float, float, float, float]:
-        xs = [s.x1 for s in self.segments] + [s.x2 for s in self.segments] + [p[0] for p in self.points]
-        ys = [s.y1 for s in self.segments] + [s.y2 for s in self.segments] + [p[1] for p in self.points]
+        c = self._coords  # the walls' ends, flat: columns 0 and 2 are x, 1 and 3 y
+        xs = [p[0] for p in self.points] + [f(c[k::4]) for k in (0, 2) for f in (min, max) if c]
+        ys = [p[1] for p in self.points] + [f(c[k::4]) for k in (1, 3) for f in (min, max) if c]
         if not xs:
             return (0.0, 0.0, 0.0, 0.0)
         return (min(xs), min(ys), max(xs), max(ys))
