@@ -28,7 +28,7 @@ from arosctl.errors import BadArgument, BadFile
 
 Pose = tuple[float, float, float]  # x mm, y mm, heading degrees
 BOX_OBSTACLE = "Sim.BoxObstacle"  # a cairn the simulator makes a solid box
-ROWS_PIECE = 1 << 20  # characters of a section read at a time
+ROWS_PIECE = 1 << 16  # characters of a section read at a time
 QUOTE_LIMIT = 200  # characters of a rejected line an error message quotes
 _NOT_NUMBERS = ',tf[{"'  # what JSON reads as anything but a number or null: a comma, true, false, a list…
 

@@ -408,16 +408,17 @@ def _grid(coords: array[float], size: float, margin: float, skip: set[int],
             walked += (k for k in compress(count(first), map(not_, small)) if k not in skip)
         corner = list(map(add, map(mul, i0, repeat(rows)), map(sub, j0, repeat(col0 * rows + row0))))
         del i0, i1, j0, j1
+        ids = list(range(first, first + len(corner)))  # one int per segment, however many cells hold it
         if every:
-            _file_numbered(numbered, range(first, first + len(corner)), corner)
+            _file_numbered(numbered, ids, corner)
         else:
-            _file_numbered(numbered, compress(count(first), small), compress(corner, small))
+            _file_numbered(numbered, compress(ids, small), compress(corner, small))
         # The box's other cells (it is at most 2 x 2): the next column, the next row, both.
         right, up = (wide, high) if every else (list(map(and_, small, wide)), list(map(and_, small, high)))
-        _file_numbered(numbered, compress(count(first), right), map(add, compress(corner, right), repeat(rows)))
-        _file_numbered(numbered, compress(count(first), up), map(add, compress(corner, up), repeat(1)))
+        _file_numbered(numbered, compress(ids, right), map(add, compress(corner, right), repeat(rows)))
+        _file_numbered(numbered, compress(ids, up), map(add, compress(corner, up), repeat(1)))
         both = list(map(and_, right, up))
-        _file_numbered(numbered, compress(count(first), both), map(add, compress(corner, both), repeat(rows + 1)))
+        _file_numbered(numbered, compress(ids, both), map(add, compress(corner, both), repeat(rows + 1)))
     grid: dict[Cell, RayCell] = {}
     for number, segments in enumerate(numbered) if isinstance(numbered, list) else numbered.items():
         if segments:
