@@ -10,11 +10,11 @@ import time
 from dataclasses import dataclass, field
 
 from arosctl.links.base import LinkClosed
-from arosctl.links.listen import Listener
+from arosctl.links.listen import Acceptor
 from arosctl.protocol.models import get_model
 from arosctl.protocol.packet import Packet, PacketParser
 from arosctl.protocol.server_session import Closed
-from arosctl.sim.firmware import SimFirmware
+from arosctl.sim.firmware import SimFirmware, SimOptions
 from arosctl.sim.world import builtin_world
 
 
@@ -39,13 +39,15 @@ class ScriptedRobot:
     baud: int | None = None  # (pty) the robot's rate: at any other, neither side hears the other
     world: object = None  # a sim World (default: the built-in room)
     start: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    name: str | None = None  # the SYNC2 name (default arosctl-sim's)
     received: list[Seen] = field(default_factory=list)
     sent: list[Seen] = field(default_factory=list)
     raw_sent: bytearray = field(default_factory=bytearray)
 
     def __post_init__(self) -> None:
+        options = SimOptions(name=self.name) if self.name else None
         self.firmware = SimFirmware(get_model(self.model), self.world or builtin_world(), start=self.start, now=0.0,
-                                    seed=1)
+                                    seed=1, options=options)
         self._t0 = time.monotonic()
         self._cond = threading.Condition()
         self._stop = threading.Event()
@@ -54,7 +56,7 @@ class ScriptedRobot:
         if self.start_open:
             self.firmware.receive_data(b"".join(_sync_script()), 0.0)
             self.firmware.data_to_send()
-        self._listener = Listener("127.0.0.1:0" if self.transport == "tcp" else "pty")
+        self._listener = Acceptor("127.0.0.1:0" if self.transport == "tcp" else "pty")
         self.port = self._listener.address
         self._pty = self._listener.accept() if self.transport == "pty" else None  # a pty's one client, at once
         if self._pty is not None:

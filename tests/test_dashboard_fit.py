@@ -11,11 +11,11 @@ from test_shell import ESC, Terminal
 
 from arosctl.links.resolve import open_link, parse_port
 from arosctl.protocol.session import SessionOptions
-from arosctl.runtime.robot import Robot
+from arosctl.runtime.robot import LiveRobot
 from arosctl.sim.world import parse_map
 from arosctl.ui.dashboard import Dashboard, prompt_rows
 from arosctl.ui.render_ansi import render_ansi
-from arosctl.ui.teleop import Limits, TeleopController
+from arosctl.ui.teleop import TeleopController, TeleopLimits
 from conftest import arosctl_exe
 from peers import ScriptedRobot
 
@@ -98,7 +98,7 @@ def sim_robot(request):
     """A robot on the project's simulated firmware; `request.param`: (model, world text or None)."""
     model, world = getattr(request, "param", ("p3dx-sh", None))
     with ScriptedRobot(model=model, world=parse_map(world.splitlines()) if world else None) as peer:
-        robot = Robot(open_link(parse_port(peer.port)), SessionOptions())
+        robot = LiveRobot(open_link(parse_port(peer.port)), SessionOptions())
         robot.connect(timeout=3)
         robot.wait_for_sip(timeout=3)
         board = Dashboard(robot)
@@ -119,7 +119,9 @@ def test_the_header_fits_80_and_120_columns(sim_robot):
     for width in (80, 100, 120):
         head = lines_of(board, width, 24)[0]
         assert len(head) <= width and head.endswith("link ok"), (width, head)
-        assert head.startswith("arosctl-sim") and robot.link.description in head and " Hz" in head, (width, head)
+        # The robot's state first (its motors are off: nobody turned them on), then the link.
+        assert head.startswith("MOTORS OFF  arosctl-sim") and robot.link.description in head and " Hz" in head, \
+            (width, head)
     assert "checksum errors 0  junk 0 B" in lines_of(board, 120)[0]  # where there is room: all of it
     for width in (40, 30):  # narrower than any terminal this is for: cut, never wrapped
         assert len(lines_of(board, width, 24)[0]) <= width
@@ -177,11 +179,11 @@ def test_the_laser_view_gives_the_start_hint_only_where_it_would_work(sim_robot)
 
 
 def test_the_laser_view_on_a_real_robot_names_no_simulator_command():
-    robot = ScriptedRobot()
+    robot = ScriptedRobot(name="Pioneer")  # not named as a simulator in its SYNC2 reply
     real_config = robot.firmware.config
-    robot.firmware.config = lambda: real_config()._replace(serial="X1")  # a robot that is no simulator
+    robot.firmware.config = lambda: real_config()._replace(serial="X1")  # nor one by its serial
     with robot as peer:
-        r = Robot(open_link(parse_port(peer.port)), SessionOptions())
+        r = LiveRobot(open_link(parse_port(peer.port)), SessionOptions())
         r.connect(timeout=3)
         board = Dashboard(r)
         try:
@@ -243,7 +245,7 @@ def test_a_view_taller_than_its_rows_is_cut_and_says_so():
     """The sonar table of a 32-transducer robot at 80 columns takes 17 lines: under the prompt of
     an 80x24 terminal the board has 10."""
     with ScriptedRobot(model="peoplebot-sh") as peer:
-        robot = Robot(open_link(parse_port(peer.port)), SessionOptions())
+        robot = LiveRobot(open_link(parse_port(peer.port)), SessionOptions())
         robot.connect(timeout=3)
         board = Dashboard(robot)
         try:
@@ -259,7 +261,7 @@ def test_a_view_taller_than_its_rows_is_cut_and_says_so():
 
 def test_the_teleop_help_fits_80_columns():
     for ros in (False, True):
-        controller = TeleopController(lambda *_a: None, Limits(400, 24), ros=ros)
+        controller = TeleopController(lambda *_a: None, TeleopLimits(400, 24), ros=ros)
         lines = controller.help_line().splitlines()
         assert len(lines) >= 2 and all(len(line) <= 80 for line in lines), lines
         assert "Esc: leave" in lines[-1] and "Space: E-STOP" in "\n".join(lines)

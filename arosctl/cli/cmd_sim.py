@@ -125,12 +125,9 @@ def _add_robot(server: SimServer, spec: SimSpec, world: World, k: int, *, pty: b
                log: Callable[[str], None]) -> None:
     """Robot k (from 0): made, served, and its address printed on stdout."""
     from arosctl.links.resolve import parse_listen
-    from arosctl.sim.factory import make_robot
+    from arosctl.sim.factory import make_robot, start_lines
 
     robot = make_robot(spec, now=server.clock.now(), world=world, index=k)
-    if world.collides(*robot.pose[:2], robot.radius):
-        log(f"sim: warning: robot {k + 1} starts inside an obstacle at {robot.pose[0]:.0f},{robot.pose[1]:.0f}; "
-            "give --start")
     if pty:
         ep = server.add_pty(robot, link if k == 0 else (f"{link}{k + 1}" if link else None))
         emit_line(ep.link_path or ep.pty_path or "")
@@ -143,4 +140,6 @@ def _add_robot(server: SimServer, spec: SimSpec, world: World, k: int, *, pty: b
             raise CannotOpen(f"cannot listen on {host}:{port}: {exc.strerror or exc}",
                              "is another simulator running? choose another --listen port") from None
         emit_line(f"tcp://{ep.label}")
-    log(f"sim: serving {spec.model} ({world.name}) on {ep.label}")
+    log(f"sim: serving {spec.model} ({world.name}) on {ep.label}")  # the first line: scripts wait for it
+    for line in start_lines(robot, f"robot {k + 1} ({robot.options.name})", robot.start_reason):
+        log(line)

@@ -33,12 +33,19 @@ def build_packet(command: str | None, args: list[str], *, raw_hex: str | None, f
     return encode_text(command, args, form, simulator=simulator)
 
 
-def print_sent(view: Any, packet: bytes, json_out: bool) -> None:
+def print_sent(view: Any, packet: bytes, json_out: bool, *, sent_by: Any = None) -> None:
+    """The packet built (a dry run's output), or sent by the command whose `Connection` is
+    `sent_by`: a batch's line says it on stderr, with -v only, since its stdout is data only
+    (`batch_output`)."""
     from arosctl.protocol.packet import hex_bytes
 
+    if sent_by is not None:
+        from arosctl.cli.batch_output import say_sent, sent_is_data
+
+        if not sent_is_data(sent_by.handle):
+            say_sent(hex_bytes(packet), sent_by.handle, sent_by.verbose)
+            return
     if json_out:
         emit_json({**view.to_json(), "hex": hex_bytes(packet)})
     else:
         emit_line(hex_bytes(packet))
-
-

@@ -16,31 +16,35 @@ from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
     from arosctl.protocol.models import RobotModel
-    from arosctl.runtime.robot import Robot
+    from arosctl.runtime.robot import LiveRobot
 
 
 class SessionHandle:
     """`shared`: the robot every command uses instead of opening its own; `offline`: no port may
     be opened; `checking`: a command stops where it would open its session or anything else, and
     `check_model` is the robot's model when known; `closed`: what each session that closed under
-    this handle did about its robot, the last said by a signal's line. (A plain class, as
-    `Connection` is: start-up pays for no dataclass.)"""
+    this handle did about its robot, the last said by a signal's line; `batch_verbose`: a line of
+    `run` or the piped shell, whose stdout is data only (`batch_output`), and the batch's -v
+    count (None: a one-shot command or the interactive shell). (A plain class, as `Connection`
+    is: start-up pays for no dataclass.)"""
 
-    __slots__ = ("check_model", "checking", "closed", "offline", "shared")
+    __slots__ = ("batch_verbose", "check_model", "checking", "closed", "offline", "shared")
 
-    def __init__(self, *, shared: Robot | None = None, offline: bool = False, checking: bool = False,
-                 check_model: RobotModel | None = None) -> None:
+    def __init__(self, *, shared: LiveRobot | None = None, offline: bool = False, checking: bool = False,
+                 check_model: RobotModel | None = None, batch_verbose: int | None = None) -> None:
         self.shared, self.offline, self.checking, self.check_model = shared, offline, checking, check_model
+        self.batch_verbose = batch_verbose
         self.closed: list[str] = []
 
     @classmethod
-    def over(cls, robot: Robot) -> SessionHandle:
-        """A line of a batch or the shell: it runs on `robot`, the session already open."""
-        return cls(shared=robot)
+    def over(cls, robot: LiveRobot, batch_verbose: int | None = None) -> SessionHandle:
+        """A line of a batch or the shell: it runs on `robot`, the session already open
+        (`batch_verbose`: of `run` or the piped shell, with their -v count)."""
+        return cls(shared=robot, batch_verbose=batch_verbose)
 
     def __repr__(self) -> str:
         return (f"SessionHandle(shared={self.shared!r}, offline={self.offline!r}, checking={self.checking!r}, "
-                f"check_model={self.check_model!r}, closed={self.closed!r})")
+                f"check_model={self.check_model!r}, closed={self.closed!r}, batch_verbose={self.batch_verbose!r})")
 
 
 def current_handle() -> SessionHandle:

@@ -22,27 +22,9 @@ from arosctl.cli.boundary import error
 from arosctl.cli.exitcodes import ExitStatus
 from arosctl.cli.output import info
 from arosctl.cli.session_handle import SessionHandle
+from arosctl.cli.shell_words import PROMPT_KEYS, SHELL_WORD_HELP, SHELL_WORDS, usage_of
 
-SHELL_WORDS = ("connect", "disconnect", "teleop", "view", "get", "help", "exit", "quit", "wait")
 CTRL_C_WINDOW_S = 2.0
-
-# What `help WORD` says of each of the shell's own words (the CLI commands have their --help).
-SHELL_WORD_HELP = {
-    "connect": "connect [PORT]: talk to the robot on PORT (a serial device, HOST:PORT, sim://MODEL…); with no "
-               "PORT, the one the shell started with. The robot connected now is stopped first, and kept if the "
-               "new one cannot be reached.",
-    "disconnect": "disconnect: stop the robot and close its session; robot commands then fail until 'connect'.",
-    "teleop": "teleop [--ros] [--latched]: drive with the keys (arrows, or the ROS layout u i o j k l m , .), "
-              "the dashboard above; Space is an emergency stop, letting go of the keys stops (the deadman), "
-              "Esc leaves stopped, ? lists the keys. --latched: no deadman.",
-    "view": "view NAME [SPAN]: the dashboard's view: all, position, sonar, laser, bumpers, io, flags, config, "
-            "log, or map (with a span, e.g. 'view map 5m'); kept across 'connect'.",
-    "get": "get [FIELD…]: fields of the latest SIP (all of them without a name); Tab completes the names.",
-    "wait": "wait SECONDS: wait, with the session kept alive; fails (exit 5) if the link is lost meanwhile.",
-    "help": "help [COMMAND]: the shell's words and the commands, or one of them in full.",
-    "exit": "exit [CODE]: stop the robot, close the session and leave the shell (with CODE, default 0).",
-    "quit": "quit: the same as exit.",
-}
 
 
 class Shell:
@@ -60,6 +42,7 @@ class Shell:
         self.drop_teleop_keys = False  # teleop ended by itself: arrows are its, until something else is typed
         self._echo_attrs: list[Any] | None = None  # the terminal's modes while its echo is held off
         self.keep_going = False  # piped input: go on after a failing line (the first failure's code at the end)
+        self.batch_verbose: int | None = None  # reading piped lines: the -v count (see `batch_output`)
         self.last_code = 0  # the last command's exit status
         self.walls, self.start = walls, start  # for the map view
         self.view: str | None = None  # the dashboard view last shown or chosen: a new session keeps it
@@ -84,8 +67,17 @@ class Shell:
                 self.disconnect()
             new = start_robot(self.conn.settings(port=target), self.conn.say)
         self.robot = new
+        if self.conn.verbose:
+            from arosctl.runtime.connect import details_of
+
+            for note in details_of(new.link):  # sim://: where its robot starts
+                self.conn.say(f"arosctl: {note}")
+        if self.walls is not None:  # `drive --to` in this shell plans on the shell's map
+            from arosctl.runtime.placement import origin_from_start, remember
+
+            remember(new, self.walls, origin_from_start(self.start, new.pose))
         if self.port is None or self.port.strip().lower() == "auto":  # one was found: from now on, that one
-            self.port = port if port is not None else self.robot.link.description.split(" @ ")[0]
+            self.port = port if port is not None else self.robot.link.target
         ident = self.robot.identity
         self.conn.say(f"arosctl: connected to {ident.name!r} ({ident.subclass}) on {self.robot.link.description}")
         if self.interactive:
@@ -105,7 +97,7 @@ class Shell:
         from arosctl.links.resolve import parse_port
 
         new = parse_port(port)
-        now = parse_port(self.robot.link.description.split(" @ ")[0])
+        now = parse_port(self.robot.link.target)
         if new.auto:
             return True
         if new.kind != now.kind or new.kind == "sim":
@@ -136,7 +128,7 @@ class Shell:
             else:
                 self.conn.say(f"arosctl: disconnected ({close_outcome(robot)})")
 
-    def check_link(self) -> None:
+    def close_if_lost(self) -> None:
         """A lost link ends the session: whatever can still be sent goes out, the port is closed,
         and the user is told what could not be done."""
         if self.robot is not None and self.robot.lost:
@@ -148,9 +140,9 @@ class Shell:
         r = self.robot
         if r is None:
             return "aros[disconnected]> "
-        scheme, _, rest = r.link.description.rpartition("://")
+        scheme, _, rest = r.link.target.rpartition("://")
         # A simulator's URL says the model and options, which the prompt shows already or not at all.
-        where = "sim" if scheme == "sim" else rest.split(" @")[0] or scheme
+        where = "sim" if scheme == "sim" else rest or scheme
         state = "LOST " if r.lost else ""
         return f"aros[{state}{r.model.subclass}@{where}]> "
 
@@ -198,7 +190,7 @@ class Shell:
 
             return report(exc, debug=self.conn.debug)
         if self.robot is not None:
-            return run_line(line, self.robot)
+            return run_line(line, self.robot, self.batch_verbose)
         from arosctl.cli.main import COMMAND_MODULES, runs_in_batch
 
         if head not in COMMAND_MODULES or not runs_in_batch(head):
@@ -223,12 +215,9 @@ class Shell:
             bad = unknown_command(word, SHELL_WORDS)
             return bad if bad is not None else _run_unshared([word, "--help"])
         for head, text in (
-                ("shell words:", "connect [PORT], disconnect, teleop [--ros] [--latched], view "
-                                 "all|position|sonar|laser|bumpers|io|flags|config|log|map [5m], get FIELD, "
-                                 "wait SECONDS, help [WORD|COMMAND], exit"),
+                ("shell words:", ", ".join(usage_of(word) for word in SHELL_WORD_HELP if word != "quit")),
                 ("commands:", " ".join(cli_command_names())),
-                ("keys:", "Tab completes, Ctrl-R searches history, Ctrl-C stops the robot (twice: exit), "
-                          "Ctrl-Z stops it and suspends (fg: back here), Ctrl-D exits")):
+                ("keys:", PROMPT_KEYS)):
             # Broken between the items, never inside one ("view" on one line, its views on the next).
             whole = ", ".join(item.replace(" ", "\xa0") for item in text.split(", ")) if ", " in text else text
             print(textwrap.fill(whole, width, initial_indent=f"{head:<13}", subsequent_indent=" " * 13,
@@ -281,7 +270,7 @@ class Shell:
         return ExitStatus.OK
 
     def teleop(self, rest: list[str]) -> int:
-        from arosctl.ui.teleop import Limits, TeleopController, run_teleop
+        from arosctl.ui.teleop import TeleopController, TeleopLimits, run_teleop
 
         if not self.interactive:
             error("teleop needs a terminal")
@@ -294,7 +283,7 @@ class Shell:
             o["ros"] = True
         if "--latched" in rest:
             o["latched"] = True
-        limits = Limits.for_robot(self.robot, o.pop("max_vel"), o.pop("max_rvel"))
+        limits = TeleopLimits.for_robot(self.robot, o.pop("max_vel"), o.pop("max_rvel"))
         controller = TeleopController(self.robot.send, limits, **o)
         self.hold_echo()
         run_teleop(self.robot, self.board, controller)
@@ -304,7 +293,7 @@ class Shell:
             # arrow would browse the history at the prompt, one Enter from running a recalled line).
             self.drop_teleop_keys = True
             _discard_typed_input()
-        if self.robot.lost is not None:  # said once: check_link then closes the session without repeating it
+        if self.robot.lost is not None:  # said once: close_if_lost then closes the session without repeating it
             error(f"link lost: {self.robot.lost}")
             return ExitStatus.LINK_LOST
         print(controller.message or "left teleop (stopped)")
@@ -351,11 +340,15 @@ class Shell:
 
         def execute(line: str) -> int:
             code = self.execute(line)
-            self.check_link()
+            self.close_if_lost()
             return code
 
         echo = (lambda line: self.conn.say(f"arosctl> {line}")) if self.conn.verbose else None
-        return run_lines(lines, execute, echo=echo, keep_going=self.keep_going, source=source)
+        self.batch_verbose = self.conn.verbose  # piped: the lines' stdout is data only (`batch_output`)
+        try:
+            return run_lines(lines, execute, echo=echo, keep_going=self.keep_going, source=source)
+        finally:
+            self.batch_verbose = None
 
     def run_interactive(self, initial: list[str]) -> int:
         from prompt_toolkit import PromptSession
@@ -424,12 +417,12 @@ class Shell:
             for line in initial:
                 print(f"{self.prompt_text()}{line}")
                 self.execute_interruptible(line)
-                self.check_link()
+                self.close_if_lost()
         except ExitRequested as req:
             return req.code
         last_ctrl_c = 0.0
         while True:
-            self.check_link()
+            self.close_if_lost()
             try:
                 line = session.prompt(self.prompt_text, bottom_toolbar=toolbar)
                 self.after_teleop = self.drop_teleop_keys = False

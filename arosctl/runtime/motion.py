@@ -17,7 +17,7 @@ A position goal is done only at its goal, within `DISTANCE_TOLERANCE_MM` or
 for a turn or a heading. A robot that comes to rest short of it without a stall is watched on
 until the time limit, and then ends as `timeout`, not `done`.
 
-Time is the robot's own clock (`Robot.now`), so a test can drive a motion on a fake one.
+Time is the robot's own clock (`LiveRobot.now`), so a test can drive a motion on a fake one.
 
 Bumpers stop a motion only on the side it is driving towards: a robot backing away from the
 wall it touched is not blocked by its front bumper.
@@ -36,18 +36,19 @@ from typing import TYPE_CHECKING, Any, Literal
 from arosctl.errors import BadArgument, LinkLost, MotionIncomplete, UsageError
 from arosctl.protocol.odometry import Pose
 from arosctl.protocol.sip import Sip
+from arosctl.runtime.reached import already_there
 from arosctl.runtime.readiness import refuse_unless_opened, refuse_unless_ready
 from arosctl.runtime.robot import at_rest
 
 if TYPE_CHECKING:
     from arosctl.protocol.config_packet import Config
     from arosctl.protocol.models import RobotModel
-    from arosctl.runtime.robot import Robot
+    from arosctl.runtime.robot import LiveRobot
 
 __all__ = ["Goal", "Motion", "StopReason", "perform"]
 
-StopReason = Literal["done", "time", "stall", "bumper", "timeout"]
-COMPLETED: frozenset[str] = frozenset({"done", "time"})  # the goal was reached
+StopReason = Literal["done", "time", "until", "stall", "bumper", "timeout"]
+COMPLETED: frozenset[str] = frozenset({"done", "time", "until"})  # the goal was reached (until: its predicate held)
 STOP_WAIT_S = 5.0  # how long the robot may take to report standing still after the stop
 RESEND_S = 0.5  # ARIA resends motion commands at least every 500 ms
 ALREADY_THERE_SIPS = 20  # a position goal that never moves the robot is done after 2 s of SIPs
@@ -120,7 +121,8 @@ class Motion:
 
     `pose` is the odometry pose after the robot stopped; `distance_mm` the path driven during the
     motion and `turned_deg` the signed rotation (+ left); `stopped_by` one of `done` (position
-    goal reached), `time` (velocity goal held for its duration), `stall`, `bumper` or `timeout`;
+    goal reached), `time` (velocity goal held for its duration), `until` (the caller's predicate
+    held), `stall`, `bumper` or `timeout`;
     `stalled` whether a wheel stall was seen at all; `bumpers` the bumpers that were pressed
     (`front1`…, `rear1`…, numbered from bit 0)."""
 
@@ -183,33 +185,40 @@ def limited(goal: Goal, config: Config | None) -> tuple[Goal, list[str]]:
     return Goal(goal.kind, tuple(out), goal.duration_s), notes
 
 
-def perform(robot: Robot, goal: Goal, *, timeout: float | None = None,
-            on_sip: Callable[[Sip], None] | None = None, warn: Callable[[str], None] | None = None) -> Motion:
+def perform(robot: LiveRobot, goal: Goal, *, timeout: float | None = None,
+            on_sip: Callable[[Sip], None] | None = None, warn: Callable[[str], None] | None = None,
+            until: Callable[[Sip], bool] | None = None) -> Motion:
     """Run `goal` on a connected `robot`, stop it, and say how it ended.
 
     `timeout` bounds a position goal (default: estimated from its size); `on_sip` sees every SIP
-    during the motion (progress displays); `warn` receives notes (velocity limited, no stop seen).
+    during the motion (progress displays); `warn` receives notes (velocity limited, no stop seen);
+    `until(sip)`, asked of every SIP, ends the motion as done (`until`) once it holds; a velocity
+    goal's duration is then a time limit, and passing it is a `timeout`. A position goal the robot
+    is already at (`reached.already_there`) ends at once, sending nothing.
     Raises `UsageError` (a bad timeout, a session not opened, a motion already running) and
     `RobotRefused` (motors off, e-stop) before sending anything, and `LinkLost` if the link goes.
     Ctrl-C (or any exception) inside stops the robot before it propagates."""
     check_seconds(timeout, "timeout")
     refuse_unless_opened(robot)
     with _only_motion(robot):
-        return _perform(robot, goal, timeout, on_sip, warn or (lambda _m: None))
+        return _perform(robot, goal, timeout, on_sip, warn or (lambda _m: None), until)
 
 
-def _perform(robot: Robot, goal: Goal, timeout: float | None, on_sip: Callable[[Sip], None] | None,
-             say: Callable[[str], None]) -> Motion:
+def _perform(robot: LiveRobot, goal: Goal, timeout: float | None, on_sip: Callable[[Sip], None] | None,
+             say: Callable[[str], None], until: Callable[[Sip], bool] | None = None) -> Motion:
     goal, notes = limited(goal, robot.config)
     for note in notes:
         say(note)
-    refuse_unless_ready(robot.latest_sip or robot.wait_for_sip(timeout=2.0, newer_than=0))
+    sip = robot.latest_sip or robot.wait_for_sip(timeout=2.0, newer_than=0)
+    refuse_unless_ready(sip)
     start = robot.pose
     assert start is not None  # a SIP has arrived, so odometry has a pose
     t0 = robot.now()
-    watch = _Watch(robot, goal, on_sip)
+    if until is None and at_rest(sip) and already_there(goal, start):
+        return Motion(start, 0.0, robot.now() - t0, "done", False, (), goal, 0.0, None)
+    watch = _Watch(robot, goal, on_sip, until)
     limit: float | None = None
-    try:
+    with stopping(robot, say):
         if goal.kind == "velocity":
             stopped_by = watch.hold(goal, t0)
         else:
@@ -221,6 +230,18 @@ def _perform(robot: Robot, goal: Goal, timeout: float | None, on_sip: Callable[[
             else:
                 watch.send(name, value)
                 stopped_by = watch.until_still(t0 + limit, reached)
+    pose = robot.pose
+    assert pose is not None
+    return Motion(pose, pose.distance_mm - start.distance_mm, robot.now() - t0, stopped_by,
+                  watch.stalled, tuple(sorted(watch.bumpers)), goal, pose.turned_deg - start.turned_deg, limit)
+
+
+@contextmanager
+def stopping(robot: LiveRobot, say: Callable[[str], None]) -> Iterator[None]:
+    """Around a motion's commands: the robot is stopped at the end whatever happens, then waited
+    for at rest (said if it does not report so in STOP_WAIT_S); a lost link is `LinkLost`."""
+    try:
+        yield
     except LinkLost:
         # No hint of the watchdog here: the session's close says what became of the robot, once.
         raise LinkLost(f"link lost while driving: {robot.lost or 'the session closed'}") from None
@@ -236,10 +257,6 @@ def _perform(robot: Robot, goal: Goal, timeout: float | None, on_sip: Callable[[
         robot.wait_for_sip(at_rest, STOP_WAIT_S)
     except TimeoutError:
         say(f"the robot did not report a stop within {STOP_WAIT_S:g} s")
-    pose = robot.pose
-    assert pose is not None
-    return Motion(pose, pose.distance_mm - start.distance_mm, robot.now() - t0, stopped_by,
-                  watch.stalled, tuple(sorted(watch.bumpers)), goal, pose.turned_deg - start.turned_deg, limit)
 
 
 def check_seconds(value: float | None, what: str) -> None:
@@ -255,7 +272,7 @@ def tolerance_mm(distance_mm: float) -> float:
     return max(DISTANCE_TOLERANCE_MM, DISTANCE_TOLERANCE_FRACTION * abs(distance_mm))
 
 
-def _reached(robot: Robot, goal: Goal, start: Pose) -> Callable[[], bool]:
+def _reached(robot: LiveRobot, goal: Goal, start: Pose) -> Callable[[], bool]:
     """Whether the robot, by odometry, is within the goal's tolerance now."""
     (_name, value), = goal.commands
     th0 = math.radians(start.th_deg)
@@ -273,12 +290,12 @@ def _reached(robot: Robot, goal: Goal, start: Pose) -> Callable[[], bool]:
     return reached
 
 
-_RUNNING: weakref.WeakSet[Robot] = weakref.WeakSet()  # the robots a motion is running on
+_RUNNING: weakref.WeakSet[LiveRobot] = weakref.WeakSet()  # the robots a motion is running on
 _RUNNING_LOCK = threading.Lock()
 
 
 @contextmanager
-def _only_motion(robot: Robot) -> Iterator[None]:
+def _only_motion(robot: LiveRobot) -> Iterator[None]:
     with _RUNNING_LOCK:
         if robot in _RUNNING:
             raise UsageError("a motion is already running",
@@ -289,6 +306,9 @@ def _only_motion(robot: Robot) -> Iterator[None]:
     finally:
         with _RUNNING_LOCK:
             _RUNNING.discard(robot)
+
+
+only_motion = _only_motion  # the guard, for the runtime's other motions (goto: drive --to)
 
 
 def estimate_s(goal: Goal, config: Config | None) -> float:
@@ -314,9 +334,10 @@ def bumper_names(sip: Sip, model: RobotModel) -> set[str]:
 class _Watch:
     """Sends the goal's commands and reads each new SIP for the end of the motion."""
 
-    def __init__(self, robot: Robot, goal: Goal, on_sip: Callable[[Sip], None] | None) -> None:
-        self.robot, self.on_sip = robot, on_sip
-        self.seen = self.sent_at = robot.sip_count  # SIPs counted from the start of the motion
+    def __init__(self, robot: LiveRobot, goal: Goal, on_sip: Callable[[Sip], None] | None,
+                 until: Callable[[Sip], bool] | None = None) -> None:
+        self.robot, self.on_sip, self.until = robot, on_sip, until
+        self.seen = self.sent_at_sip = robot.sip_count  # SIPs counted from the start of the motion
         self.stalled = False
         self.bumpers: set[str] = set()
         moves = dict(goal.commands).get("VEL", dict(goal.commands).get("MOVE", 0))
@@ -340,7 +361,9 @@ class _Watch:
         return sip
 
     def blocked(self, sip: Sip) -> StopReason | None:
-        """`stall` or `bumper` when this SIP shows the robot blocked."""
+        """`until` once its predicate holds; `stall` or `bumper` when this SIP shows the robot blocked."""
+        if self.until is not None and self.until(sip):
+            return "until"
         hit = bumper_names(sip, self.robot.model)
         self.bumpers |= hit
         if sip.left_stall or sip.right_stall:
@@ -362,7 +385,7 @@ class _Watch:
             sip = self.next_sip(min(end, resend))
             if sip is not None and (reason := self.blocked(sip)):
                 return reason
-        return "time"
+        return "time" if self.until is None else "timeout"
 
     def led_turn(self, degrees: int, start: Pose, deadline: float, reached: Callable[[], bool]) -> StopReason:
         """A turn of more than TURN_LEAD_DEG: HEAD set-points that stay at most that far ahead of
@@ -406,7 +429,7 @@ class _Watch:
                 return reason
             if not at_rest(sip):
                 moved = True
-            elif (settled(moved) if settled else moved or self.seen - self.sent_at > ALREADY_THERE_SIPS) and reached():
+            elif (settled(moved) if settled else moved or self.seen - self.sent_at_sip > ALREADY_THERE_SIPS) and reached():
                 return "done"
             if next_setpoint is not None and next_setpoint():
                 moved = False

@@ -17,27 +17,29 @@ with `{n}` where the number goes.
 from __future__ import annotations
 
 import math
+import os
 import random
 from collections.abc import Callable
 from dataclasses import dataclass
 
 from arosctl.errors import BadArgument
+from arosctl.maps import MapPose
 from arosctl.protocol.models import DEFAULT_MODEL, get_model
 from arosctl.sim.compat import AMRISIM
 from arosctl.sim.firmware import SimFirmware, SimOptions
 from arosctl.sim.world import World, builtin_world, load_map
 
-Pose = tuple[float, float, float]
 START_MODES = ("outside", "random")
 OUTSIDE_MM = 2000.0
 RANDOM_TRIES = 2000
+NEAR_AHEAD_MM = 2000.0  # the start line names an obstacle straight ahead this near (a first drive would stall)
 
 
 @dataclass
 class SimSpec:
     model: str = DEFAULT_MODEL
     map_file: str | None = None
-    start: Pose | str | None = None  # a pose, "outside" or "random"
+    start: MapPose | str | None = None  # a pose, "outside" or "random"
     seed: int | None = None
     name: str | None = None
     robots: int = 1
@@ -67,7 +69,7 @@ def parse_compat(text: str | None) -> str | None:
     return AMRISIM
 
 
-def parse_start(text: str | None) -> Pose | str | None:
+def parse_start(text: str | None) -> MapPose | str | None:
     """`X,Y,TH`, `outside` or `random`; anything else is a `BadArgument`."""
     if text is None or not text.strip():
         return None
@@ -98,21 +100,45 @@ def robot_name(spec: SimSpec, index: int) -> str:
     return f"{base}-{index + 1}" if spec.robots > 1 else base
 
 
-def start_pose(spec: SimSpec, world: World, index: int, radius: float) -> Pose:
+def start_pose(spec: SimSpec, world: World, index: int, radius: float) -> MapPose:
+    return start_and_reason(spec, world, index, radius)[0]
+
+
+def start_and_reason(spec: SimSpec, world: World, index: int, radius: float) -> tuple[MapPose, str]:
+    """Where robot `index` starts, and why there, in words (for the simulator's log)."""
     if spec.start == "random":
         rng = random.Random(None if spec.seed is None else f"start {spec.seed} {index}")
-        return random_free_pose(world, rng, radius)
+        seeded = f", from --seed {spec.seed}" if spec.seed is not None else ""
+        return random_free_pose(world, rng, radius), f"--start random: a free place drawn at random{seeded}"
     if spec.start == "outside":
         x0, _y0, _x1, y1 = world.bounds
-        base: Pose = (x0 - OUTSIDE_MM, y1, 0.0)
+        base: MapPose = (x0 - OUTSIDE_MM, y1, 0.0)
+        why = "--start outside: 2 m beyond the map's left edge, level with its top"
     elif isinstance(spec.start, tuple):
-        base = spec.start
+        base, why = spec.start, "--start"
+    elif world.home is not None:
+        base, why = world.home, f"the map's {world.home_kind or 'RobotHome'}"
     else:
-        base = world.home or (0.0, 0.0, 0.0)
-    return (base[0], base[1] + 1000.0 * index, base[2])  # further robots of `--robots N`: side by side
+        base, why = (0.0, 0.0, 0.0), "the origin: the map has no RobotHome or Dock"
+    if index:
+        why += f", {index} m to the left of the first robot"
+    return (base[0], base[1] + 1000.0 * index, base[2]), why  # further robots of `--robots N`: side by side
 
 
-def random_free_pose(world: World, rng: random.Random, radius: float) -> Pose:
+def start_lines(robot: SimFirmware, label: str, why: str) -> list[str]:
+    """What the simulator says of a robot's start: where and why, and a warning when it starts in
+    an obstacle or nearer one than its radius (it would stall at once, or soon)."""
+    x, y, th = robot.start_pose
+    ahead = robot.world.rays(x, y, (math.radians(th),), NEAR_AHEAD_MM, robot.drive)[0]
+    facing = "" if ahead is None else f", facing an obstacle {ahead / 1000:.1f} m ahead"
+    lines = [f"sim: {label} starts at {x:.0f},{y:.0f},{th:g} ({why}){facing}"]
+    if robot.world.collides(x, y, robot.radius):
+        lines.append(f"sim: warning: {label} starts inside an obstacle, or nearer one than its radius "
+                     f"({robot.radius:.0f} mm), at {x:.0f},{y:.0f}; give --start X,Y,TH")
+    return lines
+
+
+def random_free_pose(world: World, rng: random.Random, radius: float) -> MapPose:
     """A place in the map's bounds where the robot touches no wall, point or other robot."""
     x0, y0, x1, y1 = world.bounds
     if x1 - x0 < 2 * radius or y1 - y0 < 2 * radius:
@@ -129,7 +155,10 @@ def make_robot(spec: SimSpec, now: float, world: World | None = None, index: int
     model = get_model(spec.model)
     world = world if world is not None else load_world(spec.map_file)
     radius = max(model.width_mm, model.length_mm) / 2.0
-    start = start_pose(spec, world, index, radius)
+    start, why = start_and_reason(spec, world, index, radius)
     seed = None if spec.seed is None else spec.seed + index
-    options = SimOptions(name=robot_name(spec, index), compat=spec.compat, odometry_error=spec.odometry_error)
-    return SimFirmware(model, world, start=start, now=now, seed=seed, options=options)
+    options = SimOptions(name=robot_name(spec, index), compat=spec.compat, odometry_error=spec.odometry_error,
+                         map_file=os.path.abspath(spec.map_file) if spec.map_file else None)
+    robot = SimFirmware(model, world, start=start, now=now, seed=seed, options=options)
+    robot.start_reason = why
+    return robot

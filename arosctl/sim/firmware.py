@@ -50,8 +50,8 @@ from arosctl.protocol.sip import (
     encode_sip,
 )
 from arosctl.sim.compat import AMRISIM, amrisim_config
-from arosctl.sim.laser import SimLaser
-from arosctl.sim.physics import STEP_S, DiffDrive, Limits, wrap_pi
+from arosctl.sim.laser import SimulatedLaser
+from arosctl.sim.physics import STEP_S, DiffDrive, DriveLimits, wrap_pi
 from arosctl.sim.world import Body, World
 
 SIP_CYCLE_S = 0.1
@@ -79,6 +79,7 @@ class SimOptions:
     sonar_noise_mm: float = 2.0
     trans_max: float | None = None
     rot_max_deg: float | None = None
+    map_file: str | None = None  # the map's file (absolute), said to each client at OPEN
 
 
 class SimFirmware:
@@ -88,8 +89,9 @@ class SimFirmware:
         self.options = options or SimOptions()
         self._amrisim = self.options.compat == AMRISIM
         self.start_pose = start
+        self.start_reason = "given"  # why it starts there, in words (the factory says)
         self.rng = random.Random(seed)
-        limits = Limits(
+        limits = DriveLimits(
             trans_max=float(self.options.trans_max or model.max_vel_mm_s),
             trans_accel=300.0, trans_decel=300.0,
             rot_max=math.radians(self.options.rot_max_deg or min(model.max_rvel_deg_s, 300)),
@@ -103,7 +105,7 @@ class SimFirmware:
         self._neighbours: list[Body] = []
         self._echoes: dict[int, tuple[tuple[float, ...], float | None]] = {}  # per transducer: (pose, range)
         self._neighbours_at = -math.inf
-        self.laser = SimLaser(laser_mount(model.subclass))
+        self.laser = SimulatedLaser(laser_mount(model.subclass))
         self.log: list[str] = []
         self.on_exit: Callable[[int], None] | None = None
         self.said: list[bytes] = []
@@ -114,7 +116,7 @@ class SimFirmware:
         self.estop_button = False  # the red STOP button on the robot (tests and --estop press it)
         self._t = now
         self._next_sip = now
-        self.session = ss.ServerSession(ss.Identity(self.options.name, model.robot_class, model.subclass),
+        self.session = ss.ServerSession(ss.ServerIdentity(self.options.name, model.robot_class, model.subclass),
                                         simulator=True, now=now)
         self._battery_dv = 250.0 if model.subclass.startswith("powerbot") else 130.0
         self._battest = 0
@@ -248,6 +250,14 @@ class SimFirmware:
         # A client's first question after OPEN is the robot's state, and it waits for it.
         self._emit_cycle()
         self._next_sip = self._t + SIP_CYCLE_S
+        self._say_map()
+
+    def _say_map(self) -> None:
+        """SIM_MAP_CHANGED with the map's file, so that a client can draw and plan on the same map.
+        PROTOCOL.md §7.1 has 0x66 sent unasked; AMRISim sends it when a map loads, and arosctl sim
+        at OPEN as well: the map was not loaded at a client's command (user 1) and is loaded (status 1)."""
+        if self.options.map_file and not self._amrisim:
+            self._send(sp.encode_sim_map_changed(sp.SimMapChanged(1, 1, self.options.map_file)))
 
     # ---- per step and per SIP cycle -------------------------------------------------------------
 

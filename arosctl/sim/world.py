@@ -68,6 +68,7 @@ class World:
     points: list[tuple[float, float]] = field(default_factory=list)
     home: tuple[float, float, float] | None = None  # where the map starts a robot (x mm, y mm, th deg)
     name: str = "built-in room"
+    home_kind: str | None = None  # which cairn `home` is: "RobotHome" or "Dock"
     bodies: list[Body] = field(default_factory=list)
     progress: Callable[[str], None] | None = field(default=None, repr=False, compare=False)
     line_numbers: Sequence[int] | None = field(default=None, repr=False, compare=False)  # a map's, for errors
@@ -635,4 +636,6 @@ def _world(m: maps.MapFile, progress: Callable[[str], None] | None = None) -> Wo
     # A map of ordinary size keeps its walls as tuples, which every ping reads faster; a big one
     # keeps them in the table's one array, which takes a sixth of the memory.
     segments: Sequence[Segment] = table if len(table) > BIG_MAP else list(table)
-    return World(segments, m.points, m.start, m.name, progress=progress, line_numbers=m.line_numbers)
+    kind = "RobotHome" if m.home is not None else "Dock" if m.dock is not None else None  # which `home` is
+    return World(segments, m.points, m.start, m.name, progress=progress, line_numbers=m.line_numbers,
+                 home_kind=kind)
