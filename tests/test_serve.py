@@ -218,6 +218,27 @@ def test_a_client_replaying_the_vendor_librarys_start_up_connects(served):
     assert not any("refused" in line for line in served.log), served.log
 
 
+def test_a_client_that_sends_close_is_hung_up_on_at_once_as_a_tcp_robot_does(served):
+    """The simulator and AMRISim close the socket on CLOSE; serve too, and logs the client as left,
+    not as one that never finished its handshake (it has gone back to waiting for SYNC0)."""
+    from arosctl.protocol.commands import encode
+
+    host, port = served.address.rsplit(":", 1)
+    with socket.create_connection((host, int(port)), timeout=20) as sock:
+        label = "{}:{}".format(*sock.getsockname())
+        parser, got = PacketParser(), []
+        sock.sendall(b"".join(encode(name) for name in ("SYNC0", "SYNC1", "SYNC2")) + encode("OPEN", 1))
+        while not any(p.type in (0x32, 0x33) for p in got):  # a SIP: it is open
+            data = sock.recv(65536)
+            assert data, served.log
+            got += [p for p in parser.feed(data) if isinstance(p, Packet)]
+        sock.sendall(encode("CLOSE", 1))
+        while sock.recv(65536):  # what was on its way, then serve's end of the connection
+            pass
+    assert served.wait_log(f"{label}: left"), served.log
+    assert not any("hung up on" in line for line in served.log), served.log
+
+
 def _receive(sock: socket.socket, parser: PacketParser) -> list[Packet]:
     try:
         data = sock.recv(65536)
@@ -226,8 +247,9 @@ def _receive(sock: socket.socket, parser: PacketParser) -> list[Packet]:
     return [p for p in parser.feed(data) if isinstance(p, Packet)]
 
 
-def test_over_a_pty_a_driver_holds_and_a_frozen_one_gets_the_robot_stopped():
-    with Served("sim-url", pty=True) as served, watcher(served.address) as logger:
+@pytest.mark.parametrize("robot", ["sim-url", "tcp-sim"])
+def test_over_a_pty_a_driver_holds_and_a_frozen_one_gets_the_robot_stopped(robot):
+    with Served(robot, pty=True) as served, watcher(served.address) as logger:
         assert served.pty_path and Path(served.pty_path).exists()
         result = arosctl("drive", "--port", served.pty_path, "--enable", "--distance", "300")
         assert result.returncode == 0, result.stderr
@@ -269,6 +291,43 @@ def test_serving_on_the_robots_own_address_or_a_taken_port_is_a_usage_error_that
 def test_bad_options_are_one_line_usage_errors(args, said):
     result = arosctl("serve", "--port", "sim://", *args)
     assert result.returncode == 2 and said in result.stderr and "Traceback" not in result.stderr
+
+
+def test_a_link_that_cannot_be_made_is_a_usage_error_before_the_robot_is_connected(tmp_path):
+    taken = tmp_path / "robot"
+    taken.write_text("")
+    for link, said in [(str(tmp_path / "no-such-folder" / "robot"), "there is no folder"),
+                       (str(taken), "that path exists already")]:
+        result = arosctl("serve", "--port", "sim://", "--pty", "--link", link)
+        assert result.returncode == 2 and f"--link {link}: {said}" in result.stderr, result.stderr
+        assert "connected" not in result.stderr and "Traceback" not in result.stderr
+    assert taken.read_text() == ""
+
+
+def test_serve_ending_before_it_serves_removes_its_pty_link(tmp_path):
+    link = tmp_path / "robot"
+    proc = subprocess.Popen([*arosctl_exe(), "serve", "--port", "sim://", "--pty", "--link", str(link)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert proc.stdout is not None
+    proc.stdout.close()  # the reader leaves before serve has said where it serves
+    _out, err = proc.communicate(timeout=30)
+    assert proc.returncode == 141, err
+    assert not os.path.lexists(link), err
+
+
+def test_a_link_left_by_a_killed_serve_is_taken_over(tmp_path):
+    left = tmp_path / "robot"
+    left.symlink_to(tmp_path / "a-pty-gone-with-its-serve")
+    proc = subprocess.Popen([*arosctl_exe(), "serve", "--port", "sim://", "--pty", "--link", str(left)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout is not None and proc.stdout.readline().strip() == str(left)
+        assert os.readlink(left).startswith("/dev/pts/")
+    finally:
+        proc.terminate()
+        _out, err = proc.communicate(timeout=20)
+    assert proc.returncode == 130, err
+    assert not os.path.lexists(left), err  # serve's own link goes with it
 
 
 def test_serve_needs_a_port_named_since_one_looked_for_could_be_its_own_address():

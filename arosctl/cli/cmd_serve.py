@@ -55,6 +55,8 @@ def serve(
 
     if link and not pty:
         raise BadArgument("--link goes with --pty")
+    if link:
+        _check_link(link)
     if conn.port is None:  # looked for, it could be serve's own address (localhost:8101) next
         raise BadArgument("serve needs --port: where the robot is",
                           "e.g. --port /dev/ttyUSB0, or --port sim:// to try it with a simulated robot")
@@ -75,21 +77,37 @@ def serve(
             from arosctl.serve.hub import ServeHub
 
             hub = ServeHub(robot, _logger(conn, json_out), allow=networks)
-            for listener in listeners:
-                hub.add_acceptor(listener)
-            listeners = []
-            if pty:
-                device = hub.add_pty(link)
-                _served(device.symlink or device.path, json_out)
-            for served in hub.acceptors:
-                _served(served.address, json_out)
-            ident = robot.identity
-            name = f"{ident.name!r} ({ident.robot_class} {ident.subclass})" if ident else "the robot"
-            conn.say(f"arosctl: serve: sharing {name} on {robot.link.description}")
-            hub.serve_forever()
+            try:
+                for listener in listeners:
+                    hub.add_acceptor(listener)
+                listeners = []
+                if pty:
+                    device = hub.add_pty(link)
+                    _served(device.symlink or device.path, json_out)
+                for served in hub.acceptors:
+                    _served(served.address, json_out)
+                ident = robot.identity
+                name = f"{ident.name!r} ({ident.robot_class} {ident.subclass})" if ident else "the robot"
+                conn.say(f"arosctl: serve: sharing {name} on {robot.link.description}")
+                hub.serve_forever()
+            finally:  # a signal or an unwritable stdout before serve_forever: its pty link goes too
+                hub.close()
     finally:
         for listener in listeners:
             listener.close()
+
+
+def _check_link(link: str) -> None:
+    """The symlink can be made, before the robot is connected (else a raw errno once it is, or a
+    live link, perhaps another serve's, silently taken over). A link to nothing is one left by a
+    serve that was killed: its pty went with it, and the new one takes its place."""
+    import os
+
+    if os.path.lexists(link) and not (os.path.islink(link) and not os.path.exists(link)):
+        raise BadArgument(f"--link {link}: that path exists already", "remove it, or give --link a new path")
+    folder = os.path.dirname(os.path.abspath(link))
+    if not os.path.isdir(folder):
+        raise BadArgument(f"--link {link}: there is no folder {folder}", "give --link a path in a folder that exists")
 
 
 def _parse_listen(address: str) -> tuple[str, int]:
