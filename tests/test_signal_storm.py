@@ -8,6 +8,7 @@ import os
 import shutil
 import signal
 import subprocess
+import threading
 import time
 from pathlib import Path
 
@@ -15,7 +16,7 @@ import pytest
 
 import arosctl
 from arosctl.protocol.commands import encode
-from conftest import arosctl_exe
+from conftest import ROOT, arosctl_exe
 from peers import ScriptedRobot
 
 VEL_100 = encode("VEL", 100)
@@ -114,3 +115,29 @@ def test_a_sigterm_while_the_shell_survives_a_ctrl_c_still_ends_the_shell_with_t
             code = term.close()
         assert_whole(way_out_of(peer, 0), term.text())
         assert code == 130, term.text()
+
+
+class _CutShort(threading.Condition):
+    """A wait cut short by a signal while it took the lock back: released, not retaken."""
+
+    def wait(self, timeout=None):
+        self.release()
+        raise KeyboardInterrupt
+
+
+def test_a_signal_cut_into_a_waits_retaking_of_its_lock_is_the_signal_not_an_internal_error():
+    from arosctl.runtime.signals import waiting_on
+
+    plain = _CutShort(threading.RLock())
+    with pytest.raises(RuntimeError, match="un-acquired"), plain:  # what a `with cond:` makes of it
+        plain.wait(1)
+    cond = _CutShort(threading.RLock())
+    with pytest.raises(KeyboardInterrupt), waiting_on(cond):
+        cond.wait(1)
+    assert cond.acquire(blocking=False)  # the lock is free for the next one
+    cond.release()
+
+
+def test_the_runtimes_waits_take_their_lock_with_waiting_on():
+    source = (ROOT / "arosctl" / "runtime" / "robot.py").read_text()
+    assert "with self._changed:" not in source and "with waiting_on(self._changed):" in source

@@ -50,7 +50,7 @@ from arosctl.protocol.packet import Packet
 from arosctl.protocol.sip import Sip
 from arosctl.runtime import signals
 from arosctl.runtime.readiness import refuse_if_estopped
-from arosctl.runtime.signals import signals_blocked
+from arosctl.runtime.signals import signals_blocked, waiting_on
 
 if TYPE_CHECKING:
     from arosctl.io.aroslog import CaptureWriter  # only when --capture is given
@@ -168,7 +168,7 @@ class LiveRobot:
         self._thread = threading.Thread(target=self._run, name="arosctl-io", daemon=True)
         self._thread.start()
         deadline = self._clock() + timeout
-        with self._changed:
+        with waiting_on(self._changed):
             while self.session.phase in (s.Phase.SYNCING, s.Phase.OPENING, s.Phase.IDLE) and self._lost is None:
                 left = deadline - self._clock()
                 if left <= 0:
@@ -242,7 +242,7 @@ class LiveRobot:
                 refused: LinkBusy | None = None) -> None:
         """The one place the runtime's lifecycle changes, under the lock, waking every waiter:
         its `Life`, the link's death (for good), and why and when the session was lost."""
-        with self._changed:
+        with waiting_on(self._changed):
             if life is not None:
                 self._life = life
             if link_dead:
@@ -369,7 +369,7 @@ class LiveRobot:
     def wait_for_scan(self, timeout: float = 2.0) -> LaserScan:
         """Block until a laser scan newer than the call arrives; `TimeoutError` if none does."""
         deadline = self._clock() + timeout
-        with self._changed:
+        with waiting_on(self._changed):
             seen = self.session.laser.scans
             while self.session.laser.scans == seen:
                 self._check_alive()
@@ -429,7 +429,7 @@ class LiveRobot:
         """Block until a SIP (newer than the count given, and matching `predicate`) arrives."""
         deadline = self._clock() + timeout
         seen = self.sip_count if newer_than is None else newer_than
-        with self._changed:
+        with waiting_on(self._changed):
             while True:
                 sip = self.session.last_sip  # a SIP that arrived just before the link went still counts
                 if sip is not None and self.sip_count > seen and (predicate is None or predicate(sip)):
@@ -441,7 +441,7 @@ class LiveRobot:
                 self._changed.wait(min(left, 0.1))
 
     def wait_closed_or_lost(self, timeout: float) -> bool:
-        with self._changed:
+        with waiting_on(self._changed):
             end = self._clock() + timeout
             while self._lost is None:
                 left = end - self._clock()
@@ -535,7 +535,7 @@ class LiveRobot:
         if not events:
             return
         t = self._wall()
-        with self._changed:
+        with waiting_on(self._changed):
             for e in events:
                 if isinstance(e, s.PacketReceived):
                     if isinstance(e.decoded, Sip):
@@ -580,7 +580,7 @@ class LiveRobot:
         self._deliver()
 
     def _record_lost(self, reason: str) -> None:
-        with self._changed:
+        with waiting_on(self._changed):
             self._change(lost=reason)
             self._record(self.session.connection_lost(reason, self._clock()))
 

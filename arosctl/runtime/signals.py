@@ -203,3 +203,23 @@ def suspend_now() -> None:
         os.kill(os.getpid(), signal.SIGTSTP)
     finally:
         signal.signal(signal.SIGTSTP, old)
+
+
+@contextmanager
+def waiting_on(condition: threading.Condition) -> Iterator[None]:
+    """`with waiting_on(cond):` is `with cond:` for a thread that waits in it and may take a
+    signal there. A signal's exception (Ctrl-C, SIGTERM) raised while `Condition.wait` takes the
+    lock back leaves the lock not held, and the `with`'s release then raises "cannot release
+    un-acquired lock" in its place: the interrupt would read as an internal error, and the way out
+    would not know it was a signal. Here the signal's exception goes on as it is."""
+    condition.acquire()
+    try:
+        yield
+    except BaseException:
+        try:
+            condition.release()
+        except RuntimeError:
+            pass  # not held: the wait was cut short while taking it back
+        raise
+    else:
+        condition.release()

@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING, NamedTuple
 
 from arosctl.protocol.session import PacketReceived
 from arosctl.protocol.sip import Sip
+from arosctl.runtime.signals import waiting_on
 
 if TYPE_CHECKING:
     from arosctl.protocol.models import RobotModel
@@ -65,7 +66,7 @@ class SonarRing:
         """Every transducer's latest reading, by number; waits up to `timeout` seconds for those that
         have not reported yet (a ring just switched on, or the first SIPs of a session)."""
         end = self._clock() + timeout
-        with self._lock:
+        with waiting_on(self._lock):
             while len(self._latest) < len(self._angles) and (left := end - self._clock()) > 0:
                 self._lock.wait(min(left, 0.1))
             now = self._clock()
