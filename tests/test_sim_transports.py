@@ -356,3 +356,29 @@ def test_a_client_that_never_completes_the_handshake_is_dropped_and_one_with_a_s
         assert not any(eps[0].label in line and "disconnected" in line for line in lines), lines
         talker.close()
         silent.close()
+
+
+def test_an_ipv6_simulator_prints_an_address_that_port_takes_back():
+    """`sim --listen [::1]:0` prints `tcp://[::1]:PORT`, and `--port` connects to what it printed."""
+    import socket as _socket
+
+    if not _socket.has_ipv6:
+        pytest.skip("no IPv6 on this machine")
+    try:
+        with _socket.socket(_socket.AF_INET6) as probe:
+            probe.bind(("::1", 0))
+    except OSError:
+        pytest.skip("::1 cannot be bound here")
+    proc = subprocess.Popen([*arosctl_exe(), "sim", "--listen", "[::1]:0"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout is not None
+        address = proc.stdout.readline().strip()
+        assert address.startswith("tcp://[::1]:"), address
+        r = subprocess.run([*arosctl_exe(), "status", "--port", address, "--json"], capture_output=True, text=True,
+                           timeout=60)
+        assert r.returncode == 0, r.stderr
+        assert f'"link":{{"port":"{address}"' in r.stdout.replace(" ", ""), r.stdout
+    finally:
+        proc.terminate()
+        proc.communicate(timeout=20)

@@ -67,6 +67,11 @@ class LinkBusy(LinkClosed):
 BUSY_PREFIX = b"AROS-BUSY another client holds"
 
 
+def host_port(host: str, port: int) -> str:
+    """`HOST:PORT` as `--port` reads it back: an IPv6 address in brackets (`[::1]:8101`)."""
+    return f"[{host}]:{port}" if ":" in host else f"{host}:{port}"
+
+
 def check_busy(first: bytes) -> None:
     """Raise `LinkBusy` if `first`, the first bytes of a connection, are a refusal."""
     if first.startswith(BUSY_PREFIX):

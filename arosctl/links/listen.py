@@ -25,7 +25,7 @@ import select
 import socket
 
 from arosctl.errors import CannotOpen
-from arosctl.links.base import BUSY_PREFIX, SERVER_HINT, LinkClosed
+from arosctl.links.base import BUSY_PREFIX, SERVER_HINT, LinkClosed, host_port
 from arosctl.links.tcp import TcpLink
 
 
@@ -167,7 +167,7 @@ class Acceptor:
         self._sock = sock
         bound = sock.getsockname()
         self.host, self.port = str(bound[0]), int(bound[1])
-        self.address = f"{self.host}:{self.port}"
+        self.address = host_port(self.host, self.port)
         self.url = f"tcp://{self.address}"
         self.port_chosen_here = port == 0  # the caller must say where: nobody else knows
 

@@ -9,7 +9,7 @@ import socket
 from typing import NamedTuple
 
 from arosctl.errors import ArosError, BadArgument, CannotOpen
-from arosctl.links.base import Link
+from arosctl.links.base import Link, host_port
 
 DEFAULT_TCP_PORT = 8101
 AUTO_TCP = ("localhost", DEFAULT_TCP_PORT)
@@ -30,7 +30,7 @@ class PortSpec(NamedTuple):
 
     def __str__(self) -> str:
         if self.kind == "tcp":
-            return f"tcp://{self.target}:{self.tcp_port}"
+            return f"tcp://{host_port(self.target, self.tcp_port)}"
         return self.target or self.kind
 
 

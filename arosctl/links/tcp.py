@@ -5,7 +5,7 @@ from __future__ import annotations
 import select
 import socket
 
-from arosctl.links.base import BUSY_PREFIX, SERVER_HINT, HungUp, LinkClosed, ReadCanceller, check_busy
+from arosctl.links.base import BUSY_PREFIX, SERVER_HINT, HungUp, LinkClosed, ReadCanceller, check_busy, host_port
 
 
 class TcpLink:
@@ -19,7 +19,7 @@ class TcpLink:
         """Connect to HOST:PORT, or (with `sock`) take over a connection already made, such as one
         a listener accepted from HOST:PORT."""
         self.host, self.port = host, port
-        self.address = f"{host}:{port}"
+        self.address = host_port(host, port)
         self.description = self.target = f"tcp://{self.address}"
         # Nothing read yet from a robot we connected to: its first bytes may be a simulator's
         # refusal. A client we accepted never refuses us.

@@ -19,7 +19,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from arosctl.links.base import HungUp, LinkClosed
+from arosctl.links.base import HungUp, LinkClosed, host_port
 from arosctl.links.listen import Acceptor, PtyLink
 from arosctl.links.loop import SelectorLoop
 from arosctl.links.tcp import TcpLink
@@ -63,7 +63,7 @@ class SimServer(SelectorLoop):
         """Serve `robot` on HOST:PORT (port 0: any free port); OSError if the address is taken."""
         # One loop serves every robot: a client that reads nothing is dropped, not waited for.
         listener = Acceptor.tcp(host, port, backlog=4, send_timeout=0.0)
-        ep = Endpoint(robot, f"{host}:{listener.port}", listener=listener)
+        ep = Endpoint(robot, host_port(host, listener.port), listener=listener)
         self.register(listener.fileno(), ("accept", ep))
         self._add(ep)
         return ep
