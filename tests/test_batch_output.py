@@ -101,3 +101,13 @@ def test_every_streamed_record_carries_its_time():
     assert [r["type"] for r in records] == ["command", "sip", "sip"] and all(r["t"] > 1e9 for r in records[1:])
     poll = run("sonar-poll", "--port", "sim://", "--count", "2", "--json")
     assert all(json.loads(line)["t"] > 1e9 for line in poll.stdout.splitlines())
+
+
+def test_a_scripts_enable_then_drive_drives(tmp_path):
+    """`send ENABLE 1` then `drive`: the drive judges the motors by a SIP that shows the ENABLE,
+    not by the one already on its way when the ENABLE went out (it said "motors disabled")."""
+    script = tmp_path / "turn.txt"
+    script.write_text("send ENABLE 1\ndrive --turn 90\n")
+    r = run("run", "--port", "sim://", str(script))
+    assert r.returncode == 0, r.stderr
+    assert "stopped by done" in r.stdout

@@ -99,9 +99,10 @@ def _check_single(to: str, *others: float | None) -> None:
 
 def _ready(robot: Any, enable: bool) -> None:
     from arosctl.cli.session import first_sip
-    from arosctl.runtime.readiness import refuse_if_estopped
+    from arosctl.runtime.readiness import ready_sip, refuse_if_estopped
 
-    sip = first_sip(robot)
+    first_sip(robot)  # (a lost link is said as such)
+    sip = ready_sip(robot)  # a script's `send ENABLE 1` just before: the SIP that shows it
     refuse_if_estopped(sip)  # before --enable's ENABLE, and before "the motors are disabled"
     if enable:
         robot.enable_motors()

@@ -228,6 +228,7 @@ class ClientSession:
         # that never did has nothing of its own to stop, and a panic stop on its way out would stop
         # another program's motion (a watcher through `arosctl serve`).
         self.moved_robot = False
+        self.enable_asked_at: int | None = None  # the SIP count when ENABLE 1 last went out
         self._out: list[bytes] = []
         self._step = SYNC0
         self._attempts = 0
@@ -297,6 +298,7 @@ class ClientSession:
             raise LocalProtocolError(f"cannot send a command while {self.phase.value}")
         if enables_motors(wire):
             self.motors_enabled_by_us = True
+            self.enable_asked_at = self.stats.sips  # the SIPs until the robot says so may still say off
         if not self.moved_robot and self._sets_motion(wire):
             self.moved_robot = True
         name = self._name_of(wire)

@@ -30,7 +30,7 @@ from arosctl.runtime.motion import (
     perform,
     stopping,
 )
-from arosctl.runtime.readiness import refuse_unless_opened, refuse_unless_ready
+from arosctl.runtime.readiness import ready_sip, refuse_unless_opened, refuse_unless_ready
 
 if TYPE_CHECKING:
     from arosctl.protocol.sip import Sip
@@ -148,7 +148,7 @@ def drive_to(robot: LiveRobot, x: float, y: float, heading: float | None = None,
 
 def _drive_to(robot: LiveRobot, x: float, y: float, frame: MapFrame | None, route: Plan | None, timeout: float | None,
               on_sip: Callable[[Sip], None] | None, warn: Callable[[str], None] | None, margin: float) -> Arrival:
-    refuse_unless_ready(robot.latest_sip or robot.wait_for_sip(timeout=2.0, newer_than=0))
+    refuse_unless_ready(ready_sip(robot))
     waypoints, planned, on_map, length = route if route is not None else plan(robot, x, y, frame, margin)
     from arosctl.runtime.placement import note_route
 

@@ -37,7 +37,7 @@ from arosctl.errors import BadArgument, LinkLost, MotionIncomplete, UsageError
 from arosctl.protocol.odometry import Pose
 from arosctl.protocol.sip import Sip
 from arosctl.runtime.reached import already_there
-from arosctl.runtime.readiness import refuse_unless_opened, refuse_unless_ready
+from arosctl.runtime.readiness import ready_sip, refuse_unless_opened, refuse_unless_ready
 from arosctl.runtime.robot import at_rest
 
 if TYPE_CHECKING:
@@ -209,7 +209,7 @@ def _perform(robot: LiveRobot, goal: Goal, timeout: float | None, on_sip: Callab
     goal, notes = limited(goal, robot.config)
     for note in notes:
         say(note)
-    sip = robot.latest_sip or robot.wait_for_sip(timeout=2.0, newer_than=0)
+    sip = ready_sip(robot)
     refuse_unless_ready(sip)
     start = robot.pose
     assert start is not None  # a SIP has arrived, so odometry has a pose

@@ -32,6 +32,24 @@ def refuse_unless_ready(sip: Sip) -> None:
         raise RobotRefused("the motors are disabled", "enable the motors first")
 
 
+ENABLE_SEEN_WITHIN_SIPS = 3  # an ENABLE 1 this recent may not show yet: the SIPs in flight were sent before it
+ENABLE_WAIT_S = 1.0
+
+
+def ready_sip(robot: LiveRobot) -> Sip:
+    """The SIP to judge the robot's readiness by: the latest, or, when it shows the motors off just
+    after this session sent ENABLE 1 (`send ENABLE 1` then `drive` in a script), the first that
+    shows them on, for up to a second: the SIPs already on their way were sent before the ENABLE."""
+    sip = robot.latest_sip or robot.wait_for_sip(timeout=2.0, newer_than=0)
+    asked = robot.session.enable_asked_at
+    if sip.motors_enabled or asked is None or robot.sip_count > asked + ENABLE_SEEN_WITHIN_SIPS:
+        return sip
+    try:
+        return robot.wait_for_sip(lambda s: s.motors_enabled, ENABLE_WAIT_S, newer_than=asked)
+    except TimeoutError:
+        return robot.latest_sip or sip
+
+
 def refuse_unless_opened(robot: LiveRobot) -> None:
     """A session that only identified the robot (`open_session=False`, `--no-open`) cannot move it."""
     if robot.session.phase is Phase.IDENTIFIED:
