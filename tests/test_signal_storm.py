@@ -139,5 +139,19 @@ def test_a_signal_cut_into_a_waits_retaking_of_its_lock_is_the_signal_not_an_int
 
 
 def test_the_runtimes_waits_take_their_lock_with_waiting_on():
-    source = (ROOT / "arosctl" / "runtime" / "robot.py").read_text()
-    assert "with self._changed:" not in source and "with waiting_on(self._changed):" in source
+    """Every `with` block of the runtime that waits on a condition takes it with `waiting_on`."""
+    import ast
+
+    bare = []
+    for name in ("robot.py", "sonar_ring.py"):
+        tree = ast.parse((ROOT / "arosctl" / "runtime" / name).read_text())
+        for node in ast.walk(tree):
+            if not isinstance(node, ast.With):
+                continue
+            waits = any(isinstance(n, ast.Call) and isinstance(n.func, ast.Attribute) and n.func.attr == "wait"
+                        for n in ast.walk(node))
+            taken = node.items[0].context_expr
+            with_waiting_on = isinstance(taken, ast.Call) and getattr(taken.func, "id", "") == "waiting_on"
+            if waits and not with_waiting_on:
+                bare.append(f"{name}:{node.lineno}")
+    assert not bare, bare

@@ -242,7 +242,7 @@ class LiveRobot:
                 refused: LinkBusy | None = None) -> None:
         """The one place the runtime's lifecycle changes, under the lock, waking every waiter:
         its `Life`, the link's death (for good), and why and when the session was lost."""
-        with waiting_on(self._changed):
+        with self._changed:
             if life is not None:
                 self._life = life
             if link_dead:
