@@ -43,7 +43,7 @@ class _Serve:
         self.robot.add_listener(self._seen)  # before the hub's: the time serve has the SIP
         self.hub = ServeHub(self.robot, lambda _note: None)
         listener = Acceptor.tcp("127.0.0.1", 0, backlog=32, send_timeout=0.0)
-        self.hub.add_listener(listener)
+        self.hub.add_acceptor(listener)
         self.address = listener.address
         self.hub.start()
 

@@ -413,3 +413,26 @@ def test_a_robot_that_goes_away_ends_serve_as_a_lost_link():
 
         with pytest.raises(LinkLost):  # the clients lose their robot too
             logger.wait_for_sip(timeout=5)
+
+
+def test_a_hub_run_in_a_thread_stops_and_lets_go_of_its_clients():
+    """`ServeHub.start()` / `stop()` (tests, benchmarks, in-process use): stop ends the loop and
+    closes what it holds (it raised NotImplementedError)."""
+    from arosctl.errors import LinkLost
+    from arosctl.links.listen import Acceptor
+    from arosctl.serve.hub import ServeHub
+
+    link, _spec = open_port(ConnectSettings(port="sim://"), lambda _m: None)
+    robot = LiveRobot(link, SessionOptions())
+    robot.connect(timeout=10.0)
+    with robot:
+        hub = ServeHub(robot, lambda _note: None)
+        acceptor = Acceptor.tcp("127.0.0.1", 0, send_timeout=0.0)
+        hub.add_acceptor(acceptor)
+        hub.start()
+        with watcher(acceptor.address) as client:
+            client.wait_for_sip(timeout=10)
+            hub.stop()
+            with pytest.raises(LinkLost):  # the hub let go: the client's link is gone
+                client.wait_for_sip(timeout=10, newer_than=client.sip_count + 50)
+        assert hub.acceptors == []

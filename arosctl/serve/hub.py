@@ -223,3 +223,6 @@ class ServeHub(SelectorLoop):
                 acceptor.close()
             self.acceptors.clear()
         self.close_selector()
+
+    def _shutdown(self) -> None:  # the loop's `stop()` ends here, as `serve_forever` does
+        self.close()
