@@ -150,3 +150,29 @@ def test_status_on_a_sim_url_says_that_a_big_maps_index_is_being_built(tmp_path,
     else:
         assert f"sim: {map_file}: indexing 4 lines and 0 points for sonar and laser" in err
         assert f"sim: {map_file}: indexed in" in err
+
+
+def test_a_wide_map_just_under_the_big_map_size_loads_in_bounded_memory(tmp_path):
+    """200,000 short walls strewn over 200 m × 200 m: not over `BIG_MAP`, but so wide that the
+    small cells of both grids took 341 MB. Its spread makes it a big map (one grid, cells sized to
+    its density), as a million walls are: it loads in a fraction of the bound."""
+    import random
+    import sys
+
+    from arosctl.sim.world import BIG_MAP
+
+    lines = BIG_MAP
+    rng = random.Random(26)
+    path = tmp_path / "wide.map"
+    with path.open("w") as f:
+        f.write(f"2D-Map\nNumLines: {lines}\nCairn: RobotHome 0 0 0 \"\" ICON \"Home\"\nLINES\n")
+        for _ in range(lines):
+            x, y = rng.uniform(-100_000, 100_000) + 5000, rng.uniform(-100_000, 100_000)
+            f.write(f"{x:.0f} {y:.0f} {x + rng.uniform(-300, 300):.0f} {y + rng.uniform(-300, 300):.0f}\n")
+    code = ("import resource, sys\nfrom arosctl.sim.factory import load_world\n"
+            "world = load_world(sys.argv[1])\n"
+            "print(world.cell_mm, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)\n")
+    out = subprocess.run([sys.executable, "-c", code, str(path)], capture_output=True, text=True, check=True, timeout=120)
+    cell_mm, peak_mb = map(float, out.stdout.split())
+    assert cell_mm > 400.0  # the density-sized grid
+    assert peak_mb <= 300.0, peak_mb

@@ -443,20 +443,41 @@ def _file_numbered(numbered: list[list[int]] | defaultdict[int, list[int]], segm
         numbered[cell].append(k)
 
 
-def _cell_sizes(segments: Sequence[Segment], points: Sequence[tuple[float, float]]) -> tuple[float, float]:
-    """The sonar grid's and the ray grid's cell sizes: `CELL_MM` and `RAY_CELL_MM`, unless the map
-    is so big (over `BIG_MAP` primitives) that cells that small would be too many: then one grid
-    serves both, its cells holding about `BIG_MAP_PER_CELL` primitives each over the area most of
-    them cover (a few far-off strays, a mistyped coordinate, do not count)."""
+BIG_AREA_CELLS = 1 << 19  # ray cells a map's spread may take before its grids' cells grow with it
+BIG_AREA_MIN = 20_000  # primitives below which a grid stays small however far the map spreads
+
+
+def _spread_area(segments: Sequence[Segment], points: Sequence[tuple[float, float]]) -> float:
+    """The area (mm²) most of a map's primitives cover (a few far-off strays, a mistyped
+    coordinate, do not count): from a sample, so a million walls cost no more than twenty thousand."""
     n = len(segments) + len(points)
-    if n <= BIG_MAP:
-        return CELL_MM, RAY_CELL_MM
     every = max(1, n // 20_000)
     xs = sorted([s.x1 for s in segments[::every]] + [p[0] for p in points[::every]])
     ys = sorted([s.y1 for s in segments[::every]] + [p[1] for p in points[::every]])
+    if not xs:
+        return 1.0
     lo, hi = len(xs) // 100, len(xs) - 1 - len(xs) // 100
-    area = max(1.0, (xs[hi] - xs[lo]) * (ys[hi] - ys[lo]))
-    ray = max(CELL_MM, math.sqrt(area * BIG_MAP_PER_CELL / n))
+    return max(1.0, (xs[hi] - xs[lo]) * (ys[hi] - ys[lo]))
+
+
+def is_big(segments: Sequence[Segment], points: Sequence[tuple[float, float]]) -> bool:
+    """A map whose grids get cells sized to its density, and its walls one array: over `BIG_MAP`
+    primitives, or over `BIG_AREA_MIN` spread so wide that small cells would be too many (memory
+    follows the cells a wall is filed in, and a wide map files each in cells of both grids)."""
+    n = len(segments) + len(points)
+    if n > BIG_MAP:
+        return True
+    return n > BIG_AREA_MIN and _spread_area(segments, points) / (RAY_CELL_MM * RAY_CELL_MM) > BIG_AREA_CELLS
+
+
+def _cell_sizes(segments: Sequence[Segment], points: Sequence[tuple[float, float]]) -> tuple[float, float]:
+    """The sonar grid's and the ray grid's cell sizes: `CELL_MM` and `RAY_CELL_MM`, unless the map
+    is big (`is_big`): then one grid serves both, its cells holding about `BIG_MAP_PER_CELL`
+    primitives each over the area most of them cover."""
+    if not is_big(segments, points):
+        return CELL_MM, RAY_CELL_MM
+    n = len(segments) + len(points)
+    ray = max(CELL_MM, math.sqrt(_spread_area(segments, points) * BIG_MAP_PER_CELL / n))
     return ray, ray
 
 
@@ -635,7 +656,7 @@ def _world(m: maps.MapFile, progress: Callable[[str], None] | None = None) -> Wo
                 table.append((*a, *b))
     # A map of ordinary size keeps its walls as tuples, which every ping reads faster; a big one
     # keeps them in the table's one array, which takes a sixth of the memory.
-    segments: Sequence[Segment] = table if len(table) > BIG_MAP else list(table)
+    segments: Sequence[Segment] = table if is_big(table, m.points) else list(table)
     kind = "RobotHome" if m.home is not None else "Dock" if m.dock is not None else None  # which `home` is
     return World(segments, m.points, m.start, m.name, progress=progress, line_numbers=m.line_numbers,
                  home_kind=kind)
