@@ -156,7 +156,7 @@ def test_ctrl_z_in_latched_teleop_stops_the_robot_at_once_and_teleop_is_back_at_
 
     os.environ["AROSCTL_TEST_HISTORY"] = str(tmp_path / "history")
     with ScriptedRobot() as peer:
-        term = Terminal("shell", "--port", peer.port, "--latched")
+        term = Terminal("shell", "--port", peer.port, "--latched", cols=120)  # the teleop line and its note on one line
         try:
             assert term.wait_for(f"aros[p3dx-sh@{peer.port}]>"), term.text()
             term.type("teleop\r")
